@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.20)
+project(nanopress VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(NANOPRESS_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
+option(NANOPRESS_WERROR "Treat warnings as errors" OFF)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(NANOPRESS_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(NANOPRESS_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-march=native)
+endif()
+# No -ffast-math: the relaxation and the bond thresholds need IEEE semantics so that
+# results do not depend on how the compiler reassociates sums.
+
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(PkgConfig REQUIRED)
+# One HDF5 everywhere: the OpenMPI build that deal.II links (docs/architecture.md).
+pkg_check_modules(HDF5MPI REQUIRED IMPORTED_TARGET hdf5-openmpi)
+
+configure_file(cli/version.hpp.in ${CMAKE_BINARY_DIR}/generated/nanopress/version.hpp @ONLY)
+
+add_subdirectory(dem)
+add_subdirectory(cli)
+
+include(CTest)
+if(BUILD_TESTING)
+  find_package(Catch2 2.13 REQUIRED)
+  add_subdirectory(tests)
+endif()

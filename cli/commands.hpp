@@ -1,0 +1,9 @@
+#pragma once
+#include <CLI/CLI.hpp>
+
+namespace nanopress::cli {
+
+/// Registers `nanopress dem ...` subcommands; each runs when parsed and selected.
+void add_dem_commands(CLI::App& app);
+
+}  // namespace nanopress::cli

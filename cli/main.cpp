@@ -1,0 +1,21 @@
+// nanopress: from particles to parts for oxide nanopowders.
+#include <iostream>
+
+#include "commands.hpp"
+#include "nanopress/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"nanopress: granular dynamics, calibration and pressing of oxide nanopowders"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("nanopress ") + nanopress::version);
+  nanopress::cli::add_dem_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "nanopress: error: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,17 @@
+add_library(nanopress_dem
+  src/aggregation.cpp
+  src/compaction.cpp
+  src/curve.cpp
+  src/force_field.cpp
+  src/hdf5_io.cpp
+  src/material.cpp
+  src/neighbor_list.cpp
+  src/process.cpp
+  src/relaxation.cpp
+  src/run_file.cpp
+  src/structure_analysis.cpp
+)
+target_include_directories(nanopress_dem PUBLIC include)
+target_link_libraries(nanopress_dem
+  PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::HDF5MPI)

@@ -1,0 +1,79 @@
+#pragma once
+// Quasi-static compaction of a periodic cell along a process "kx;ky" (section 2): each step is an
+// affine deformation of cell and coordinates, the elastic probe (stress before relaxation), a
+// relaxation to static equilibrium and the equilibrium stress. Load until p_z >= p_max, then
+// unload with the opposite increments until p_z <= 0.
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "nanopress/dem/curve.hpp"
+#include "nanopress/dem/process.hpp"
+#include "nanopress/dem/stress.hpp"
+#include "nanopress/dem/structure_analysis.hpp"
+#include "nanopress/dem/system.hpp"
+
+namespace nanopress::dem {
+
+struct CompactionSettings {
+  Process process;
+  std::size_t particles = 4000;
+  std::uint64_t seed = 1;
+  double initial_density = 0.24;
+  double p_max = 5.0;            ///< [GPa], on p_z
+  double strain_step = 5e-4;     ///< |d eps_zz| per step
+  bool unload = true;
+  long max_steps = 200000;       ///< safety stop for the whole run
+  double aggregation_step = 0.5; ///< random-walk step of the aggregation [d_g]
+  double skin = 0.5;             ///< Verlet skin [nm]
+  Material material;
+  RelaxationSettings relaxation;
+
+  /// Throws std::invalid_argument naming the key and its allowed range.
+  void validate() const;
+};
+
+/// Driver state besides the particles: what a resume needs to continue exactly.
+struct CompactionState {
+  long step = 0;
+  int phase = 0;          ///< 0 load, 1 unload, 2 finished
+  Vec3 initial_length{};  ///< cell edges after the initial relaxation [nm]
+  StressInvariants last;  ///< equilibrium invariants of the last step
+  StructureReport initial_structure;
+  long aggregation_moves = 0;
+  double elapsed_seconds = 0;
+};
+
+class CompactionRun {
+ public:
+  explicit CompactionRun(const CompactionSettings& s);
+
+  /// Builds the initial cluster and relaxes it (row 0 of the curve).
+  void initialize();
+  /// One strain step; false once the run has finished.
+  bool advance();
+  bool finished() const { return state_.phase == 2; }
+
+  const CompactionSettings& settings() const { return settings_; }
+  const std::vector<CurveRow>& curve() const { return curve_; }
+  const CompactionState& state() const { return state_; }
+  System& system() { return *system_; }
+  const System& system() const { return *system_; }
+
+  /// Restores a run written by a checkpoint (curve, state, positions, contact histories).
+  void restore(const CompactionState& st, std::vector<CurveRow> curve, const Vec3& cell_length,
+               Particles particles, NeighborList saved_contacts);
+
+ private:
+  CurveRow record(const EvaluationSummary& eq, long iterations, double res_f, double res_t) const;
+
+  CompactionSettings settings_;
+  std::unique_ptr<System> system_;
+  CompactionState state_;
+  std::vector<CurveRow> curve_;
+};
+
+}  // namespace nanopress::dem

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package nanopress needs to build, test and run.
+# Idempotent: apt-get skips what is already installed. Run as root.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config git
+  libeigen3-dev            # small dense algebra
+  libhdf5-openmpi-dev      # HDF5 results; the OpenMPI build, the one deal.II links (docs/architecture)
+  hdf5-tools               # h5dump/h5ls for inspecting results
+  libopenmpi-dev openmpi-bin
+  catch2                   # unit tests (Catch2 2.13)
+  libcli11-dev             # the nanopress command line
+  nlohmann-json3-dev       # JSON input files and model files
+)
+
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install-deps.sh: run as root (apt-get needs it)" >&2
+  exit 1
+fi
+
+export DEBIAN_FRONTEND=noninteractive
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps.sh: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+apt-get update
+apt-get install -y --no-install-recommends "${missing[@]}"
