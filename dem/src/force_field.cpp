@@ -44,16 +44,21 @@ double ForceField::max_stiffness(double h) const {
 }
 
 EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list) {
-  const std::size_t m = list.size();
-  pair_forces_.resize(m);
+  pair_forces_.resize(list.size());
   const Material& mat = material_;
   const double d = mat.diameter;
   const double rc2 = attraction_.cutoff() * attraction_.cutoff();
   const double L[3] = {cell.length[0], cell.length[1], cell.length[2]};
   const double inv_volume = 1.0 / cell.volume();
 
-  EvaluationSummary summary = chunked_reduce<EvaluationSummary>(m, [&](std::size_t begin, std::size_t end,
-                                                                       EvaluationSummary& acc) {
+  // Chunks of particles (rows), not of entries: the summation order of the stress then does not
+  // depend on which non-interacting pairs the list happens to hold, so a resumed run (whose list
+  // was built at another moment) reproduces the uninterrupted one bit for bit.
+  const std::size_t n_particles = p.size();
+  EvaluationSummary summary = chunked_reduce<EvaluationSummary>(n_particles, [&](std::size_t row_first,
+                                                                                 std::size_t row_last,
+                                                                                 EvaluationSummary& acc) {
+    const std::size_t begin = std::size_t(list.row_begin[row_first]), end = std::size_t(list.row_begin[row_last]);
     for (std::size_t e = begin; e < end; ++e) {
       const int i = list.first[e], j = list.second[e];
       ContactHistory& hist = list.history[e];
@@ -149,9 +154,8 @@ EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, N
 
   // Gather in a fixed order: first the entries where the particle is second (sorted by partner),
   // then its own row (sorted by partner).
-  const std::size_t n = p.size();
 #pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = 0; k < n_particles; ++k) {
     double f[3] = {0, 0, 0}, t[3] = {0, 0, 0};
     for (int q = list.as_second_begin[k]; q < list.as_second_begin[k + 1]; ++q) {
       const PairForce& pf = pair_forces_[list.as_second_entry[q]];

@@ -8,12 +8,18 @@
 namespace nanopress::dem {
 
 StructureReport analyse_structure(const Particles& p, const PeriodicCell& cell, const NeighborList& list) {
+  std::vector<std::pair<int, int>> contacts;
+  for (std::size_t e = 0; e < list.size(); ++e)
+    if (list.history[e].is_touching()) contacts.emplace_back(list.first[e], list.second[e]);
+  return analyse_structure(p, cell, contacts);
+}
+
+StructureReport analyse_structure(const Particles& p, const PeriodicCell& cell,
+                                  const std::vector<std::pair<int, int>>& contacts) {
   StructureReport rep;
   const std::size_t n = p.size();
   std::vector<std::vector<std::pair<int, Vec3>>> adjacency(n);  // partner, x_self - x_partner
-  for (std::size_t e = 0; e < list.size(); ++e) {
-    if (!list.history[e].is_touching()) continue;
-    const int i = list.first[e], j = list.second[e];
+  for (const auto& [i, j] : contacts) {
     const Vec3 r = cell.minimum_image({p.sx[i], p.sy[i], p.sz[i]}, {p.sx[j], p.sy[j], p.sz[j]});
     const double len = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
     for (int a = 0; a < 3; ++a)

@@ -21,5 +21,8 @@ struct StructureReport {
 
 /// Uses the list's touching flags (evaluate the system first).
 StructureReport analyse_structure(const Particles& p, const PeriodicCell& cell, const NeighborList& list);
+/// Same, for an explicit set of contacts (e.g. the sticking events of the aggregation).
+StructureReport analyse_structure(const Particles& p, const PeriodicCell& cell,
+                                  const std::vector<std::pair<int, int>>& contacts);
 
 }  // namespace nanopress::dem

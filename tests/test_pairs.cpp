@@ -1,0 +1,172 @@
+// Two- and three-particle checks of the assembled contact model: equilibrium overlap, Newton's
+// third law, balance of angular momentum, history rotation, sliding and moment caps.
+#include <catch2/catch.hpp>
+
+#include "nanopress/dem/random.hpp"
+#include "test_helpers.hpp"
+
+using namespace nanopress::dem;
+using namespace nanopress::dem::testing;
+using Catch::Detail::Approx;
+
+TEST_CASE("an isolated pair held by f_a,max relaxes to the overlap 0.0845 nm, unbonded", "[pair]") {
+  const Material m;
+  System sys = make_system(m, 60.0, {{25.0, 30.0, 30.0}, {35.0, 30.0, 30.0}});
+  RelaxationSettings rs;
+  rs.force_tolerance = 1e-8;
+  rs.torque_tolerance = 1e-8;
+  const RelaxationResult res = relax(sys, rs, sys.evaluate());
+  REQUIRE(res.converged);
+  const Vec3 r = sys.cell.minimum_image({sys.particles.sx[0], sys.particles.sy[0], sys.particles.sz[0]},
+                                        {sys.particles.sx[1], sys.particles.sy[1], sys.particles.sz[1]});
+  const double h = m.diameter - norm(r);
+  CHECK(h == Approx(0.0845).margin(5e-5));
+  CHECK(res.summary.contacts == 1);
+  CHECK(res.summary.bonded == 0);  // 0.0845 < dr_ch = 0.1: touching pairs do not bond at zero load
+  // the textbook prefactor would put the pair at 0.114 nm, deep enough to bond
+  Material tb;
+  tb.normal_law = NormalLaw::paper_textbook;
+  tb.bonds = false;  // with bonds, FIRE's overshoot bonds the pair and it rests on the unloading line
+  System sys2 = make_system(tb, 60.0, {{25.0, 30.0, 30.0}, {35.0, 30.0, 30.0}});
+  REQUIRE(relax(sys2, rs, sys2.evaluate()).converged);
+  const Vec3 r2 = sys2.cell.minimum_image({sys2.particles.sx[0], 0.5, 0.5}, {sys2.particles.sx[1], 0.5, 0.5});
+  CHECK(tb.diameter - norm(r2) == Approx(0.114).margin(5e-4));
+}
+
+namespace {
+/// Three overlapping spheres in a big cell, with random rotations applied, so that tangential
+/// forces, twisting and rolling moments are all non-zero.
+System loaded_triplet(const Material& m, std::uint64_t seed) {
+  System sys = make_system(m, 80.0, {{40.0, 40.0, 40.0}, {49.7, 40.3, 40.0}, {44.6, 48.5, 40.4}});
+  sys.evaluate();  // creates the contacts
+  Random rng(seed);
+  Particles& p = sys.particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.dphix[i] = 0.02 * (rng.uniform() - 0.5);
+    p.dphiy[i] = 0.02 * (rng.uniform() - 0.5);
+    p.dphiz[i] = 0.02 * (rng.uniform() - 0.5);
+    p.sx[i] += 0.002 * (rng.uniform() - 0.5) / 80.0;
+    p.sy[i] += 0.002 * (rng.uniform() - 0.5) / 80.0;
+  }
+  sys.evaluate();
+  return sys;
+}
+}  // namespace
+
+TEST_CASE("three particles: Newton's third law and balance of angular momentum", "[pair]") {
+  const Material m;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    System sys = loaded_triplet(m, seed);
+    Vec3 total_force{0, 0, 0}, total_moment{0, 0, 0};
+    double scale = 0;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const Vec3 f = force(sys, i), t = torque(sys, i);
+      const Vec3 x{sys.particles.sx[i] * 80.0, sys.particles.sy[i] * 80.0, sys.particles.sz[i] * 80.0};
+      const Vec3 xf = cross(x, f);
+      for (int a = 0; a < 3; ++a) {
+        total_force[a] += f[a];
+        total_moment[a] += xf[a] + t[a];
+      }
+      scale = std::max(scale, norm(f));
+      CHECK(norm(t) > 0.0);
+    }
+    CHECK(norm(total_force) < 1e-12 * scale);
+    CHECK(norm(total_moment) < 1e-10 * scale * 80.0);
+  }
+}
+
+TEST_CASE("tangential history follows a rigid rotation of the pair", "[pair][history]") {
+  Material m;
+  m.twisting = m.rolling = false;
+  m.friction = 10.0;  // stay elastic
+  System sys = make_system(m, 60.0, {{25.1, 30.0, 30.0}, {34.9, 30.0, 30.0}});
+  sys.evaluate();
+  Particles& p = sys.particles;
+  p.sy[0] += 0.01 / 60.0;  // tangential displacement 0.01 nm along y
+  sys.evaluate();
+  const auto tangential_force = [&]() {
+    const Vec3 r = sys.cell.minimum_image({p.sx[0], p.sy[0], p.sz[0]}, {p.sx[1], p.sy[1], p.sz[1]});
+    const Vec3 n{r[0] / norm(r), r[1] / norm(r), r[2] / norm(r)};
+    const Vec3 f = force(sys, 0);
+    const double fn = dot(f, n);
+    return Vec3{f[0] - fn * n[0], f[1] - fn * n[1], f[2] - fn * n[2]};
+  };
+  const double ft0 = norm(tangential_force());
+  REQUIRE(ft0 > 0.0);
+  // rotate the pair rigidly by 30 degrees about z through its centre, in small increments
+  const double angle = M_PI / 6.0;
+  const int parts = 300;
+  for (int k = 0; k < parts; ++k) {
+    const double d = angle / parts;
+    const double cx = 0.5 * (p.sx[0] + p.sx[1]) * 60.0, cy = 0.5 * (p.sy[0] + p.sy[1]) * 60.0;
+    for (int i = 0; i < 2; ++i) {
+      const double x = p.sx[i] * 60.0 - cx, y = p.sy[i] * 60.0 - cy;
+      p.sx[i] = (cx + std::cos(d) * x - std::sin(d) * y) / 60.0;
+      p.sy[i] = (cy + std::sin(d) * x + std::cos(d) * y) / 60.0;
+      p.dphiz[i] = d;
+    }
+    sys.evaluate();
+  }
+  const Vec3 ft = tangential_force();
+  // first-order update of the relative motion: the error is O(angle^3) per increment, 3e-4 here
+  CHECK(norm(ft) == Approx(ft0).epsilon(1e-3));
+  // the tangential force turned with the pair: it is still along the rotated y direction
+  CHECK(std::fabs(ft[2]) < 1e-9 * ft0);
+}
+
+TEST_CASE("sliding caps |f_t| at mu f_e and keeps only the elastic part", "[pair][history]") {
+  Material m;
+  m.twisting = m.rolling = false;
+  System sys = make_system(m, 60.0, {{25.04, 30.0, 30.0}, {34.96, 30.0, 30.0}});  // h = 0.08: unbonded
+  sys.evaluate();
+  Particles& p = sys.particles;
+  p.sy[0] += 0.05 / 60.0;  // ten times the elastic limit
+  const EvaluationSummary s = sys.evaluate();
+  REQUIRE(s.bonded == 0);
+  const auto tangential_force = [&]() {
+    const Vec3 r = sys.cell.minimum_image({p.sx[0], p.sy[0], p.sz[0]}, {p.sx[1], p.sy[1], p.sz[1]});
+    const Vec3 n{r[0] / norm(r), r[1] / norm(r), r[2] / norm(r)};
+    const Vec3 f = force(sys, 0);
+    const double fn = dot(f, n);
+    return norm({f[0] - fn * n[0], f[1] - fn * n[1], f[2] - fn * n[2]});
+  };
+  const double h = m.diameter - std::hypot(9.92, 0.05);
+  const double fe = laws::elastic_force(laws::ElasticCoefficients(m), h);
+  CHECK(tangential_force() == Approx(m.friction * fe).epsilon(1e-9));
+  // moving back by the elastic displacement only brings the tangential force to (nearly) zero
+  const double elastic = m.friction * fe / laws::tangential_stiffness(m, laws::contact_radius(h, m.diameter));
+  p.sy[0] -= elastic / 60.0;
+  sys.evaluate();
+  CHECK(tangential_force() < 1e-3 * m.friction * fe);
+}
+
+TEST_CASE("twisting and rolling moments saturate at their limits; bonds lift the mu-limit", "[pair][moments]") {
+  Material m;
+  m.tangential = false;
+  System sys = make_system(m, 60.0, {{25.04, 30.0, 30.0}, {34.96, 30.0, 30.0}});  // h = 0.08: unbonded
+  sys.evaluate();
+  Particles& p = sys.particles;
+  const double h = 0.08, a = laws::contact_radius(h, m.diameter);
+  const double fe = laws::elastic_force(laws::ElasticCoefficients(m), h);
+  p.dphix[0] = 1.0;  // large twist about the normal (x)
+  sys.evaluate();
+  CHECK(std::fabs(p.tx[0]) == Approx(laws::twisting_limit(m, a, fe, false)).epsilon(1e-9));
+  CHECK(p.tx[1] == Approx(-p.tx[0]));
+  p.dphiy[0] = 1.0;  // large bending about y
+  sys.evaluate();
+  CHECK(std::fabs(p.ty[0]) == Approx(laws::rolling_limit(a, fe)).epsilon(1e-9));
+  // small twist stays elastic: M = k_p theta
+  System small = make_system(m, 60.0, {{25.04, 30.0, 30.0}, {34.96, 30.0, 30.0}});
+  small.evaluate();
+  small.particles.dphix[0] = 1e-4;
+  small.evaluate();
+  CHECK(-small.particles.tx[0] == Approx(laws::twisting_stiffness(m, a) * 1e-4).epsilon(1e-9));
+  // a bonded contact twists up to the strength limit (pi/2) a^3 sigma_b instead of mu M(a)
+  System bonded = make_system(m, 60.0, {{25.1, 30.0, 30.0}, {34.9, 30.0, 30.0}});  // h = 0.2: bonds
+  const EvaluationSummary s = bonded.evaluate();
+  REQUIRE(s.bonded == 1);
+  bonded.particles.dphix[0] = 1.0;
+  bonded.evaluate();
+  const double ab = laws::contact_radius(0.2, m.diameter);
+  CHECK(std::fabs(bonded.particles.tx[0]) == Approx(laws::twisting_limit(m, ab, 0.0, true)).epsilon(1e-9));
+}
