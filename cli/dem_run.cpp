@@ -162,8 +162,10 @@ void add_dem_commands(CLI::App& app) {
   CompactionSettings& s = o->settings;
   Material& m = s.material;
   RelaxationSettings& r = s.relaxation;
-  run->set_config("--input", "", "read options from a TOML/INI file (keys = long option names)");
-  run->get_config_ptr()->check(CLI::ExistingFile);
+  // an option given twice (input file, then command line) takes the last value
+  run->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  std::string input_file;  // handled by expand_input_files before parsing; listed for --help
+  run->add_option("--input", input_file, "read options from a TOML file (keys = long option names)");
 
   run->add_option("--process", o->process, "strain path kx:ky (d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz)")
       ->capture_default_str();

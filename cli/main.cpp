@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "input_file.hpp"
 #include "nanopress/version.hpp"
 
 int main(int argc, char** argv) {
@@ -10,7 +11,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("nanopress ") + nanopress::version);
   nanopress::cli::add_dem_commands(app);
   try {
-    app.parse(argc, argv);
+    std::vector<std::string> args = nanopress::cli::expand_input_files(app, argc, argv);
+    std::vector<char*> argp;
+    for (std::string& a : args) argp.push_back(a.data());
+    app.parse(int(argp.size()), argp.data());
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const std::exception& e) {

@@ -10,3 +10,17 @@ add_executable(test_dem
 target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2)
 include(Catch)
 catch_discover_tests(test_dem)
+
+# Command-line behaviour: bad input is refused with a message naming the problem.
+set(NP $<TARGET_FILE:nanopress>)
+set(FAIL ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh)
+add_test(NAME cli.bad_process COMMAND ${FAIL} "largest compression" ${NP} dem run --process 2:1)
+add_test(NAME cli.bad_process_syntax COMMAND ${FAIL} "missing ':'" ${NP} dem run --process 11)
+add_test(NAME cli.negative_pmax COMMAND ${FAIL} "pmax = -1 is out of range" ${NP} dem run --pmax -1)
+add_test(NAME cli.too_few_particles COMMAND ${FAIL} "particles = 1 is out of range" ${NP} dem run --particles 1)
+add_test(NAME cli.missing_input COMMAND ${FAIL} "cannot be read" ${NP} dem run --input /nonexistent/x.toml)
+add_test(NAME cli.not_a_number COMMAND ${FAIL} "particles" ${NP} dem run --particles abc)
+add_test(NAME cli.unknown_key COMMAND ${FAIL} "unknown key 'partcles'" ${NP} dem run --input ${CMAKE_CURRENT_SOURCE_DIR}/cli/misspelt.toml)
+add_test(NAME cli.bad_law COMMAND ${FAIL} "allowed paper, hertz-mindlin" ${NP} dem run --law lj)
+add_test(NAME cli.resume_wrong_settings COMMAND ${FAIL} "other settings" ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_mismatch.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/resume_mismatch)
+add_test(NAME cli.tiny_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/tiny_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/tiny_run)
