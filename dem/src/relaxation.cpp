@@ -118,6 +118,9 @@ RelaxationResult relax(System& sys, const RelaxationSettings& st, const Evaluati
         p.dphix[k] -= 0.5 * dt * p.wx[k];
         p.dphiy[k] -= 0.5 * dt * p.wy[k];
         p.dphiz[k] -= 0.5 * dt * p.wz[k];
+        p.phix[k] -= 0.5 * dt * p.wx[k];
+        p.phiy[k] -= 0.5 * dt * p.wy[k];
+        p.phiz[k] -= 0.5 * dt * p.wz[k];
         p.vx[k] = p.vy[k] = p.vz[k] = 0.0;
         p.wx[k] = p.wy[k] = p.wz[k] = 0.0;
       }
@@ -142,6 +145,9 @@ RelaxationResult relax(System& sys, const RelaxationSettings& st, const Evaluati
       p.dphix[k] += dt * w[0];
       p.dphiy[k] += dt * w[1];
       p.dphiz[k] += dt * w[2];
+      p.phix[k] += dt * w[0];
+      p.phiy[k] += dt * w[1];
+      p.phiz[k] += dt * w[2];
     }
     res.summary = sys.evaluate();
     ++res.iterations;

@@ -108,6 +108,13 @@ void write_run_file(const std::string& path, const CompactionRun& run, const std
         for (int a = 0; a < 3; ++a) x[3 * i + a] = s[3 * i + a] * sys.cell.length[a];
       }
       h5::write(g, "reduced_positions", s, 3);
+      std::vector<double> phi(3 * p.size());
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        phi[3 * i] = p.phix[i];
+        phi[3 * i + 1] = p.phiy[i];
+        phi[3 * i + 2] = p.phiz[i];
+      }
+      h5::write(g, "rotations", phi, 3, "rad");
       h5::write(g, "positions", x, 3, "nm");
       // Only touching pairs carry history; the rest of the list is rebuilt on load.
       std::vector<std::int32_t> pairs;
@@ -183,11 +190,12 @@ void read_run_file(const std::string& path, CompactionRun& run) {
   h5::Object g = h5::open_group(file, "state");
   const auto len = h5::read_doubles(g, "cell_length");
   const auto s = h5::read_doubles(g, "reduced_positions");
+  const auto phi = h5::read_doubles(g, "rotations");
   const auto pairs = h5::read_ints(g, "contact_pairs");
   const auto hist = h5::read_doubles(g, "contact_history");
   const auto flags = h5::read_uints(g, "contact_flags");
   const std::size_t n = s.size() / 3;
-  if (len.size() != 3 || n != run.settings().particles || pairs.size() != 2 * flags.size() ||
+  if (len.size() != 3 || n != run.settings().particles || phi.size() != s.size() || pairs.size() != 2 * flags.size() ||
       hist.size() != 11 * flags.size())
     throw std::runtime_error("'" + path + "': malformed /state");
   Particles p;
@@ -196,6 +204,9 @@ void read_run_file(const std::string& path, CompactionRun& run) {
     p.sx[i] = s[3 * i];
     p.sy[i] = s[3 * i + 1];
     p.sz[i] = s[3 * i + 2];
+    p.phix[i] = phi[3 * i];
+    p.phiy[i] = phi[3 * i + 1];
+    p.phiz[i] = phi[3 * i + 2];
   }
   NeighborList saved;  // contact pairs only, in list order (sorted by i, then j)
   saved.row_begin.assign(n + 1, 0);

@@ -13,11 +13,12 @@ struct Particles {
   std::vector<double> fx, fy, fz;        ///< total force [nN]
   std::vector<double> tx, ty, tz;        ///< total torque [nN nm]
   std::vector<double> dphix, dphiy, dphiz;  ///< rotation since the last force evaluation [rad]
+  std::vector<double> phix, phiy, phiz;     ///< accumulated rotation vector (small-increment sum) [rad]
 
   std::size_t size() const { return sx.size(); }
   void resize(std::size_t n) {
     for (auto* v : {&sx, &sy, &sz, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz, &dphix, &dphiy,
-                    &dphiz})
+                    &dphiz, &phix, &phiy, &phiz})
       v->assign(n, 0.0);
   }
   void zero_motion() {
