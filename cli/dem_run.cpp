@@ -188,7 +188,7 @@ void add_dem_commands(CLI::App& app) {
       ->capture_default_str();
   run->add_option("--normal-law", o->normal_law, "paper | paper-textbook | hertz (overrides --law)");
   run->add_option("--tangential-law", o->tangential_law, "paper | mindlin (overrides --law)");
-  run->add_option("--bond-unloading", o->bond_unloading, "to-zero | hertz-slope")->capture_default_str();
+  run->add_option("--bond-unloading", o->bond_unloading, "to-zero | hertz-slope | reversible (docs/dem.md)")->capture_default_str();
   run->add_flag("--no-adhesion", o->no_adhesion, "switch off the Hamaker attraction (3)");
   run->add_flag("--no-tangential", o->no_tangential, "switch off the tangential force (5)");
   run->add_flag("--no-twisting", o->no_twisting, "switch off the twisting moment (6)");

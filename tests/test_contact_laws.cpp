@@ -115,6 +115,20 @@ TEST_CASE("strong bond: formation, linear unloading, partial and complete destru
     CHECK(laws::normal_elastic_force(ba, 9.95, m2) == Approx(fe(0.1) - k * 0.05));
     CHECK(laws::normal_elastic_force(ba, 9.98, m2) < 0.0);  // a shallow bond carries tension
   }
+  SECTION("third reading: r_min stays at the bond point, deeper compression is reversible") {
+    Material alt;
+    alt.bond_unloading = BondUnloading::reversible;
+    const laws::BondParameters br(alt);
+    laws::NormalMemory m4{10.0, false};
+    laws::normal_elastic_force(br, 9.9, m4);  // bonds here
+    REQUIRE(m4.bonded);
+    CHECK(laws::normal_elastic_force(br, 9.5, m4) == Approx(fe(0.5)));
+    CHECK(m4.r_min == Approx(9.9));
+    CHECK(laws::normal_elastic_force(br, 9.7, m4) == Approx(fe(0.3)));  // back along (4)
+    CHECK(laws::normal_elastic_force(br, 9.95, m4) == Approx(0.5 * fe(0.1)));
+    CHECK(laws::normal_elastic_force(br, 9.99, m4) == Approx(0.1 * fe(0.1)));
+    CHECK(m4.r_min == Approx(9.9));  // the bond point only moves beyond r_min + dr_ch = d_g
+  }
   SECTION("bonds switched off: never bonded") {
     Material off;
     off.bonds = false;

@@ -52,7 +52,14 @@ std::string to_string(NormalLaw l) {
   return "?";
 }
 std::string to_string(TangentialLaw l) { return l == TangentialLaw::paper ? "paper" : "mindlin"; }
-std::string to_string(BondUnloading b) { return b == BondUnloading::to_zero ? "to-zero" : "hertz-slope"; }
+std::string to_string(BondUnloading b) {
+  switch (b) {
+    case BondUnloading::to_zero: return "to-zero";
+    case BondUnloading::hertz_slope: return "hertz-slope";
+    case BondUnloading::reversible: return "reversible";
+  }
+  return "?";
+}
 
 NormalLaw normal_law_from_string(const std::string& s) {
   if (s == "paper") return NormalLaw::paper;
@@ -68,7 +75,8 @@ TangentialLaw tangential_law_from_string(const std::string& s) {
 BondUnloading bond_unloading_from_string(const std::string& s) {
   if (s == "to-zero") return BondUnloading::to_zero;
   if (s == "hertz-slope") return BondUnloading::hertz_slope;
-  throw std::invalid_argument("bond unloading '" + s + "' unknown: allowed to-zero, hertz-slope");
+  if (s == "reversible") return BondUnloading::reversible;
+  throw std::invalid_argument("bond unloading '" + s + "' unknown: allowed to-zero, hertz-slope, reversible");
 }
 
 }  // namespace nanopress::dem

@@ -23,7 +23,9 @@ enum class TangentialLaw {
 /// How a strong bond unloads when stretched (section 2; model notes).
 enum class BondUnloading {
   to_zero,        ///< f_e falls linearly from f_e(r_min) to 0 at r_min + dr_ch (default)
-  hertz_slope     ///< f_e falls with the slope of (4) at r_min and may become tensile
+  hertz_slope,    ///< f_e falls with the slope of (4) at r_min and may become tensile
+  reversible      ///< r_min stays where the bond formed: deeper compression is reversible (4),
+                  ///< the linear branch only acts beyond that point (a third reading, see docs/dem.md)
 };
 
 struct Material {

@@ -34,7 +34,7 @@ inline double normal_elastic_force(const BondParameters& b, double r, NormalMemo
     return elastic_force(b.elastic, b.diameter - r);
   }
   if (r <= mem.r_min) {  // further compression of a bond follows law (4)
-    mem.r_min = r;
+    if (b.unloading != BondUnloading::reversible) mem.r_min = r;
     return elastic_force(b.elastic, b.diameter - r);
   }
   double stretch = r - mem.r_min;
@@ -44,7 +44,7 @@ inline double normal_elastic_force(const BondParameters& b, double r, NormalMemo
   }
   const double h_min = b.diameter - mem.r_min;
   const double f_min = elastic_force(b.elastic, h_min);
-  if (b.unloading == BondUnloading::to_zero) return f_min * (1.0 - stretch / b.bond_compression);
+  if (b.unloading != BondUnloading::hertz_slope) return f_min * (1.0 - stretch / b.bond_compression);
   return f_min - elastic_stiffness(b.elastic, h_min) * stretch;
 }
 
