@@ -11,7 +11,8 @@ packages=(
   libopenmpi-dev openmpi-bin
   catch2                   # unit tests (Catch2 2.13)
   libcli11-dev             # the nanopress command line
-  nlohmann-json3-dev       # JSON input files and model files
+  nlohmann-json3-dev       # JSON settings in run files, model files
+  python3                  # benchmark and report scripts (standard library only)
 )
 
 if [ "$(id -u)" -ne 0 ]; then

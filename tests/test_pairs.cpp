@@ -170,3 +170,63 @@ TEST_CASE("twisting and rolling moments saturate at their limits; bonds lift the
   const double ab = laws::contact_radius(0.2, m.diameter);
   CHECK(std::fabs(bonded.particles.tx[0]) == Approx(laws::twisting_limit(m, ab, 0.0, true)).epsilon(1e-9));
 }
+
+TEST_CASE("contact history survives neighbour-list rebuilds unchanged", "[pair][history]") {
+  const Material m;
+  System sys = make_system(m, 60.0, {{25.1, 30.0, 30.0}, {34.9, 30.0, 30.0}, {30.0, 38.6, 30.0}});
+  sys.evaluate();
+  Particles& p = sys.particles;
+  p.sy[0] += 0.004 / 60.0;
+  p.dphiz[2] = 0.003;
+  p.dphix[1] = 0.002;
+  sys.evaluate();
+  std::vector<std::pair<std::pair<int, int>, ContactHistory>> before;
+  for (std::size_t e = 0; e < sys.list.size(); ++e)
+    if (sys.list.history[e].flags) before.push_back({{sys.list.first[e], sys.list.second[e]}, sys.list.history[e]});
+  REQUIRE(before.size() == 3);
+  const Vec3 f_before = force(sys, 0);
+  sys.rebuild_list();
+  sys.rebuild_list();
+  std::size_t found = 0;
+  for (std::size_t e = 0; e < sys.list.size(); ++e)
+    for (const auto& [pair, h] : before)
+      if (pair.first == sys.list.first[e] && pair.second == sys.list.second[e]) {
+        ++found;
+        const ContactHistory& g = sys.list.history[e];
+        CHECK(g.flags == h.flags);
+        CHECK(g.r_min == h.r_min);
+        CHECK(g.twist == h.twist);
+        for (int a = 0; a < 3; ++a) {
+          CHECK(g.slide[a] == h.slide[a]);
+          CHECK(g.roll[a] == h.roll[a]);
+        }
+      }
+  CHECK(found == 3);
+  sys.evaluate();  // nothing moved: same forces
+  for (int a = 0; a < 3; ++a) CHECK(force(sys, 0)[a] == Approx(f_before[a]).epsilon(1e-12));
+}
+
+TEST_CASE("pulling a bonded pair apart ends bond and contact at r = d_g", "[pair][bond]") {
+  Material m;
+  m.adhesion = false;  // isolate the elastic/bond law
+  System sys = make_system(m, 60.0, {{25.1, 30.0, 30.0}, {34.9, 30.0, 30.0}});  // h = 0.2: bonds
+  EvaluationSummary s = sys.evaluate();
+  REQUIRE(s.bonded == 1);
+  Particles& p = sys.particles;
+  const double fe = laws::elastic_force(laws::ElasticCoefficients(m), 0.2);
+  p.sx[1] += 0.05 / 60.0;  // stretch by half of dr_ch: linear branch
+  sys.evaluate();
+  CHECK(-p.fx[0] == Approx(0.5 * fe));
+  p.sx[1] += 0.1 / 60.0;  // past r_min + dr_ch: partial destruction, no force, still bonded
+  s = sys.evaluate();
+  CHECK(p.fx[0] == Approx(0.0).margin(1e-9));
+  CHECK(s.bonded == 1);
+  p.sx[1] += 0.06 / 60.0;  // r = 10.01 > d_g: complete destruction
+  s = sys.evaluate();
+  CHECK(s.contacts == 0);
+  CHECK(s.bonded == 0);
+  p.sx[1] -= 0.11 / 60.0;  // back into contact at h = 0.1: a fresh contact with its own memory
+  s = sys.evaluate();
+  CHECK(s.contacts == 1);
+  CHECK(-p.fx[0] == Approx(laws::elastic_force(laws::ElasticCoefficients(m), 0.1)).epsilon(1e-9));
+}
