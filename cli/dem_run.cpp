@@ -145,8 +145,9 @@ void run_dem(DemRunOptions& o) {
   double rho_max = 0;
   for (const CurveRow& r : run.curve()) rho_max = std::max(rho_max, r.density);
   std::snprintf(line, sizeof line,
-                "done: %ld steps in %.1f s; rho at p_max %.4f, unloaded rho %.4f (drho_u = %.2f %%); wrote %s%s%s\n",
-                last.step, run.state().elapsed_seconds, rho_max, last.density,
+                "done: %ld steps in %.1f s; rho at p_max %.4f, unloaded rho %.4f (drho_u = %.2f density points, "
+                "%.2f %% of rho_max); wrote %s%s%s\n",
+                last.step, run.state().elapsed_seconds, rho_max, last.density, 100.0 * (rho_max - last.density),
                 100.0 * (rho_max - last.density) / rho_max, o.output.c_str(), o.csv.empty() ? "" : " and ",
                 o.csv.c_str());
   say(line);
