@@ -5,5 +5,7 @@ namespace nanopress::cli {
 
 /// Registers `nanopress dem ...` subcommands; each runs when parsed and selected.
 void add_dem_commands(CLI::App& app);
+/// Registers `nanopress bench ...` subcommands.
+void add_bench_commands(CLI::App& app);
 
 }  // namespace nanopress::cli

@@ -1,5 +1,6 @@
 add_library(nanopress_dem
   src/aggregation.cpp
+  src/benchmark.cpp
   src/compaction.cpp
   src/curve.cpp
   src/force_field.cpp

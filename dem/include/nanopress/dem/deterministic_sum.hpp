@@ -7,7 +7,7 @@
 
 namespace nanopress::dem {
 
-inline constexpr std::size_t reduction_chunk = 512;
+inline constexpr std::size_t reduction_chunk = 256;
 
 inline std::size_t chunk_count(std::size_t n) { return (n + reduction_chunk - 1) / reduction_chunk; }
 
@@ -16,11 +16,15 @@ template <class Acc, class Body>
 Acc chunked_reduce(std::size_t n, Body&& body) {
   const std::size_t chunks = chunk_count(n);
   std::vector<Acc> partial(chunks);
-#pragma omp parallel for schedule(static)
+  // dynamic: the chunks of a half neighbour list carry unequal work (rows of low-index particles
+  // are longer); which thread sums a chunk does not change the result
+#pragma omp parallel for schedule(dynamic, 1)
   for (std::size_t c = 0; c < chunks; ++c) {
     const std::size_t begin = c * reduction_chunk;
     const std::size_t end = std::min(n, begin + reduction_chunk);
-    body(begin, end, partial[c]);
+    Acc local{};  // on this thread's stack: neighbouring chunks' sums would share cache lines
+    body(begin, end, local);
+    partial[c] = local;
   }
   Acc total{};
   for (const Acc& p : partial) total += p;
