@@ -210,6 +210,8 @@ void add_dem_commands(CLI::App& app) {
   run->add_option("--max-iterations", r.max_iterations, "FIRE iterations per step at most")->capture_default_str();
   run->add_option("--fire-dt-max", r.dt_max, "FIRE largest time step [sqrt(m/k_max)]")->capture_default_str();
   run->add_option("--fire-dt-start", r.dt_start, "FIRE first time step [sqrt(m/k_max)]")->capture_default_str();
+  run->add_option("--initial-fire-dt-max", s.initial_dt_max, "FIRE largest time step for the initial cluster")
+      ->capture_default_str();
   run->add_option("--rotational-inertia", r.rotational_inertia, "I / (m R^2) (mass scaling)")->capture_default_str();
   run->add_option("--skin", s.skin, "Verlet skin [nm]")->capture_default_str();
   run->add_option("--aggregation-step", s.aggregation_step, "random-walk step of the aggregation [d_g]")->capture_default_str();

@@ -32,6 +32,7 @@ void CompactionSettings::validate() const {
   require(r.max_iterations >= 1, "max_iterations", r.max_iterations, ">= 1");
   require(r.dt_start > 0 && r.dt_start <= r.dt_max, "fire_dt_start", r.dt_start, "(0, fire_dt_max]");
   require(r.dt_max > 0 && r.dt_max <= 2.0, "fire_dt_max", r.dt_max, "(0, 2] sqrt(m/k_max)");
+  require(initial_dt_max > 0 && initial_dt_max <= 2.0, "initial_dt_max", initial_dt_max, "(0, 2] sqrt(m/k_max)");
   require(r.rotational_inertia > 0, "rotational_inertia", r.rotational_inertia, "> 0");
   nanopress::dem::validate(material);
 }
@@ -78,7 +79,10 @@ void CompactionRun::initialize() {
   state_.aggregation_moves = agg.moves;
   sys.rebuild_list();
   const EvaluationSummary first = sys.field().evaluate(sys.particles, sys.cell, sys.list);
-  const RelaxationResult rel = relax(sys, settings_.relaxation, first);
+  RelaxationSettings initial = settings_.relaxation;
+  initial.dt_max = settings_.initial_dt_max;
+  initial.dt_start = std::min(initial.dt_start, initial.dt_max);
+  const RelaxationResult rel = relax(sys, initial, first);
   state_.initial_structure = analyse_structure(sys.particles, sys.cell, sys.list);
   state_.initial_length = sys.cell.length;
   state_.last = invariants(rel.summary.stress);

@@ -31,6 +31,10 @@ struct CompactionSettings {
   double skin = 0.5;             ///< Verlet skin [nm]
   Material material;
   RelaxationSettings relaxation;
+  /// FIRE's largest time step for the relaxation of the aggregated cluster [sqrt(m/k_max)]: the
+  /// touching-only tree oscillates at the default (measured: 87753 iterations at 0.5, 10165 at
+  /// 0.3 for N = 1000; docs/dem.md section 7).
+  double initial_dt_max = 0.3;
 
   /// Throws std::invalid_argument naming the key and its allowed range.
   void validate() const;
