@@ -146,7 +146,6 @@ EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, N
         acc.elastic_force_sum += f_e;
         acc.max_overlap = std::max(acc.max_overlap, h);
       }
-      ++acc.interacting;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) acc.stress[3 * a + b] -= out.force[a] * r_vec[b] * inv_volume;
     }

@@ -51,14 +51,6 @@ ParticleSums particle_sums(const Particles& p, double inv_m, double inv_i) {
 
 }  // namespace
 
-void residuals(const System& sys, const EvaluationSummary& summary, double& force, double& torque) {
-  const ParticleSums s = particle_sums(sys.particles, 1.0, 1.0);
-  const double scale = force_scale(sys, summary);
-  const double n = std::max<double>(1.0, double(sys.size()));
-  force = s.force / n / scale;
-  torque = s.torque / n / (scale * sys.material().radius());
-}
-
 RelaxationResult relax(System& sys, const RelaxationSettings& st, const EvaluationSummary& current) {
   Particles& p = sys.particles;
   const std::size_t n = p.size();

@@ -18,7 +18,6 @@ struct EvaluationSummary {
   Tensor3 stress{};              ///< Love formula, Eq. (1): tension positive [GPa]
   std::size_t contacts = 0;      ///< touching pairs (r < d_g)
   std::size_t bonded = 0;        ///< touching pairs with a strong bond
-  std::size_t interacting = 0;   ///< pairs with a non-zero force (contacts + attraction-only)
   double elastic_force_sum = 0;  ///< sum of f_e over contacts [nN]
   double max_overlap = 0;        ///< largest h = d_g - r [nm]
 
@@ -26,7 +25,6 @@ struct EvaluationSummary {
     for (int k = 0; k < 9; ++k) stress[k] += o.stress[k];
     contacts += o.contacts;
     bonded += o.bonded;
-    interacting += o.interacting;
     elastic_force_sum += o.elastic_force_sum;
     max_overlap = std::max(max_overlap, o.max_overlap);
     return *this;

@@ -59,7 +59,4 @@ struct RelaxationResult {
 /// evaluated state `current` (e.g. the elastic probe) and velocities zero.
 RelaxationResult relax(System& sys, const RelaxationSettings& settings, const EvaluationSummary& current);
 
-/// Residuals of the current force/torque arrays against the force scale of `summary`.
-void residuals(const System& sys, const EvaluationSummary& summary, double& force, double& torque);
-
 }  // namespace nanopress::dem
