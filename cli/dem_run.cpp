@@ -83,6 +83,16 @@ void run_dem(DemRunOptions& o) {
   auto say = [&](const std::string& s) {
     if (!o.quiet) std::cout << s << std::flush;
   };
+  // A non-finite force stops the run; the state of that moment is kept for inspection.
+  const auto keep_state_on_failure = [&](auto&& action) {
+    try {
+      action();
+    } catch (const NonFiniteState& e) {
+      const std::string dump = o.output + ".failed.h5";
+      write_run_file(dump, run, nanopress::version);
+      throw std::runtime_error(std::string(e.what()) + "; state written to '" + dump + "' for inspection");
+    }
+  };
   char line[512];
   if (o.resume && file_exists(checkpoint)) {
     read_run_file(checkpoint, run);
@@ -95,7 +105,7 @@ void run_dem(DemRunOptions& o) {
                   run.settings().process.name().c_str(), run.settings().particles,
                   static_cast<unsigned long long>(run.settings().seed), run.settings().p_max, omp_get_max_threads());
     say(line);
-    run.initialize();
+    keep_state_on_failure([&] { run.initialize(); });
     const StructureReport& s = run.state().initial_structure;
     std::snprintf(line, sizeof line,
                   "initial cluster: rho = %.4f, %zu clusters (largest %zu, spans %d dimensions), coordination %.3f, "
@@ -112,7 +122,7 @@ void run_dem(DemRunOptions& o) {
   const double elapsed_before = run.state().elapsed_seconds;
   long steps_since = 0, iterations_since = 0;
   while (!run.finished()) {
-    run.advance();
+    keep_state_on_failure([&] { run.advance(); });
     ++steps_since;
     iterations_since += run.curve().back().iterations;
     const auto now = clock::now();

@@ -25,3 +25,4 @@ add_test(NAME cli.bad_law COMMAND ${FAIL} "allowed paper, hertz-mindlin" ${NP} d
 add_test(NAME cli.resume_wrong_settings COMMAND ${FAIL} "other settings" ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_mismatch.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/resume_mismatch)
 add_test(NAME cli.tiny_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/tiny_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/tiny_run)
 add_test(NAME cli.kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/kill_resume)
+add_test(NAME cli.non_finite_keeps_state COMMAND ${FAIL} "non-finite forces.*state written to" ${NP} dem run --particles 100 --max-steps 2 --hamaker-epsilon 1e308 --output ${CMAKE_CURRENT_BINARY_DIR}/non_finite.h5)

@@ -83,6 +83,8 @@ void CompactionRun::initialize() {
   initial.dt_max = settings_.initial_dt_max;
   initial.dt_start = std::min(initial.dt_start, initial.dt_max);
   const RelaxationResult rel = relax(sys, initial, first);
+  if (!std::isfinite(rel.force_residual) || !std::isfinite(rel.torque_residual))
+    throw NonFiniteState("non-finite forces while relaxing the initial cluster (check the material parameters)");
   state_.initial_structure = analyse_structure(sys.particles, sys.cell, sys.list);
   state_.initial_length = sys.cell.length;
   state_.last = invariants(rel.summary.stress);
@@ -116,11 +118,19 @@ bool CompactionRun::advance() {
   state_.elapsed_seconds += row.seconds;
   curve_.push_back(row);
 
-  if (!std::isfinite(row.p_z) || !std::isfinite(row.residual)) {
+  if (!std::isfinite(row.p_z) || !std::isfinite(row.residual) || !std::isfinite(row.torque_residual)) {
     std::ostringstream msg;
     msg << "non-finite stress or residual at step " << state_.step << " (p_z = " << row.p_z
         << ", residual = " << row.residual << ")";
-    throw std::runtime_error(msg.str());
+    const Particles& p = sys.particles;
+    for (std::size_t k = 0; k < p.size(); ++k)
+      if (!std::isfinite(p.fx[k] + p.fy[k] + p.fz[k] + p.tx[k] + p.ty[k] + p.tz[k])) {
+        msg << "; first particle with a non-finite force or torque: " << k << " at x = ("
+            << p.sx[k] * sys.cell.length[0] << ", " << p.sy[k] * sys.cell.length[1] << ", "
+            << p.sz[k] * sys.cell.length[2] << ") nm";
+        break;
+      }
+    throw NonFiniteState(msg.str());
   }
   if (state_.phase == 0 && row.p_z >= settings_.p_max) state_.phase = settings_.unload ? 1 : 2;
   else if (state_.phase == 1 && row.p_z <= 0.0) state_.phase = 2;

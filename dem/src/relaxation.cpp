@@ -81,6 +81,7 @@ RelaxationResult relax(System& sys, const RelaxationSettings& st, const Evaluati
       break;
     }
     if (res.iterations >= st.max_iterations) break;
+    if (!std::isfinite(res.force_residual) || !std::isfinite(res.torque_residual)) break;  // caller reports
 
     double mix_v = 0.0, mix_f = 1.0;
     bool mix = false;

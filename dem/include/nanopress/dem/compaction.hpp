@@ -4,6 +4,7 @@
 // relaxation to static equilibrium and the equilibrium stress. Load until p_z >= p_max, then
 // unload with the opposite increments until p_z <= 0.
 #include <chrono>
+#include <stdexcept>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -49,6 +50,12 @@ struct CompactionState {
   StructureReport initial_structure;
   long aggregation_moves = 0;
   double elapsed_seconds = 0;
+};
+
+/// Thrown when a force, torque or stress becomes non-finite; the run's state is left as it was
+/// at that moment so the caller can write it for inspection.
+struct NonFiniteState : std::runtime_error {
+  using std::runtime_error::runtime_error;
 };
 
 class CompactionRun {
