@@ -220,6 +220,8 @@ void add_dem_commands(CLI::App& app) {
   run->add_option("--max-iterations", r.max_iterations, "FIRE iterations per step at most")->capture_default_str();
   run->add_option("--fire-dt-max", r.dt_max, "FIRE largest time step [sqrt(m/k_max)]")->capture_default_str();
   run->add_option("--fire-dt-start", r.dt_start, "FIRE first time step [sqrt(m/k_max)]")->capture_default_str();
+  run->add_option("--fire-alpha-start", r.alpha_start, "FIRE mixing after an uphill step")->capture_default_str();
+  run->add_option("--fire-n-delay", r.n_delay, "FIRE downhill steps before the time step grows")->capture_default_str();
   run->add_option("--initial-fire-dt-max", s.initial_dt_max, "FIRE largest time step for the initial cluster")
       ->capture_default_str();
   run->add_option("--rotational-inertia", r.rotational_inertia, "I / (m R^2) (mass scaling)")->capture_default_str();

@@ -33,6 +33,8 @@ void CompactionSettings::validate() const {
   require(r.dt_start > 0 && r.dt_start <= r.dt_max, "fire_dt_start", r.dt_start, "(0, fire_dt_max]");
   require(r.dt_max > 0 && r.dt_max <= 2.0, "fire_dt_max", r.dt_max, "(0, 2] sqrt(m/k_max)");
   require(initial_dt_max > 0 && initial_dt_max <= 2.0, "initial_dt_max", initial_dt_max, "(0, 2] sqrt(m/k_max)");
+  require(r.alpha_start > 0 && r.alpha_start < 1, "fire_alpha_start", r.alpha_start, "(0, 1)");
+  require(r.n_delay >= 0, "fire_n_delay", r.n_delay, ">= 0");
   require(r.rotational_inertia > 0, "rotational_inertia", r.rotational_inertia, "> 0");
   nanopress::dem::validate(material);
 }
