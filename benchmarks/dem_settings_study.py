@@ -51,7 +51,15 @@ def density_at(rows, pz):
     return float("nan")
 
 
-def summarise(rows, pmax):
+def bulk_modulus_at(rows, rho, d_eps):
+    """K = rho dp/drho from the elastic probe (Eq. 9) on the loading step nearest to rho."""
+    load = [r for r in rows[1:] if r["phase"] == "load"]
+    r = min(load, key=lambda r: abs(float(r["density"]) - rho))
+    dp = (float(r["dp_x_ela"]) + float(r["dp_y_ela"]) + float(r["dp_z_ela"])) / 3.0
+    return dp / d_eps  # d rho / rho = -d(volume strain) = d_eps per step
+
+
+def summarise(rows, pmax, d_eps):
     rho_max = max(float(r["density"]) for r in rows)
     rho_end = float(rows[-1]["density"])
     its = [int(r["iterations"]) for r in rows[1:]]
@@ -63,6 +71,7 @@ def summarise(rows, pmax):
         "steps": len(rows) - 1,
         "it_per_step": sum(its) / max(1, len(its)),
         "seconds": sum(float(r["seconds"]) for r in rows),
+        "K": [bulk_modulus_at(rows, rho, d_eps) for rho in (0.5, 0.6, 0.7)],
     }
 
 
@@ -84,7 +93,9 @@ def main():
                "--csv", csv_path] + extra
         t0 = time.time()
         subprocess.run(cmd, check=True)
-        s = summarise(read_curve(csv_path), 5.0)
+        step = float(extra[extra.index("--strain-step") + 1]) if "--strain-step" in extra else 5e-4
+        kx, ky = (float(k) for k in process.split(":"))
+        s = summarise(read_curve(csv_path), 5.0, step * (1.0 + kx + ky))
         s["wall"] = time.time() - t0
         results.append((label, process, " ".join(extra), s))
         print("%-45s %-4s rho(0.1,1,5) = %.4f %.4f %.4f  drho_u = %.2f  it/step %.0f  %.0f s" % (
@@ -100,14 +111,15 @@ def main():
         "points (x100). Differences are against the baseline of the same process; the seed rows show the",
         "scatter between independent realizations, the yardstick for every other difference.",
         "",
-        "| process | setting | options | rho(0.1 GPa) | rho(1 GPa) | rho(5 GPa) | drho_u | d rho(5) vs baseline | steps | iterations/step | time [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| process | setting | options | rho(0.1 GPa) | rho(1 GPa) | rho(5 GPa) | drho_u | d rho(5) vs baseline | K(0.5/0.6/0.7) [GPa] | steps | iterations/step | time [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label, process, extra, s in results:
         b = base[process]
-        lines.append("| %s | %s | `%s` | %.4f | %.4f | %.4f | %.2f | %+.4f | %d | %.0f | %.0f |" % (
+        lines.append("| %s | %s | `%s` | %.4f | %.4f | %.4f | %.2f | %+.4f | %s | %d | %.0f | %.0f |" % (
             process, label, extra or "-", s["rho_0.1"], s["rho_1"], s["rho_5"], s["drho_u"],
-            s["rho_5"] - b["rho_5"], s["steps"], s["it_per_step"], s["seconds"]))
+            s["rho_5"] - b["rho_5"], " / ".join("%.1f" % k for k in s["K"]), s["steps"], s["it_per_step"],
+            s["seconds"]))
     with open(args.out, "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote", args.out)
