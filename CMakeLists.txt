@@ -26,6 +26,8 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
+find_package(ZLIB REQUIRED)            # compressed campaign curves
+find_package(MPI REQUIRED COMPONENTS CXX)  # DEM campaigns across ranks
 find_package(PkgConfig REQUIRED)
 # One HDF5 everywhere: the OpenMPI build that deal.II links (docs/architecture.md).
 pkg_check_modules(HDF5MPI REQUIRED IMPORTED_TARGET hdf5-openmpi)

@@ -5,6 +5,8 @@ namespace nanopress::cli {
 
 /// Registers `nanopress dem ...` subcommands; each runs when parsed and selected.
 void add_dem_commands(CLI::App& app);
+/// Registers `nanopress dem campaign` under the `dem` subcommand.
+void add_dem_campaign_command(CLI::App* dem);
 /// Registers `nanopress bench ...` subcommands.
 void add_bench_commands(CLI::App& app);
 

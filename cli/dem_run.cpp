@@ -23,6 +23,7 @@ struct DemRunOptions {
   std::string process = "1:1";
   std::string law = "paper";
   std::string normal_law, tangential_law, bond_unloading = "to-zero";
+  std::string preconditioner = "none";
   bool no_adhesion = false, no_tangential = false, no_twisting = false, no_rolling = false, no_bonds = false;
   std::string output = "run.h5";
   std::string csv;
@@ -69,6 +70,10 @@ void apply_law_options(DemRunOptions& o) {
   if (o.no_twisting) m.twisting = false;
   if (o.no_rolling) m.rolling = false;
   if (o.no_bonds) m.bonds = false;
+  RelaxationSettings& r = o.settings.relaxation;
+  if (o.preconditioner == "none") r.preconditioner = RelaxationSettings::Preconditioner::none;
+  else if (o.preconditioner == "jacobi") r.preconditioner = RelaxationSettings::Preconditioner::jacobi;
+  else throw std::invalid_argument("--fire-preconditioner '" + o.preconditioner + "' unknown: allowed none, jacobi");
 }
 
 void run_dem(DemRunOptions& o) {
@@ -168,6 +173,7 @@ void run_dem(DemRunOptions& o) {
 void add_dem_commands(CLI::App& app) {
   CLI::App* dem = app.add_subcommand("dem", "granular dynamics of the nanopowder (section 2 of the paper)");
   dem->require_subcommand(1);
+  add_dem_campaign_command(dem);
   CLI::App* run = dem->add_subcommand("run", "one realization: build the initial cluster, load to p_max, unload");
   auto o = std::make_shared<DemRunOptions>();
   CompactionSettings& s = o->settings;
@@ -225,6 +231,11 @@ void add_dem_commands(CLI::App& app) {
   run->add_option("--initial-fire-dt-max", s.initial_dt_max, "FIRE largest time step for the initial cluster")
       ->capture_default_str();
   run->add_option("--rotational-inertia", r.rotational_inertia, "I / (m R^2) (mass scaling)")->capture_default_str();
+  run->add_option("--fire-preconditioner", o->preconditioner,
+                  "none (equal masses) | jacobi (mass = local stiffness; time unit 1, see docs/dem.md)")
+      ->capture_default_str();
+  run->add_option("--fire-preconditioner-interval", r.preconditioner_interval,
+                  "iterations between refreshes of the Jacobi masses")->capture_default_str();
   run->add_option("--skin", s.skin, "Verlet skin [nm]")->capture_default_str();
   run->add_option("--aggregation-step", s.aggregation_step, "random-walk step of the aggregation [d_g]")->capture_default_str();
 

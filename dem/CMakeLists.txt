@@ -1,12 +1,16 @@
 add_library(nanopress_dem
   src/aggregation.cpp
   src/benchmark.cpp
+  src/campaign.cpp
   src/compaction.cpp
   src/curve.cpp
+  src/curve_average.cpp
+  src/curve_table.cpp
   src/force_field.cpp
   src/hdf5_io.cpp
   src/material.cpp
   src/neighbor_list.cpp
+  src/parameter_file.cpp
   src/process.cpp
   src/relaxation.cpp
   src/run_file.cpp
@@ -15,4 +19,4 @@ add_library(nanopress_dem
 target_include_directories(nanopress_dem PUBLIC include)
 target_link_libraries(nanopress_dem
   PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::HDF5MPI)
+  PRIVATE PkgConfig::HDF5MPI ZLIB::ZLIB)

@@ -6,6 +6,7 @@ add_executable(test_dem
   test_process.cpp
   test_structure.cpp
   test_compaction.cpp
+  test_campaign.cpp
 )
 target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2)
 include(Catch)
@@ -26,3 +27,6 @@ add_test(NAME cli.resume_wrong_settings COMMAND ${FAIL} "other settings" ${CMAKE
 add_test(NAME cli.tiny_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/tiny_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/tiny_run)
 add_test(NAME cli.kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/kill_resume)
 add_test(NAME cli.non_finite_keeps_state COMMAND ${FAIL} "non-finite forces.*state written to" ${NP} dem run --particles 100 --max-steps 2 --hamaker-epsilon 1e308 --output ${CMAKE_CURRENT_BINARY_DIR}/non_finite.h5)
+add_test(NAME cli.campaign_mpi_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/campaign.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/campaign)
+add_test(NAME cli.campaign_unknown_run_key COMMAND ${FAIL} "bad_run_key.prm:3: unknown key 'partcles' in 'subsection dem run'" ${NP} dem campaign ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_run_key.prm)
+add_test(NAME cli.campaign_owned_key COMMAND ${FAIL} "'seed' is set by the campaign" ${NP} dem campaign ${CMAKE_CURRENT_SOURCE_DIR}/cli/owned_key.prm)

@@ -43,6 +43,40 @@ double ForceField::max_stiffness(double h) const {
   return std::max(kn, kt);
 }
 
+void ForceField::diagonal_stiffness(const Particles& p, const PeriodicCell& cell, const NeighborList& list,
+                                    std::vector<double>& k_translation, std::vector<double>& k_rotation) const {
+  const std::size_t n = p.size();
+  k_translation.assign(n, 0.0);
+  k_rotation.assign(n, 0.0);
+  const Material& mat = material_;
+  const double d = mat.diameter, R = 0.5 * d, d2 = d * d;
+  const double L[3] = {cell.length[0], cell.length[1], cell.length[2]};
+  // Serial: a few percent of one relaxation iteration, done once per relaxation.
+  for (std::size_t e = 0; e < list.size(); ++e) {
+    const int i = list.first[e], j = list.second[e];
+    double r_vec[3] = {p.sx[i] - p.sx[j], p.sy[i] - p.sy[j], p.sz[i] - p.sz[j]};
+    for (int a = 0; a < 3; ++a) r_vec[a] = (r_vec[a] - std::nearbyint(r_vec[a])) * L[a];
+    const double r2 = dot(r_vec, r_vec);
+    if (r2 >= d2) continue;
+    const ContactHistory& hist = list.history[e];
+    const double h = d - std::sqrt(r2);
+    // a stretched bond answers with the slope of its unloading line, set by r_min
+    const double h_eff = hist.is_touching() ? std::max(h, d - hist.r_min) : h;
+    const double a_c = laws::contact_radius(h_eff, d);
+    double kn = laws::elastic_stiffness(bond_.elastic, h_eff);
+    if (hist.is_bonded() && bond_.unloading != BondUnloading::hertz_slope)
+      kn = std::max(kn, laws::elastic_force(bond_.elastic, h_eff) / bond_.bond_compression);
+    const double kt = mat.tangential ? laws::tangential_stiffness(mat, a_c) : 0.0;
+    const double kr = (mat.rolling ? laws::rolling_stiffness(mat, a_c) : 0.0) +
+                      (mat.twisting ? laws::twisting_stiffness(mat, a_c) : 0.0);
+    const double kt_sum = kn + kt, kr_sum = kt * R * R + kr;
+    k_translation[std::size_t(i)] += kt_sum;
+    k_translation[std::size_t(j)] += kt_sum;
+    k_rotation[std::size_t(i)] += kr_sum;
+    k_rotation[std::size_t(j)] += kr_sum;
+  }
+}
+
 EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list) {
   pair_forces_.resize(list.size());
   const Material& mat = material_;

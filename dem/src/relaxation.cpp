@@ -1,6 +1,8 @@
 #include "nanopress/dem/system.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "nanopress/dem/deterministic_sum.hpp"
 
@@ -32,9 +34,19 @@ double force_scale(const System& sys, const EvaluationSummary& s) {
   return std::max(s.mean_elastic_force(), std::max(sys.field().attraction().max_force(), 1e-12));
 }
 
-ParticleSums particle_sums(const Particles& p, double inv_m, double inv_i) {
+/// Inverse masses and inertias, uniform or per particle.
+struct Inertia {
+  bool uniform = true;
+  double inv_m = 1.0, inv_i = 1.0;
+  std::vector<double> inv_m_k, inv_i_k;
+  double im(std::size_t k) const { return uniform ? inv_m : inv_m_k[k]; }
+  double ii(std::size_t k) const { return uniform ? inv_i : inv_i_k[k]; }
+};
+
+ParticleSums particle_sums(const Particles& p, const Inertia& in) {
   return chunked_reduce<ParticleSums>(p.size(), [&](std::size_t b, std::size_t e, ParticleSums& acc) {
     for (std::size_t k = b; k < e; ++k) {
+      const double inv_m = in.im(k), inv_i = in.ii(k);
       const double f2 = p.fx[k] * p.fx[k] + p.fy[k] * p.fy[k] + p.fz[k] * p.fz[k];
       const double t2 = p.tx[k] * p.tx[k] + p.ty[k] * p.ty[k] + p.tz[k] * p.tz[k];
       acc.power += p.fx[k] * p.vx[k] + p.fy[k] * p.vy[k] + p.fz[k] * p.vz[k] + p.tx[k] * p.wx[k] +
@@ -49,21 +61,45 @@ ParticleSums particle_sums(const Particles& p, double inv_m, double inv_i) {
   });
 }
 
+/// Jacobi masses: each particle's translational and rotational stiffness sums, floored by the
+/// stiffness of a fresh contact so that a particle without contacts cannot become so light
+/// that its first contact is unstable at the common time step.
+void jacobi_inertia(System& sys, double rotational_factor, Inertia& in) {
+  std::vector<double> kt, kr;
+  sys.field().diagonal_stiffness(sys.particles, sys.cell, sys.list, kt, kr);
+  const double R = sys.material().radius();
+  const double floor_t = sys.field().max_stiffness(sys.material().bond_compression);
+  const double floor_r = floor_t * R * R;
+  in.uniform = false;
+  in.inv_m_k.resize(kt.size());
+  in.inv_i_k.resize(kt.size());
+  for (std::size_t k = 0; k < kt.size(); ++k) {
+    in.inv_m_k[k] = 1.0 / std::max(kt[k], floor_t);
+    in.inv_i_k[k] = 1.0 / (rotational_factor * std::max(kr[k], floor_r));
+  }
+}
+
 }  // namespace
 
 RelaxationResult relax(System& sys, const RelaxationSettings& st, const EvaluationSummary& current) {
   Particles& p = sys.particles;
   const std::size_t n = p.size();
-  const double mass = 1.0;
   const double R = sys.material().radius();
-  const double inertia = st.rotational_inertia * mass * R * R;
-  const double inv_m = 1.0 / mass, inv_i = 1.0 / inertia;
+  const bool jacobi = st.preconditioner == RelaxationSettings::Preconditioner::jacobi;
 
   RelaxationResult res;
   res.summary = current;
-  // Time unit: sqrt(m / k) at the stiffest contact now, so the FIRE settings are dimensionless.
-  const double k_max = std::max(sys.field().max_stiffness(std::max(current.max_overlap, 0.01)), 1e-9);
-  const double t0 = std::sqrt(mass / k_max);
+  Inertia in;
+  double t0 = 1.0;
+  if (jacobi) {
+    jacobi_inertia(sys, st.rotational_inertia, in);  // m_k = sum of k: the time unit is 1
+  } else {
+    in.inv_m = 1.0;
+    in.inv_i = 1.0 / (st.rotational_inertia * R * R);
+    // Time unit: sqrt(m / k) at the stiffest contact now, so the FIRE settings are dimensionless.
+    const double k_max = std::max(sys.field().max_stiffness(std::max(current.max_overlap, 0.01)), 1e-9);
+    t0 = std::sqrt(1.0 / k_max);
+  }
   double dt = st.dt_start * t0;
   const double dt_max = st.dt_max * t0, dt_min = st.dt_min * t0;
   double alpha = st.alpha_start;
@@ -72,7 +108,8 @@ RelaxationResult relax(System& sys, const RelaxationSettings& st, const Evaluati
 
   const double L[3] = {sys.cell.length[0], sys.cell.length[1], sys.cell.length[2]};
   for (;;) {
-    const ParticleSums s = particle_sums(p, inv_m, inv_i);
+    if (jacobi && res.iterations > 0 && res.iterations % st.preconditioner_interval == 0) jacobi_inertia(sys, st.rotational_inertia, in);
+    const ParticleSums s = particle_sums(p, in);
     const double scale = force_scale(sys, res.summary);
     res.force_residual = s.force / double(n) / scale;
     res.torque_residual = s.torque / double(n) / (scale * R);
@@ -103,6 +140,7 @@ RelaxationResult relax(System& sys, const RelaxationSettings& st, const Evaluati
     }
 #pragma omp parallel for schedule(static)
     for (std::size_t k = 0; k < n; ++k) {
+      const double inv_m = in.im(k), inv_i = in.ii(k);
       if (uphill) {
         // FIRE 2.0: step back half a step, stop
         p.sx[k] -= 0.5 * dt * p.vx[k] / L[0];

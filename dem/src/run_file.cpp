@@ -35,7 +35,9 @@ nlohmann::json settings_to_json(const CompactionSettings& s) {
         {"max_iterations", r.max_iterations}, {"fire_dt_start", r.dt_start}, {"fire_dt_max", r.dt_max},
         {"fire_dt_min", r.dt_min}, {"fire_n_delay", r.n_delay}, {"fire_f_inc", r.f_inc},
         {"fire_f_dec", r.f_dec}, {"fire_alpha_start", r.alpha_start}, {"fire_f_alpha", r.f_alpha},
-        {"rotational_inertia", r.rotational_inertia}, {"initial_fire_dt_max", s.initial_dt_max}}},
+        {"rotational_inertia", r.rotational_inertia}, {"initial_fire_dt_max", s.initial_dt_max},
+        {"fire_preconditioner", r.preconditioner == RelaxationSettings::Preconditioner::jacobi ? "jacobi" : "none"},
+        {"fire_preconditioner_interval", r.preconditioner_interval}}},
   };
 }
 

@@ -47,6 +47,12 @@ class ForceField {
   /// Largest contact stiffness (normal or tangential) for an overlap h [nN/nm]; sets the time step.
   double max_stiffness(double h) const;
 
+  /// Per-particle sums of the contact stiffnesses of the current state (the diagonal of the
+  /// stiffness matrix, bounded from above): translational k_n + k_t [nN/nm] and rotational
+  /// k_t R^2 + k_r + k_p [nN nm]. Reads histories, changes nothing; for preconditioning.
+  void diagonal_stiffness(const Particles& p, const PeriodicCell& cell, const NeighborList& list,
+                          std::vector<double>& k_translation, std::vector<double>& k_rotation) const;
+
  private:
   Material material_;
   laws::Attraction attraction_;

@@ -46,6 +46,13 @@ struct RelaxationSettings {
   /// Rotational inertia I = factor m R^2 (mass scaling; 0.4 is a solid sphere). Equilibria do not
   /// depend on it; the relaxation speed does.
   double rotational_inertia = 1.0;
+  /// Mass scaling per particle: `none` gives every particle m and I = rotational_inertia m R^2
+  /// (time in sqrt(m/k_max)); `jacobi` sets each particle's mass to the sum of its contact
+  /// stiffnesses and its inertia to the rotational sum (the diagonal of the stiffness matrix),
+  /// so every particle has about the same natural frequency (time in units of 1/that frequency).
+  enum class Preconditioner { none, jacobi } preconditioner = Preconditioner::none;
+  /// Iterations between refreshes of the Jacobi masses (new contacts, new overlaps).
+  int preconditioner_interval = 50;
 };
 
 struct RelaxationResult {

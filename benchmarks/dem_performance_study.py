@@ -1,0 +1,285 @@
+#!/usr/bin/env python3
+"""Run time against error of the DEM numerical settings (issue: DEM speed), for docs/performance.md.
+
+For each group (equilibrium tolerance, strain step, attraction cutoff, particle number) the study
+runs `nanopress dem run` for several seeds at every value and compares each run with the group's
+tight reference of the SAME seed (same initial structure): the paired difference removes most of
+the realization-to-realization scatter, and its standard error over seeds says how well the
+difference is known. Errors: density at p_z = 0.1, 1 and 5 GPa on loading and the unloading
+density change drho_u. Cost: FIRE iterations (deterministic) and seconds (this machine, shared).
+
+Runs are cached as JSON summaries under --results (committed, so the document can be regenerated
+without rerunning); a cached run is never repeated. Two single-threaded runs go in parallel
+(--jobs), the fastest way to use two cores for many small runs.
+
+    benchmarks/dem_performance_study.py --nanopress build/cli/nanopress --jobs 2
+    benchmarks/dem_performance_study.py --report-only      # rewrite the document from the cache
+
+Plain Python 3 (standard library only). A benchmark, not a test: it takes an hour or more.
+"""
+import argparse
+import concurrent.futures
+import csv
+import hashlib
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+# (group, label, options); the first entry of each group is its reference.
+GROUPS = {
+    "tolerance": [
+        ("1e-5 (reference)", ["--force-tolerance", "1e-5", "--torque-tolerance", "1e-5"]),
+        ("1e-4", ["--force-tolerance", "1e-4", "--torque-tolerance", "1e-4"]),
+        ("3e-4", ["--force-tolerance", "3e-4", "--torque-tolerance", "3e-4"]),
+        ("1e-3", ["--force-tolerance", "1e-3", "--torque-tolerance", "1e-3"]),
+        ("3e-3", ["--force-tolerance", "3e-3", "--torque-tolerance", "3e-3"]),
+    ],
+    "strain step": [
+        ("0.00025 (reference)", ["--strain-step", "0.00025"]),
+        ("0.0005", ["--strain-step", "0.0005"]),
+        ("0.001", ["--strain-step", "0.001"]),
+        ("0.002", ["--strain-step", "0.002"]),
+        ("0.004", ["--strain-step", "0.004"]),
+    ],
+    "attraction cutoff": [
+        ("15 nm (reference)", ["--adhesion-cutoff", "15"]),
+        ("12 nm, switch 1 nm", ["--adhesion-cutoff", "12"]),
+        ("11 nm, switch 0.5 nm", ["--adhesion-cutoff", "11", "--adhesion-switch", "0.5"]),
+        ("10.5 nm, switch 0.5 nm", ["--adhesion-cutoff", "10.5", "--adhesion-switch", "0.5"]),
+    ],
+}
+# Settings fixed for every group unless the group varies them (the paper's protocol).
+COMMON = ["--strain-step", "0.0005", "--force-tolerance", "1e-4", "--torque-tolerance", "1e-4"]
+
+
+def merged(options):
+    """COMMON overridden by `options` (CLI11 takes the last value)."""
+    return COMMON + options
+
+
+def run_key(process, particles, seed, options):
+    text = json.dumps([process, particles, seed, options])
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def density_at(rows, pz):
+    load = [r for r in rows if r["phase"] == "load"]
+    for a, b in zip(load, load[1:]):
+        pa, pb = float(a["p_z"]), float(b["p_z"])
+        if pa < pz <= pb:
+            ra, rb = float(a["density"]), float(b["density"])
+            return ra + (pz - pa) / (pb - pa) * (rb - ra)
+    return float("nan")
+
+
+def summarise(rows):
+    rho_max = max(float(r["density"]) for r in rows)
+    its = [int(r["iterations"]) for r in rows[1:]]
+    return {
+        "rho_0.1": density_at(rows, 0.1),
+        "rho_1": density_at(rows, 1.0),
+        "rho_5": rho_max,
+        "drho_u": rho_max - float(rows[-1]["density"]),
+        "steps": len(rows) - 1,
+        "iterations": sum(its),
+        "initial_iterations": int(rows[0]["iterations"]),
+        "seconds": sum(float(r["seconds"]) for r in rows),
+    }
+
+
+def run_one(nanopress, results, process, particles, seed, options):
+    key = run_key(process, particles, seed, options)
+    path = os.path.join(results, key + ".json")
+    if os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        csv_path = os.path.join(tmp, "curve.csv")
+        cmd = [nanopress, "dem", "run", "-q", "--threads", "1", "--process", process, "--particles",
+               str(particles), "--seed", str(seed), "--output", os.path.join(tmp, "run.h5"), "--csv", csv_path]
+        cmd += options
+        t0 = time.time()
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.time() - t0
+        if proc.returncode != 0:
+            raise RuntimeError("failed: %s\n%s" % (" ".join(cmd), proc.stderr))
+        with open(csv_path) as f:
+            rows = list(csv.DictReader(f))
+    out = {"process": process, "particles": particles, "seed": seed, "options": options,
+           "wall_seconds": wall, "date": time.strftime("%Y-%m-%d %H:%M"), "summary": summarise(rows)}
+    tmp_path = path + ".tmp"
+    with open(tmp_path, "w") as f:
+        json.dump(out, f, indent=1)
+    os.replace(tmp_path, path)  # never a half-written cache entry
+    print("  done %-40s seed %d: %d steps, %d iterations, %.0f s" %
+          (" ".join(options), seed, out["summary"]["steps"], out["summary"]["iterations"], wall), flush=True)
+    return out
+
+
+def mean_sem(values):
+    values = [v for v in values if not math.isnan(v)]
+    n = len(values)
+    if n == 0:
+        return float("nan"), float("nan")
+    m = sum(values) / n
+    if n == 1:
+        return m, float("nan")
+    var = sum((v - m) ** 2 for v in values) / (n - 1)
+    return m, math.sqrt(var / n)
+
+
+def fmt(m, s, scale=100.0, digits=2):
+    if math.isnan(m):
+        return "-"
+    if math.isnan(s):
+        return "%+.*f" % (digits, scale * m)
+    return "%+.*f ± %.*f" % (digits, scale * m, digits, scale * s)
+
+
+def jobs_for(args):
+    jobs = []
+    for seed in range(1, args.seeds + 1):
+        for group, entries in GROUPS.items():
+            for label, options in entries:
+                jobs.append((args.process, args.particles, seed, merged(options)))
+    for particles in args.sizes:
+        for seed in range(1, args.size_seeds + 1):
+            jobs.append((args.process, particles, seed, merged(args.candidate)))
+    for seed in range(1, args.seeds + 1):  # the candidate default against the tolerance reference
+        jobs.append((args.process, args.particles, seed, merged(args.candidate)))
+    seen, unique = set(), []
+    for j in jobs:
+        k = run_key(*j)
+        if k not in seen:
+            seen.add(k)
+            unique.append(j)
+    return unique
+
+
+def cached(args, process, particles, seed, options):
+    path = os.path.join(args.results, run_key(process, particles, seed, options) + ".json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+QUANTITIES = [("rho_0.1", "ρ(0.1 GPa)"), ("rho_1", "ρ(1 GPa)"), ("rho_5", "ρ(5 GPa)"), ("drho_u", "Δρ_u")]
+
+
+def group_table(args, entries, particles):
+    """Rows: each setting's paired differences to the reference (first entry), per seed."""
+    lines = ["| setting | " + " | ".join("Δ" + q[1] for q in QUANTITIES) +
+             " | iterations/step | run time [s] | cost vs reference | seeds |",
+             "|---|" + "---|" * (len(QUANTITIES) + 4)]
+    ref_label, ref_opts = entries[0]
+    for label, options in entries:
+        diffs = {q: [] for q, _ in QUANTITIES}
+        its, secs, ref_its, n = [], [], [], 0
+        for seed in range(1, args.seeds + 1):
+            a = cached(args, args.process, particles, seed, merged(options))
+            b = cached(args, args.process, particles, seed, merged(ref_opts))
+            if a is None or b is None:
+                continue
+            n += 1
+            for q, _ in QUANTITIES:
+                diffs[q].append(a["summary"][q] - b["summary"][q])
+            its.append(a["summary"]["iterations"] / a["summary"]["steps"])
+            secs.append(a["wall_seconds"])
+            ref_its.append(b["summary"]["iterations"])
+            its_total = a["summary"]["iterations"]
+        if n == 0:
+            continue
+        cost = sum(cached(args, args.process, particles, s, merged(options))["summary"]["iterations"]
+                   for s in range(1, args.seeds + 1)
+                   if cached(args, args.process, particles, s, merged(options)) and
+                   cached(args, args.process, particles, s, merged(ref_opts))) / sum(ref_its)
+        cells = [fmt(*mean_sem(diffs[q])) for q, _ in QUANTITIES]
+        lines.append("| %s | %s | %.0f | %.0f | %.2f | %d |" % (
+            label, " | ".join(cells), sum(its) / n, sum(secs) / n, cost, n))
+    return lines
+
+
+def size_table(args):
+    lines = ["| N | ρ(0.1 GPa) | ρ(1 GPa) | ρ(5 GPa) | Δρ_u | steps | iterations/step | run time [s] | "
+             "particle-iterations/s | seeds |", "|---|" + "---|" * 9]
+    for particles in args.sizes:
+        runs = [cached(args, args.process, particles, s, merged(args.candidate)) for s in range(1, args.size_seeds + 1)]
+        runs = [r for r in runs if r]
+        if not runs:
+            continue
+        cells = []
+        for q, _ in QUANTITIES:
+            m, s = mean_sem([r["summary"][q] for r in runs])
+            cells.append(("%.2f ± %.2f" % (100 * m, 100 * s)) if not math.isnan(s) else "%.2f" % (100 * m))
+        steps = sum(r["summary"]["steps"] for r in runs) / len(runs)
+        its = sum(r["summary"]["iterations"] for r in runs) / len(runs)
+        secs = sum(r["wall_seconds"] for r in runs) / len(runs)
+        rate = particles * its / sum(r["summary"]["seconds"] for r in runs) * len(runs)
+        lines.append("| %d | %s | %.0f | %.0f | %.0f | %.2e | %d |" % (
+            particles, " | ".join(cells), steps, its / steps, secs, rate, len(runs)))
+    return lines
+
+
+def report(args):
+    out = []
+    out.append("## Run time against error (`benchmarks/dem_performance_study.py`)\n")
+    out.append("Process \"%s\", N = %d, p_max = 5 GPa with unloading, seeds 1..%d, one thread per run "
+               "(two runs at a time on the 2-core machine, which also served other builds: the run "
+               "times scatter by ±20 %%, the iteration counts are exact). Each cell is the mean paired "
+               "difference to the group's reference run of the same seed, in density points (×100), "
+               "± its standard error over seeds. Settings not varied by a group: `%s`.\n" % (
+                   args.process, args.particles, args.seeds, " ".join(COMMON)))
+    for group, entries in GROUPS.items():
+        out.append("### %s\n" % group)
+        out += group_table(args, entries, args.particles)
+        out.append("")
+    out.append("### candidate default `%s` against the tolerance reference\n" % " ".join(args.candidate))
+    out += group_table(args, [GROUPS["tolerance"][0], ("candidate", args.candidate)], args.particles)
+    out.append("")
+    out.append("### particle number (candidate settings), absolute values in density points\n")
+    out += size_table(args)
+    out.append("")
+    text = "\n".join(out) + "\n"
+    tmp = args.out + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, args.out)
+    print("wrote", args.out)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--nanopress", default="build/cli/nanopress")
+    ap.add_argument("--results", default="benchmarks/results/dem_performance")
+    ap.add_argument("--out", default="docs/performance_accuracy.md")
+    ap.add_argument("--process", default="0:0")
+    ap.add_argument("--particles", type=int, default=1000)
+    ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--sizes", type=int, nargs="*", default=[1000, 2000, 4000])
+    ap.add_argument("--size-seeds", type=int, default=2)
+    ap.add_argument("--candidate", nargs="*", default=["--strain-step", "0.001", "--force-tolerance", "1e-3",
+                                                      "--torque-tolerance", "1e-3"])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--report-only", action="store_true")
+    args = ap.parse_args()
+    os.makedirs(args.results, exist_ok=True)
+    if not args.report_only:
+        todo = [j for j in jobs_for(args) if cached(args, *j) is None]
+        print("%d runs to do" % len(todo), flush=True)
+        with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+            futures = [pool.submit(run_one, args.nanopress, args.results, *j) for j in todo]
+            for fu in concurrent.futures.as_completed(futures):
+                try:
+                    fu.result()
+                except RuntimeError as e:
+                    print(e, file=sys.stderr)
+    report(args)
+
+
+if __name__ == "__main__":
+    main()
