@@ -61,9 +61,41 @@ def merged(options):
     return COMMON + options
 
 
+def effective(options):
+    """Option -> value with the last occurrence winning, as the command line reads them."""
+    out, k = {}, 0
+    while k < len(options):
+        if k + 1 < len(options) and not options[k + 1].startswith("--"):
+            out[options[k]] = options[k + 1]
+            k += 2
+        else:
+            out[options[k]] = ""
+            k += 1
+    defaults = {"--adhesion-cutoff": "12", "--adhesion-switch": "1"}
+    return {key: v for key, v in sorted(out.items()) if defaults.get(key) != v}
+
+
 def run_key(process, particles, seed, options):
-    text = json.dumps([process, particles, seed, options])
+    """Same key for option lists that mean the same run (a default given or not)."""
+    text = json.dumps([process, particles, seed, effective(options)], sort_keys=True)
     return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def migrate_cache(results):
+    """Renames cache entries written under an older key scheme."""
+    for name in os.listdir(results):
+        if not name.endswith(".json"):
+            continue
+        path = os.path.join(results, name)
+        with open(path) as f:
+            run = json.load(f)
+        key = run_key(run["process"], run["particles"], run["seed"], run["options"])
+        if name != key + ".json":
+            target = os.path.join(results, key + ".json")
+            if os.path.exists(target):
+                os.remove(path)
+            else:
+                os.replace(path, target)
 
 
 def density_at(rows, pz):
@@ -268,6 +300,7 @@ def main():
     ap.add_argument("--report-only", action="store_true")
     args = ap.parse_args()
     os.makedirs(args.results, exist_ok=True)
+    migrate_cache(args.results)
     if not args.report_only:
         todo = [j for j in jobs_for(args) if cached(args, *j) is None]
         print("%d runs to do" % len(todo), flush=True)

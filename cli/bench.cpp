@@ -24,16 +24,20 @@ void add_bench_commands(CLI::App& app) {
   dem->add_option("--iterations", b->iterations, "timed FIRE iterations")->capture_default_str();
   dem->add_option("--seed", b->seed, "seed of the packing")->capture_default_str();
   dem->add_option("--process", *process, "strain path of the timed steps")->capture_default_str();
+  dem->add_option("--packing", b->packing_file,
+                  "cache the prepared packing in this HDF5 file and reuse it when its settings match");
   dem->callback([b, threads, process]() {
     if (*threads < 1) throw std::invalid_argument("--threads must be >= 1");
     omp_set_num_threads(*threads);
     b->process = dem::Process::parse(*process);
     const dem::BenchmarkResult r = dem::run_benchmark(*b);
     std::printf("particles: %zu\nsolid_fraction: %.4f\ncoordination: %.3f\npressure_GPa: %.4f\nthreads: %d\n"
-                "law: %s\nprocess: %s\nparticle_iterations_per_second: %.4g\niterations_per_step: %.0f\n"
+                "law: %s\nprocess: %s\nparticle_iterations_per_second: %.4g\nparticle_iterations_per_cpu_second: %.4g\n"
+                "iterations_per_step: %.0f\n"
                 "seconds_per_step: %.4g\nfinal_residual: %.3g\npreparation_seconds: %.1f\n",
                 b->particles, r.solid_fraction, r.coordination, r.p, *threads, b->law.c_str(),
-                b->process.name().c_str(), r.particle_iterations_per_second, r.median_iterations_per_step,
+                b->process.name().c_str(), r.particle_iterations_per_second, r.particle_iterations_per_cpu_second,
+                r.median_iterations_per_step,
                 r.seconds_per_step, r.final_residual, r.preparation_seconds);
   });
 }

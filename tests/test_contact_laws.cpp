@@ -139,3 +139,15 @@ TEST_CASE("strong bond: formation, linear unloading, partial and complete destru
     CHECK(laws::normal_elastic_force(bo, 9.7, m3) == Approx(fe(0.3)));
   }
 }
+
+TEST_CASE("bulk term of Eq. (4): the series matches -(x + ln(1 - x)) on both sides of its switch", "[laws]") {
+  // reference: the series itself in long double, 200 terms (the closed form cancels badly at small x)
+  for (double x : {1e-8, 1e-4, 0.01, 0.03, 0.049999, 0.05, 0.050001, 0.1, 0.3}) {
+    long double sum = 0, power = (long double)x;
+    for (int k = 2; k <= 200; ++k) {
+      power *= x;
+      sum += power / k;
+    }
+    CHECK(nanopress::dem::laws::bulk_term(x) == Approx(double(sum)).epsilon(1e-14));
+  }
+}

@@ -1,7 +1,9 @@
 #include "nanopress/dem/benchmark.hpp"
+#include "nanopress/dem/run_file.hpp"
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <stdexcept>
 
@@ -13,7 +15,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
-CompactionRun prepare_packing(std::size_t particles, std::uint64_t seed, double target) {
+namespace {
+CompactionSettings packing_settings(std::size_t particles, std::uint64_t seed, double target) {
   if (!(target > 0.24 && target < 0.8)) throw std::invalid_argument("--solid-fraction must lie in (0.24, 0.8)");
   CompactionSettings s;
   s.process = Process{1.0, 1.0};
@@ -25,6 +28,12 @@ CompactionRun prepare_packing(std::size_t particles, std::uint64_t seed, double 
   s.strain_step = std::log(target / s.initial_density) / (3.0 * 100.0);
   s.relaxation.force_tolerance = s.relaxation.torque_tolerance = 1e-2;
   s.relaxation.max_iterations = 5000;
+  return s;
+}
+}  // namespace
+
+CompactionRun prepare_packing(std::size_t particles, std::uint64_t seed, double target) {
+  const CompactionSettings s = packing_settings(particles, seed, target);
   CompactionRun run(s);
   run.initialize();
   while (run.system().density() < target && run.advance()) {
@@ -46,7 +55,21 @@ BenchmarkResult run_benchmark(const BenchmarkSettings& b) {
 
   BenchmarkResult r;
   const auto t_prep = std::chrono::steady_clock::now();
-  CompactionRun packing = prepare_packing(b.particles, b.seed, b.solid_fraction);
+  CompactionRun packing(packing_settings(b.particles, b.seed, b.solid_fraction));
+  bool loaded = false;
+  if (!b.packing_file.empty()) {
+    try {  // a cached packing made with the same particles, seed and solid fraction
+      read_run_file(b.packing_file, packing);
+      packing.system().rebuild_list();
+      loaded = true;
+    } catch (const std::exception&) {
+      loaded = false;  // absent or made with other settings: prepare afresh and cache it
+    }
+  }
+  if (!loaded) {
+    packing = prepare_packing(b.particles, b.seed, b.solid_fraction);
+    if (!b.packing_file.empty()) write_run_file(b.packing_file, packing, "bench");
+  }
   r.preparation_seconds = seconds_since(t_prep);
 
   // the timed system: the prepared packing with the law under test (histories start afresh)
@@ -72,9 +95,13 @@ BenchmarkResult run_benchmark(const BenchmarkSettings& b) {
     fixed.max_iterations = b.iterations;
     const EvaluationSummary probe = sys.evaluate();
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     const RelaxationResult res = relax(sys, fixed, probe);
     const double t = seconds_since(t0);
+    const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
     r.particle_iterations_per_second = double(sys.size()) * double(res.iterations) / t;
+    // CPU time is what a loaded machine still measures fairly (wall time counts other jobs)
+    r.particle_iterations_per_cpu_second = double(sys.size()) * double(res.iterations) / cpu;
   }
   // 2. whole strain steps at the default tolerance
   {

@@ -11,24 +11,25 @@ namespace {
 inline double dot(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 /// Removes the normal part of v and restores its length: the history vector follows the
-/// rotation of the tangent plane instead of shrinking.
+/// rotation of the tangent plane instead of shrinking. The length factor is
+/// 1/sqrt(1 - e), e = (v.n)^2/|v|^2; between two evaluations e is tiny, and the series
+/// 1 + e/2 + 3e^2/8 is exact to 1e-16 for e < 1e-6 (error 5e^3/16) and saves a square root.
 inline void rotate_into_plane(double* v, const double* n) {
   const double len2 = dot(v, v);
   if (len2 == 0.0) return;
   const double vn = dot(v, n);
-  for (int a = 0; a < 3; ++a) v[a] -= vn * n[a];
-  const double new2 = dot(v, v);
-  if (new2 > 0.0) {
-    const double scale = std::sqrt(len2 / new2);
-    for (int a = 0; a < 3; ++a) v[a] *= scale;
-  }
+  const double e = vn * vn / len2;
+  const double scale = e < 1e-6 ? 1.0 + e * (0.5 + 0.375 * e) : (e < 1.0 ? 1.0 / std::sqrt(1.0 - e) : 0.0);
+  for (int a = 0; a < 3; ++a) v[a] = (v[a] - vn * n[a]) * scale;
 }
 
-/// Caps |k v| at `limit`, keeping only the elastic part of v (sliding discards the rest).
+/// Caps |k v| at `limit`, keeping only the elastic part of v (sliding discards the rest). The
+/// comparison is on squares, so a contact that does not slide costs no square root.
 inline void cap_spring(double* v, double k, double limit) {
-  const double f = k * std::sqrt(dot(v, v));
-  if (f > limit) {
-    const double scale = f > 0.0 ? limit / f : 0.0;
+  const double f2 = k * k * dot(v, v);
+  if (f2 > limit * limit) {
+    const double f = std::sqrt(f2);
+    const double scale = limit > 0.0 ? limit / f : 0.0;
     for (int a = 0; a < 3; ++a) v[a] *= scale;
   }
 }
@@ -80,7 +81,7 @@ void ForceField::diagonal_stiffness(const Particles& p, const PeriodicCell& cell
 EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list) {
   pair_forces_.resize(list.size());
   const Material& mat = material_;
-  const double d = mat.diameter;
+  const double d = mat.diameter, inv_d = 1.0 / d;
   const double rc2 = attraction_.cutoff() * attraction_.cutoff();
   const double L[3] = {cell.length[0], cell.length[1], cell.length[2]};
   const double inv_volume = 1.0 / cell.volume();
@@ -121,13 +122,14 @@ EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, N
           hist.r_min = r;
           for (int a = 0; a < 3; ++a) hist.r_prev[a] = r_vec[a];
         }
+        const double h = d - r;
+        const double x = h * inv_d, sqrt_x = std::sqrt(x);
         laws::NormalMemory mem{hist.r_min, hist.is_bonded()};
-        const double f_e = laws::normal_elastic_force(bond_, r, mem);
+        const double f_e = laws::normal_elastic_force(bond_, r, mem, x, sqrt_x);
         hist.r_min = mem.r_min;
         if (mem.bonded) hist.flags |= ContactHistory::bonded;
         const bool bonded = mem.bonded;
-        const double h = d - r;
-        const double a_c = laws::contact_radius(h, d);
+        const double a_c = 0.5 * d * sqrt_x;  // contact radius sqrt(h d_g)/2
 
         double f_t[3] = {0.0, 0.0, 0.0};
         double moment[3] = {0.0, 0.0, 0.0};

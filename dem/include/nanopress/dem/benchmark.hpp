@@ -15,11 +15,13 @@ struct BenchmarkSettings {
   Process process{0.0, 0.0};  ///< strain path of the timed steps
   int steps = 5;              ///< timed strain steps
   long iterations = 300;      ///< timed FIRE iterations (run to this count, no convergence stop)
+  std::string packing_file;   ///< cache of the prepared packing (HDF5 run file); "" = always prepare
 };
 
 struct BenchmarkResult {
   double solid_fraction = 0, coordination = 0, p = 0;
   double preparation_seconds = 0;
+  double particle_iterations_per_cpu_second = 0;  ///< per second of process CPU time (all threads)
   double particle_iterations_per_second = 0;
   double median_iterations_per_step = 0;
   double seconds_per_step = 0;

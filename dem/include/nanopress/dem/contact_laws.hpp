@@ -69,11 +69,34 @@ struct ElasticCoefficients {
   }
 };
 
+/// -(x + ln(1 - x)) = sum_{k>=2} x^k / k, the bulk term of Eq. (4). For x <= 0.05 (overlaps up
+/// to 0.5 nm) eleven terms are exact to 1e-15 relative and cheaper than log1p; beyond, log1p.
+inline double bulk_term(double x) {
+  if (x > 0.05) return -(x + std::log1p(-x));
+  double s = 1.0 / 12.0;
+  s = 1.0 / 11.0 + x * s;
+  s = 1.0 / 10.0 + x * s;
+  s = 1.0 / 9.0 + x * s;
+  s = 1.0 / 8.0 + x * s;
+  s = 1.0 / 7.0 + x * s;
+  s = 1.0 / 6.0 + x * s;
+  s = 1.0 / 5.0 + x * s;
+  s = 1.0 / 4.0 + x * s;
+  s = 1.0 / 3.0 + x * s;
+  s = 1.0 / 2.0 + x * s;
+  return x * x * s;
+}
+
+/// Eq. (4) from x = h/d_g > 0 and its square root (which the caller shares with the contact radius).
+inline double elastic_force_x(const ElasticCoefficients& c, double x, double sqrt_x) {
+  return c.Ed2 * (c.A * x * sqrt_x + c.B * bulk_term(x));
+}
+
 /// Elastic repulsion, Eq. (4) [nN]; zero for h <= 0.
 inline double elastic_force(const ElasticCoefficients& c, double h) {
   if (h <= 0.0) return 0.0;
   const double x = h * c.inv_d;
-  return c.Ed2 * (c.A * x * std::sqrt(x) - c.B * (x + std::log1p(-x)));
+  return elastic_force_x(c, x, std::sqrt(x));
 }
 
 /// Normal stiffness df_e/dh of Eq. (4) [nN/nm].
