@@ -1,0 +1,78 @@
+#pragma once
+// The nanopowder material law at one material point: what a finite-element code calls at every
+// quadrature point. Strain-driven, incremental, implicit (backward Euler) in the invariants
+// (p, tau) with the deviator direction kept from the elastic trial (coaxiality, section 6).
+//
+// Conventions (docs/material.md):
+//  * stress tension positive [GPa]; p = -tr(sigma)/3, tau = |dev sigma| (plain norm);
+//  * strain increments logarithmic, compression negative; rho_new = rho_old exp(-tr d_eps);
+//  * 6-component form = Mandel: (xx, yy, zz, yz, xz, xy), shear components times sqrt(2),
+//    for stress and strain alike (a tensorial shear strain eps_yz enters as sqrt(2) eps_yz);
+//    the tangent is d sigma_new / d (d_eps) in that form, non-symmetric in general.
+// The update never throws: a failed return is reported in UpdateResult so the caller can cut
+// its increment.
+#include <Eigen/Dense>
+
+#include "nanopress/constitutive/model_parameters.hpp"
+#include "nanopress/constitutive/tensor.hpp"
+#include "nanopress/constitutive/yield_surface.hpp"
+
+namespace nanopress::constitutive {
+
+struct MaterialState {
+  Eigen::Matrix3d stress = Eigen::Matrix3d::Zero();  ///< tension positive [GPa]
+  double density = 0.0;                              ///< relative density rho (solid fraction)
+  double density_plast = 0.0;                        ///< rho_plast: the hardening variable
+};
+
+struct UpdateResult {
+  bool success = true;
+  bool plastic = false;             ///< a plastic return on Eq. (14)
+  bool tension_cutoff = false;      ///< the state was put on the tension cut-off
+  bool extrapolated = false;        ///< rho_plast left the model's valid range (stated extrapolation)
+  bool tangent_approximate = false; ///< substepped: the tangent is that of the last substep
+  int iterations = 0;               ///< Newton iterations, all substeps
+  int substeps = 1;
+  double lambda = 0.0;              ///< plastic multiplier (norm of (e^p, gamma^p) per unit direction)
+  double omega = 0.0;               ///< flow weight of the (last) plastic return, Eq. (18)
+  double yield_value = 0.0;         ///< f at the end of a plastic return (should be ~0)
+  const char* reason = "";          ///< why it failed (static string)
+};
+
+struct UpdateOptions {
+  int max_iterations = 40;
+  int max_substeps = 64;        ///< substeps are tried as 2, 4, ... up to this
+  double tolerance = 1e-11;     ///< on the scaled local residuals and on f
+};
+
+class NanopowderMaterial {
+ public:
+  explicit NanopowderMaterial(const ModelParameters& parameters, UpdateOptions options = {});
+
+  /// One strain increment from `old`; writes `updated` and, if `tangent` is not null,
+  /// d sigma_new / d d_eps (Mandel).
+  UpdateResult update(const MaterialState& old, const Eigen::Matrix3d& strain_increment, MaterialState& updated,
+                      Matrix6* tangent) const;
+  UpdateResult update(const MaterialState& old, const Vector6& strain_increment_mandel, MaterialState& updated,
+                      Matrix6* tangent) const;
+
+  /// Isotropic state at `density` under pressure p >= 0 (default stress free). rho_plast is
+  /// the density with the elastic part of the pressure removed; if p exceeds p_a there the
+  /// state is put on the apex (rho_plast raised until p_a = p).
+  MaterialState initial_state(double density, double pressure_GPa = 0.0) const;
+
+  /// f of the squared form at the state (<= 0 admissible, ignoring the tension cut-off).
+  double yield_function(const MaterialState& s) const;
+
+  const ModelParameters& parameters() const { return params_; }
+  const YieldSurface& surface() const { return surface_; }
+
+ private:
+  UpdateResult single_step(const MaterialState& old, const Vector6& de, MaterialState& out, Matrix6* D) const;
+
+  ModelParameters params_;
+  YieldSurface surface_;
+  UpdateOptions options_;
+};
+
+}  // namespace nanopress::constitutive

@@ -1,0 +1,62 @@
+#pragma once
+// The calibrated material: every coefficient of the continuum model and where it came from.
+// Read from a JSON model file (docs/material.md, "Model file"); validated on reading so that
+// the stress update never meets an inadmissible parameter.
+#include <string>
+#include <vector>
+
+namespace nanopress::constitutive {
+
+enum class ElasticLaw {
+  k_rho_eq15,  ///< d eps^e_ii = -d p_i / (3 K(rho)): Hooke with nu = 0 (the calibration split)
+  nu_rho,      ///< Hooke with K(rho) and a Poisson ratio nu(rho) = nu0 + nu1 rho
+};
+
+struct ElasticParameters {
+  ElasticLaw law = ElasticLaw::k_rho_eq15;
+  double k1_GPa = 10.987, k2_GPa = 0.638, k3 = 5.744;  ///< K(rho) = k1 rho + k2 rho exp(k3 rho), Eq. (12)
+  double nu0 = 0.0, nu1 = 0.0;                          ///< nu(rho) for ElasticLaw::nu_rho
+};
+
+struct LinearLaw {
+  double c0 = 0.0, c1 = 0.0;  ///< value = c0 + c1 rho_plast
+  double at(double rho_plast) const { return c0 + c1 * rho_plast; }
+};
+
+struct YieldParameters {
+  std::vector<double> rho_plast;  ///< table abscissae, strictly increasing
+  std::vector<double> p_a_GPa;    ///< apex pressure p_a(rho_plast), strictly increasing, > 0
+  LinearLaw tau1{2.40, -3.62}, tau2{0.51, -0.42};  ///< Eq. (14) coefficients
+  double rho_plast_min = 0.0, rho_plast_max = 0.0;  ///< valid range of the calibration
+};
+
+struct FlowParameters {
+  double omega1 = 0.9, omega2 = 1.0;  ///< omega = omega1 - omega2 tau_p, Eq. (22)
+  double omega_min = 0.0, omega_max = 1.0;  ///< clamp
+};
+
+struct TensionParameters {
+  /// p_cut = fraction * p_tip, p_tip = -tau1 p_a / tau2 < 0 the point where Eq. (14) closes on the
+  /// tension side; 0 = no tension at all, must be < 1 so that the cut-off lies inside (14).
+  double cutoff_fraction_of_tip = 0.5;
+};
+
+struct ModelParameters {
+  ElasticParameters elastic;
+  YieldParameters yield;
+  FlowParameters flow;
+  TensionParameters tension;
+  std::string source;  ///< provenance.source
+  std::string notes;   ///< provenance.notes
+  std::string file;    ///< where it was read from (for messages)
+
+  /// Throws std::invalid_argument naming the key and the allowed range.
+  void validate() const;
+};
+
+/// Reads and validates a model file. Errors name the file, the key and the allowed range.
+ModelParameters read_model_file(const std::string& path);
+/// Same from JSON text; `name` is used in messages in place of a file name.
+ModelParameters parse_model_json(const std::string& text, const std::string& name);
+
+}  // namespace nanopress::constitutive

@@ -1,0 +1,55 @@
+#pragma once
+// Yield surface, Eq. (14), in the squared form that is smooth at the apex:
+//   f = (tau/p_a)^2 - (tau1 + tau2 x)^2 (1 - x),   x = p / p_a,
+// f <= 0 admissible. Its zero set is Eq. (14) for p_tip <= p <= p_a; beyond the apex f > 0
+// and its gradient there is (along p) nonzero, so the normal is defined at tau = 0.
+#include <vector>
+
+#include "nanopress/constitutive/model_parameters.hpp"
+
+namespace nanopress::constitutive {
+
+/// p_a(rho_plast): monotone cubic (Fritsch-Carlson PCHIP) in ln p_a. Outside the table ln p_a
+/// continues linearly with the end slope (stated extrapolation: p_a stays positive and
+/// increasing, the hardening never stops).
+class ApexTable {
+ public:
+  ApexTable() = default;
+  explicit ApexTable(const YieldParameters& y);
+  /// ln p_a and its derivative d ln p_a / d rho_plast.
+  void evaluate(double rho_plast, double& ln_p_a, double& dln_p_a) const;
+  double p_a_GPa(double rho_plast) const;
+  /// rho_plast with p_a(rho_plast) = p (inverse, for initial states on the surface).
+  double rho_plast_at(double p_a_GPa) const;
+
+ private:
+  std::vector<double> x_, y_, d_;
+};
+
+/// Scalar view of the surface at given rho_plast, for drivers, tests and reports.
+struct YieldPoint {
+  double p_a = 0, tau1 = 0, tau2 = 0;
+  double p_tip = 0;  ///< where Eq. (14) closes on the tension side: -tau1 p_a / tau2
+  double p_cut = 0;  ///< tension cut-off pressure
+};
+
+class YieldSurface {
+ public:
+  YieldSurface() = default;
+  explicit YieldSurface(const ModelParameters& m);
+  YieldPoint at(double rho_plast) const;
+  /// f of the squared form (dimensionless).
+  double f(double p, double tau, double rho_plast) const;
+  /// tau on Eq. (14) at p (0 outside [p_tip, p_a]).
+  double tau_on_surface(double p, double rho_plast) const;
+  bool in_valid_range(double rho_plast) const { return rho_plast >= rho_min_ && rho_plast <= rho_max_; }
+  const ApexTable& apex() const { return apex_; }
+  double clamp_rho(double rho_plast) const;
+
+ private:
+  ApexTable apex_;
+  LinearLaw tau1_, tau2_;
+  double rho_min_ = 0, rho_max_ = 1, cutoff_ = 0.5;
+};
+
+}  // namespace nanopress::constitutive

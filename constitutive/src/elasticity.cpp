@@ -1,0 +1,57 @@
+#include "nanopress/constitutive/elasticity.hpp"
+
+#include <cmath>
+
+namespace nanopress::constitutive {
+
+double bulk_modulus_GPa(const ElasticParameters& e, double rho) {
+  return e.k1_GPa * rho + e.k2_GPa * rho * std::exp(e.k3 * rho);
+}
+
+double bulk_modulus_slope_GPa(const ElasticParameters& e, double rho) {
+  return e.k1_GPa + e.k2_GPa * std::exp(e.k3 * rho) * (1.0 + e.k3 * rho);
+}
+
+namespace {
+// F(rho) = integral K(rho)/rho drho
+double primitive(const ElasticParameters& e, double rho) {
+  if (e.k3 == 0.0) return (e.k1_GPa + e.k2_GPa) * rho;
+  return e.k1_GPa * rho + e.k2_GPa / e.k3 * std::exp(e.k3 * rho);
+}
+}  // namespace
+
+double elastic_pressure_rise_GPa(const ElasticParameters& e, double rho_from, double rho_to) {
+  return primitive(e, rho_to) - primitive(e, rho_from);
+}
+
+IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, double rho_new) {
+  IncrementModuli m;
+  const double x = std::log(rho_new / rho_old);
+  if (std::fabs(x) > 1e-3) {
+    m.K_GPa = (primitive(e, rho_new) - primitive(e, rho_old)) / x;
+    m.dK_drho_new = (bulk_modulus_GPa(e, rho_new) - m.K_GPa) / (rho_new * x);
+  } else {
+    // 3-point Gauss in ln rho: no cancellation for small steps, error O(x^6)
+    static const double xi[3] = {0.5 - 0.5 * std::sqrt(0.6), 0.5, 0.5 + 0.5 * std::sqrt(0.6)};
+    static const double w[3] = {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
+    double dk_dx = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double r = rho_old * std::exp(xi[i] * x);
+      m.K_GPa += w[i] * bulk_modulus_GPa(e, r);
+      dk_dx += w[i] * bulk_modulus_slope_GPa(e, r) * r * xi[i];
+    }
+    m.dK_drho_new = dk_dx / rho_new;
+  }
+  if (e.law == ElasticLaw::k_rho_eq15) {
+    m.G2_GPa = 3.0 * m.K_GPa;
+    m.dG2_drho_new = 3.0 * m.dK_drho_new;
+  } else {
+    const double nu = e.nu0 + e.nu1 * rho_new;
+    const double r = (1.0 - 2.0 * nu) / (1.0 + nu), dr = -3.0 / ((1.0 + nu) * (1.0 + nu)) * e.nu1;
+    m.G2_GPa = 3.0 * m.K_GPa * r;
+    m.dG2_drho_new = 3.0 * (m.dK_drho_new * r + m.K_GPa * dr);
+  }
+  return m;
+}
+
+}  // namespace nanopress::constitutive

@@ -1,0 +1,189 @@
+// Model file reader: strict (unknown keys are errors, so a misspelt key cannot silently fall
+// back to a default) and explicit about ranges.
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "nanopress/constitutive/model_parameters.hpp"
+
+namespace nanopress::constitutive {
+
+namespace {
+
+using nlohmann::json;
+
+struct Reader {
+  std::string name;
+
+  [[noreturn]] void fail(const std::string& key, const std::string& why) const {
+    throw std::invalid_argument(name + ": " + key + " " + why);
+  }
+
+  void only_keys(const json& obj, const std::string& where, const std::set<std::string>& allowed) const {
+    if (!obj.is_object()) fail(where, "must be an object");
+    for (auto it = obj.begin(); it != obj.end(); ++it)
+      if (!allowed.count(it.key())) {
+        std::string list;
+        for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        fail(where.empty() ? it.key() : where + "." + it.key(), "is not a known key (allowed: " + list + ")");
+      }
+  }
+
+  const json& need(const json& obj, const std::string& where, const std::string& key) const {
+    if (!obj.contains(key)) fail(where + "." + key, "is missing");
+    return obj.at(key);
+  }
+
+  double number(const json& obj, const std::string& where, const std::string& key, double lo, double hi,
+                bool required = true, double fallback = 0.0) const {
+    if (!obj.contains(key)) {
+      if (required) fail(where + "." + key, "is missing");
+      return fallback;
+    }
+    const json& v = obj.at(key);
+    if (!v.is_number()) fail(where + "." + key, "must be a number");
+    const double x = v.get<double>();
+    if (!std::isfinite(x) || x < lo || x > hi) {
+      std::ostringstream s;
+      s << "= " << x << " is out of range [" << lo << ", " << hi << "]";
+      fail(where + "." + key, s.str());
+    }
+    return x;
+  }
+
+  std::vector<double> numbers(const json& obj, const std::string& where, const std::string& key) const {
+    const json& v = need(obj, where, key);
+    if (!v.is_array() || v.empty()) fail(where + "." + key, "must be a non-empty array of numbers");
+    std::vector<double> out;
+    for (const json& e : v) {
+      if (!e.is_number() || !std::isfinite(e.get<double>())) fail(where + "." + key, "must hold finite numbers only");
+      out.push_back(e.get<double>());
+    }
+    return out;
+  }
+
+  LinearLaw linear(const json& obj, const std::string& where, const std::string& key) const {
+    const json& v = need(obj, where, key);
+    const std::string w = where + "." + key;
+    only_keys(v, w, {"c0", "c1"});
+    return {number(v, w, "c0", -1e3, 1e3), number(v, w, "c1", -1e3, 1e3)};
+  }
+};
+
+}  // namespace
+
+void ModelParameters::validate() const {
+  const Reader r{file.empty() ? std::string("model") : file};
+  const YieldParameters& y = yield;
+  if (y.rho_plast.size() != y.p_a_GPa.size())
+    r.fail("yield.p_a_table", "must have as many p_a_GPa as rho_plast values");
+  if (y.rho_plast.size() < 2) r.fail("yield.p_a_table", "needs at least 2 points");
+  for (std::size_t k = 0; k < y.rho_plast.size(); ++k) {
+    if (!(y.rho_plast[k] > 0.0 && y.rho_plast[k] < 1.0)) r.fail("yield.p_a_table.rho_plast", "values must lie in (0, 1)");
+    if (!(y.p_a_GPa[k] > 0.0)) r.fail("yield.p_a_table.p_a_GPa", "values must be > 0 (p_a is interpolated in log p_a)");
+    if (k > 0 && !(y.rho_plast[k] > y.rho_plast[k - 1]))
+      r.fail("yield.p_a_table", "must be increasing in rho_plast (entry " + std::to_string(k) + ")");
+    if (k > 0 && !(y.p_a_GPa[k] > y.p_a_GPa[k - 1]))
+      r.fail("yield.p_a_table", "p_a_GPa must be increasing with rho_plast (entry " + std::to_string(k) + ")");
+  }
+  if (!(y.rho_plast_min < y.rho_plast_max)) r.fail("yield.rho_plast_range", "must be [min, max] with min < max");
+  for (double rp : {y.rho_plast_min, y.rho_plast_max}) {
+    if (!(y.tau1.at(rp) > 0.0))
+      r.fail("yield.tau1", "must be > 0 over yield.rho_plast_range (Eq. 14 would exclude the stress-free state)");
+    if (!(y.tau2.at(rp) > 0.0)) r.fail("yield.tau2", "must be > 0 over yield.rho_plast_range");
+  }
+  if (!(flow.omega_min >= 0.0 && flow.omega_min < flow.omega_max && flow.omega_max <= 1.0))
+    r.fail("flow.clamp", "must be [lo, hi] with 0 <= lo < hi <= 1");
+  if (!(flow.omega2 > 0.0)) r.fail("flow.omega2", "must be > 0");
+  if (!(tension.cutoff_fraction_of_tip >= 0.0 && tension.cutoff_fraction_of_tip < 1.0))
+    r.fail("tension.cutoff_fraction_of_tip", "must lie in [0, 1)");
+  if (!(elastic.k1_GPa >= 0.0 && elastic.k2_GPa >= 0.0 && elastic.k1_GPa + elastic.k2_GPa > 0.0))
+    r.fail("elastic.k1_GPa", "and k2_GPa must be >= 0 and not both 0");
+}
+
+ModelParameters parse_model_json(const std::string& text, const std::string& name) {
+  const Reader r{name};
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw std::invalid_argument(name + ": not valid JSON: " + e.what());
+  }
+  ModelParameters m;
+  m.file = name;
+  r.only_keys(j, "", {"format", "version", "elastic", "yield", "flow", "tension", "provenance"});
+  if (j.contains("format") && j.at("format") != "nanopress-model")
+    r.fail("format", "must be \"nanopress-model\"");
+
+  const json& e = r.need(j, "", "elastic");
+  r.only_keys(e, "elastic", {"law", "k1_GPa", "k2_GPa", "k3", "nu"});
+  const std::string law = e.value("law", std::string("K_rho_eq15"));
+  if (law == "K_rho_eq15") m.elastic.law = ElasticLaw::k_rho_eq15;
+  else if (law == "nu_rho") m.elastic.law = ElasticLaw::nu_rho;
+  else r.fail("elastic.law", "= \"" + law + "\" is unknown (allowed: K_rho_eq15, nu_rho)");
+  m.elastic.k1_GPa = r.number(e, "elastic", "k1_GPa", 0.0, 1e4);
+  m.elastic.k2_GPa = r.number(e, "elastic", "k2_GPa", 0.0, 1e4);
+  m.elastic.k3 = r.number(e, "elastic", "k3", -50.0, 50.0);
+  if (e.contains("nu")) {
+    const json& nu = e.at("nu");
+    r.only_keys(nu, "elastic.nu", {"nu0", "nu1"});
+    m.elastic.nu0 = r.number(nu, "elastic.nu", "nu0", -0.99, 0.49);
+    m.elastic.nu1 = r.number(nu, "elastic.nu", "nu1", -10.0, 10.0, false, 0.0);
+  } else if (m.elastic.law == ElasticLaw::nu_rho) {
+    r.fail("elastic.nu", "is required for law nu_rho");
+  }
+
+  const json& y = r.need(j, "", "yield");
+  r.only_keys(y, "yield", {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation"});
+  if (y.contains("interpolation") && y.at("interpolation") != "pchip_log_p_a")
+    r.fail("yield.interpolation", "must be \"pchip_log_p_a\" (the only one implemented)");
+  const json& tab = r.need(y, "yield", "p_a_table");
+  r.only_keys(tab, "yield.p_a_table", {"rho_plast", "p_a_GPa"});
+  m.yield.rho_plast = r.numbers(tab, "yield.p_a_table", "rho_plast");
+  m.yield.p_a_GPa = r.numbers(tab, "yield.p_a_table", "p_a_GPa");
+  m.yield.tau1 = r.linear(y, "yield", "tau1");
+  m.yield.tau2 = r.linear(y, "yield", "tau2");
+  const std::vector<double> range = r.numbers(y, "yield", "rho_plast_range");
+  if (range.size() != 2) r.fail("yield.rho_plast_range", "must be [min, max]");
+  m.yield.rho_plast_min = range[0];
+  m.yield.rho_plast_max = range[1];
+
+  const json& f = r.need(j, "", "flow");
+  r.only_keys(f, "flow", {"omega1", "omega2", "clamp", "tau_p_definition"});
+  if (f.contains("tau_p_definition") && f.at("tau_p_definition") != "implicit_step_angle")
+    r.fail("flow.tau_p_definition", "must be \"implicit_step_angle\" (docs/material.md)");
+  m.flow.omega1 = r.number(f, "flow", "omega1", -10.0, 10.0);
+  m.flow.omega2 = r.number(f, "flow", "omega2", -10.0, 10.0);
+  if (f.contains("clamp")) {
+    const std::vector<double> c = r.numbers(f, "flow", "clamp");
+    if (c.size() != 2) r.fail("flow.clamp", "must be [lo, hi]");
+    m.flow.omega_min = c[0];
+    m.flow.omega_max = c[1];
+  }
+  if (j.contains("tension")) {
+    const json& t = j.at("tension");
+    r.only_keys(t, "tension", {"cutoff_fraction_of_tip"});
+    m.tension.cutoff_fraction_of_tip = r.number(t, "tension", "cutoff_fraction_of_tip", 0.0, 0.999999);
+  }
+  if (j.contains("provenance")) {
+    const json& p = j.at("provenance");
+    if (!p.is_object()) r.fail("provenance", "must be an object");
+    if (p.contains("source")) m.source = p.at("source").dump();
+    if (p.contains("notes")) m.notes = p.at("notes").dump();
+  }
+  m.validate();
+  return m;
+}
+
+ModelParameters read_model_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument("model file '" + path + "' cannot be read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_model_json(ss.str(), path);
+}
+
+}  // namespace nanopress::constitutive

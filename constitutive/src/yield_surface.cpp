@@ -1,0 +1,112 @@
+#include "nanopress/constitutive/yield_surface.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace nanopress::constitutive {
+
+ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
+  const std::size_t n = x_.size();
+  y_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) y_[k] = std::log(y.p_a_GPa[k]);
+  d_.assign(n, 0.0);
+  std::vector<double> h(n - 1), s(n - 1);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    h[k] = x_[k + 1] - x_[k];
+    s[k] = (y_[k + 1] - y_[k]) / h[k];
+  }
+  if (n == 2) {
+    d_[0] = d_[1] = s[0];
+    return;
+  }
+  // Fritsch-Carlson: weighted harmonic mean inside, shape-preserving three-point ends
+  for (std::size_t k = 1; k + 1 < n; ++k) {
+    if (s[k - 1] * s[k] <= 0) continue;
+    const double w1 = 2 * h[k] + h[k - 1], w2 = h[k] + 2 * h[k - 1];
+    d_[k] = (w1 + w2) / (w1 / s[k - 1] + w2 / s[k]);
+  }
+  auto end = [](double h0, double h1, double s0, double s1) {
+    double d = ((2 * h0 + h1) * s0 - h0 * s1) / (h0 + h1);
+    if (d * s0 <= 0) d = 0;
+    else if (s0 * s1 <= 0 && std::fabs(d) > std::fabs(3 * s0)) d = 3 * s0;
+    return d;
+  };
+  d_[0] = end(h[0], h[1], s[0], s[1]);
+  d_[n - 1] = end(h[n - 2], h[n - 3], s[n - 2], s[n - 3]);
+  // a zero end slope would make the extrapolated p_a flat (no hardening): use the secant
+  if (d_[0] <= 0) d_[0] = s[0];
+  if (d_[n - 1] <= 0) d_[n - 1] = s[n - 2];
+}
+
+void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
+  const std::size_t n = x_.size();
+  if (r <= x_[0]) {
+    ln_p_a = y_[0] + d_[0] * (r - x_[0]);
+    dln_p_a = d_[0];
+    return;
+  }
+  if (r >= x_[n - 1]) {
+    ln_p_a = y_[n - 1] + d_[n - 1] * (r - x_[n - 1]);
+    dln_p_a = d_[n - 1];
+    return;
+  }
+  const std::size_t k = std::size_t(std::upper_bound(x_.begin(), x_.end(), r) - x_.begin()) - 1;
+  const double h = x_[k + 1] - x_[k], t = (r - x_[k]) / h;
+  const double t2 = t * t, t3 = t2 * t;
+  const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
+  ln_p_a = h00 * y_[k] + h10 * h * d_[k] + h01 * y_[k + 1] + h11 * h * d_[k + 1];
+  const double dh00 = 6 * t2 - 6 * t, dh10 = 3 * t2 - 4 * t + 1, dh01 = -6 * t2 + 6 * t, dh11 = 3 * t2 - 2 * t;
+  dln_p_a = (dh00 * y_[k] + dh01 * y_[k + 1]) / h + dh10 * d_[k] + dh11 * d_[k + 1];
+}
+
+double ApexTable::p_a_GPa(double r) const {
+  double y, d;
+  evaluate(r, y, d);
+  return std::exp(y);
+}
+
+double ApexTable::rho_plast_at(double p) const {
+  const double target = std::log(p);
+  double lo = x_.front() - 1.0, hi = x_.back() + 1.0;
+  for (int it = 0; it < 200; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    double y, d;
+    evaluate(mid, y, d);
+    (y < target ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+YieldSurface::YieldSurface(const ModelParameters& m)
+    : apex_(m.yield),
+      tau1_(m.yield.tau1),
+      tau2_(m.yield.tau2),
+      rho_min_(m.yield.rho_plast_min),
+      rho_max_(m.yield.rho_plast_max),
+      cutoff_(m.tension.cutoff_fraction_of_tip) {}
+
+double YieldSurface::clamp_rho(double r) const { return std::clamp(r, rho_min_, rho_max_); }
+
+YieldPoint YieldSurface::at(double r) const {
+  YieldPoint y;
+  y.p_a = apex_.p_a_GPa(r);
+  y.tau1 = tau1_.at(clamp_rho(r));
+  y.tau2 = tau2_.at(clamp_rho(r));
+  y.p_tip = -y.tau1 * y.p_a / y.tau2;
+  y.p_cut = cutoff_ * y.p_tip;
+  return y;
+}
+
+double YieldSurface::f(double p, double tau, double r) const {
+  const YieldPoint y = at(r);
+  const double x = p / y.p_a, g = y.tau1 + y.tau2 * x, q = tau / y.p_a;
+  return q * q - g * g * (1 - x);
+}
+
+double YieldSurface::tau_on_surface(double p, double r) const {
+  const YieldPoint y = at(r);
+  if (p <= y.p_tip || p >= y.p_a) return 0.0;
+  return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(1 - p / y.p_a);
+}
+
+}  // namespace nanopress::constitutive
