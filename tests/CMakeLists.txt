@@ -26,3 +26,15 @@ add_test(NAME cli.resume_wrong_settings COMMAND ${FAIL} "other settings" ${CMAKE
 add_test(NAME cli.tiny_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/tiny_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/tiny_run)
 add_test(NAME cli.kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/kill_resume)
 add_test(NAME cli.non_finite_keeps_state COMMAND ${FAIL} "non-finite forces.*state written to" ${NP} dem run --particles 100 --max-steps 2 --hamaker-epsilon 1e308 --output ${CMAKE_CURRENT_BINARY_DIR}/non_finite.h5)
+
+# The continuum material (constitutive/): unit tests, tangent check, CI-size stress tests.
+add_executable(test_constitutive
+  test_main.cpp
+  constitutive/test_model_file.cpp
+  constitutive/test_elastic.cpp
+  constitutive/test_return.cpp
+  constitutive/test_stress.cpp
+)
+target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
+target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(test_constitutive)

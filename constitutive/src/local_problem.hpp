@@ -6,10 +6,12 @@
 //   R0 = (p_tr - p - K lambda m_p) / s           (volumetric elastic relation)
 //   R1 = (tau_tr - tau - 2G lambda m_tau) / s     (deviatoric elastic relation)
 //   R2 = f(p, tau; rho_plast)                     (consistency, squared form of Eq. 14)
-// m = (1 - omega) n + omega t: n the unit normal of the iso-level in (p, tau), t the unit
-// stress-path direction of this very step (implicit), omega from the step's stress-path angle
-// (docs/material.md, "The tau_p hazard"). rho_plast = rho_plast_n + rho_new e^p, e^p =
-// (p_tr - p)/K: Eq. (13)'s split, the one the p_a table was derived with.
+// m = (1 - omega) n + omega t: n the unit normal of the iso-level in (p, tau) at the end of
+// the step, t and omega from the stress-path direction (p - p_n, tau - tau_n) of this very
+// step (implicit, as Eq. 21 measures it), or, as the fallback where that fixed point on the
+// path angle has no root (the path turns within the step), from the direction of the previous
+// plastic step kept as history (docs/material.md, "The tau_p hazard"). rho_plast = rho_plast_n + rho_new e^p, e^p =
+// max(p_tr - p, 0)/K: Eq. (13)'s split, the one the p_a table was derived with.
 #include <cmath>
 
 #include "dual.hpp"
@@ -29,6 +31,7 @@ Dual<N> lift(const Dual<N>& x, double fx, double dfx) {
 
 struct History {
   double p_n = 0, tau_n = 0, rho_plast_n = 0;
+  double dir_p = 1, dir_tau = 0;  ///< unit stress-path direction of the last plastic step
 };
 
 struct Context {
@@ -37,6 +40,9 @@ struct Context {
   double rho_min = 0, rho_max = 1;
   FlowParameters flow;
   double scale = 1;  ///< residual scale [GPa]
+  double well_posed_beta = 0.1;
+  double dilatant_blend = 0.02;
+  bool implicit_direction = true;  ///< t from this step's stress path; false: the last step's
   // unit t at the two edges of the calibrated cone
   double t_lo_p = 1, t_lo_t = 0, t_hi_p = 1, t_hi_t = 0, s_lo = 0, s_hi = 0;
 
@@ -100,7 +106,12 @@ template <class T>
 LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& tau, const T& lam, const T& p_tr,
                      const T& tau_tr, const T& K, const T& G2, const T& rho_new) {
   LocalOut<T> o;
-  o.rho_plast = h.rho_plast_n + rho_new * (p_tr - p) / K;
+  // Only compaction hardens: dilatant plastic volume change (possible on the dilatant side
+  // p < p_peak, where n_p < 0) leaves rho_plast as it is. Letting it soften the surface made
+  // the local problem lose its root there (snap-back, docs/material.md).
+  const T ep = (p_tr - p) / K;
+  if (value_of(ep) > 0) o.rho_plast = h.rho_plast_n + rho_new * ep;
+  else o.rho_plast = T(h.rho_plast_n);
   const double rp = value_of(o.rho_plast);
   double ln_pa, dln_pa;
   c.apex->evaluate(rp, ln_pa, dln_pa);
@@ -120,7 +131,23 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   const T gn = sqrt(gp * gp + gt * gt);
   const T np = gp / gn, nt = gt / gn;
   T tp, tt;
-  flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt);
+  if (c.implicit_direction) flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt);
+  else flow_weight(c, T(h.dir_p), T(h.dir_tau), o.omega, tp, tt);
+  // Dilatant side (n_p <= 0, left of the top of the iso-level, never visited by the DEM
+  // processes): associated flow. The blend over 0 < n_p < n_blend keeps omega continuous.
+  // There the surface does not move (no softening, see rho_plast above), the stress-path
+  // increment of a plastic step tends to zero and its direction carries no information.
+  if (value_of(np) <= 0) o.omega = T(0.0);
+  else if (value_of(np) < c.dilatant_blend) o.omega = o.omega * (np / c.dilatant_blend);
+  // Well-posedness cap: the flow must push the stress back across the iso-level in the elastic
+  // metric, (K n_p m_p + 2G n_tau m_tau) >= beta (K n_p^2 + 2G n_tau^2); where the stress-path
+  // direction t points along or out of the surface (near its top, on the dilatant side) omega
+  // is lowered just enough. Without it the return has no lambda > 0 root there (model notes).
+  const T a = K * np * np + G2 * nt * nt, b = K * np * tp + G2 * nt * tt;
+  if (value_of(b) < c.well_posed_beta * value_of(a)) {
+    const T cap = (1.0 - c.well_posed_beta) * a / (a - b);
+    if (value_of(cap) < value_of(o.omega)) o.omega = cap;
+  }
   const T mp = (1.0 - o.omega) * np + o.omega * tp;
   const T mt = (1.0 - o.omega) * nt + o.omega * tt;
   o.R[0] = (p_tr - p - K * lam * mp) / c.scale;

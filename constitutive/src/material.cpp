@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include "local_problem.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
@@ -143,6 +145,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     out.stress = from_mandel(-p * I1() + tau * t.s_hat);
     out.density = t.rho_new;
     out.density_plast = rho_plast;
+    out.path_dp = old.path_dp;
+    out.path_dtau = old.path_dtau;
   };
 
   // Tension cut-off: p held at p_cut of the current rho_plast (perfectly plastic, purely
@@ -179,75 +183,79 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   c.rho_max = params_.yield.rho_plast_max;
   c.set_flow(params_.flow);
   c.scale = std::max(y0.p_a, std::fabs(t.p));
-  History h{pressure(s_old), tau_norm(s_old), rp_n};
+  History h{pressure(s_old), tau_norm(s_old), rp_n, old.path_dp, old.path_dtau};
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along
   const double K = t.mod.K_GPa, G2 = t.mod.G2_GPa, rho_new = t.rho_new;
 
   using D3 = Dual<3>;
-  double x[3] = {t.p, t.isotropic ? 0.0 : t.tau, 0.0};
+  double x[3];
+  detail::LocalOut<D3> o;
+  const double tol = options_.tolerance;
   auto eval3 = [&](const double* xv) {
     return detail::residual<D3>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1), D3::variable(xv[2], 2),
                                 D3(t.p), D3(t.tau), D3(K), D3(G2), D3(rho_new));
   };
-  auto merit = [](const detail::LocalOut<D3>& o) {
-    return o.R[0].v * o.R[0].v + o.R[1].v * o.R[1].v + o.R[2].v * o.R[2].v;
+  auto merit = [](const detail::LocalOut<D3>& r) {
+    return r.R[0].v * r.R[0].v + r.R[1].v * r.R[1].v + r.R[2].v * r.R[2].v;
   };
-  auto admissible = [&](const detail::LocalOut<D3>& o) {
-    return std::isfinite(o.R[0].v) && std::isfinite(o.R[1].v) && std::isfinite(o.R[2].v) && o.rho_plast.v > 0.0 &&
-           o.rho_plast.v < 2.0;
+  auto admissible = [&](const detail::LocalOut<D3>& r) {
+    return std::isfinite(r.R[0].v) && std::isfinite(r.R[1].v) && std::isfinite(r.R[2].v) && r.rho_plast.v > 0.0 &&
+           r.rho_plast.v < 2.0;
   };
-  detail::LocalOut<D3> o = eval3(x);
-  double phi = merit(o);
-  bool converged = false;
-  const double tol = options_.tolerance;
-  for (int it = 0; it < options_.max_iterations; ++it) {
-    if (std::fabs(o.R[0].v) < tol && std::fabs(o.R[1].v) < tol && std::fabs(o.R[2].v) < tol) {
-      converged = true;
-      break;
-    }
-    ++res.iterations;
-    Eigen::Matrix3d J;
-    Eigen::Vector3d R;
-    for (int i = 0; i < 3; ++i) {
-      R[i] = o.R[i].v;
-      for (int j = 0; j < 3; ++j) J(i, j) = o.R[i].d[j];
-    }
-    if (t.isotropic) {  // tau is not an unknown: R1 reads tau = 0
-      J.row(1).setZero();
-      J(1, 1) = 1.0;
-      R[1] = 0.0;
-    }
-    const Eigen::PartialPivLU<Eigen::Matrix3d> lu(J);
-    const Eigen::Vector3d dx = lu.solve(-R);
-    if (!dx.allFinite()) break;
-    double alpha = 1.0;
-    bool accepted = false;
-    for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
-      const double xt[3] = {x[0] + alpha * dx[0], x[1] + alpha * dx[1], x[2] + alpha * dx[2]};
-      detail::LocalOut<D3> ot = eval3(xt);
-      if (!admissible(ot)) continue;
-      const double phit = merit(ot);
-      if (phit <= (1.0 - 1e-4 * alpha) * phi || (ls == 29)) {
-        std::copy(xt, xt + 3, x);
-        o = ot;
-        phi = phit;
-        accepted = true;
-        break;
+  auto newton = [&]() {
+    x[0] = t.p;
+    x[1] = t.isotropic ? 0.0 : t.tau;
+    x[2] = 0.0;
+    o = eval3(x);
+    double phi = merit(o);
+    for (int it = 0; it < options_.max_iterations; ++it) {
+      if (std::fabs(o.R[0].v) < tol && std::fabs(o.R[1].v) < tol && std::fabs(o.R[2].v) < tol)
+        return x[2] >= -1e-14;
+      ++res.iterations;
+      Eigen::Matrix3d J;
+      Eigen::Vector3d R;
+      for (int i = 0; i < 3; ++i) {
+        R[i] = o.R[i].v;
+        for (int j = 0; j < 3; ++j) J(i, j) = o.R[i].d[j];
       }
+      if (t.isotropic) {  // tau is not an unknown: R1 reads tau = 0
+        J.row(1).setZero();
+        J(1, 1) = 1.0;
+        R[1] = 0.0;
+      }
+      const Eigen::Vector3d dx = Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
+      if (!dx.allFinite()) return false;
+      double alpha = 1.0;
+      bool accepted = false;
+      for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
+        const double xt[3] = {x[0] + alpha * dx[0], x[1] + alpha * dx[1], x[2] + alpha * dx[2]};
+        const detail::LocalOut<D3> ot = eval3(xt);
+        if (!admissible(ot)) continue;
+        const double phit = merit(ot);
+        if (phit <= (1.0 - 1e-4 * alpha) * phi) {
+          std::copy(xt, xt + 3, x);
+          o = ot;
+          phi = phit;
+          accepted = true;
+          break;
+        }
+      }
+      if (!accepted) return false;
     }
-    if (!accepted) break;
+    return false;
+  };
+  bool converged = newton();
+  if (!converged) {
+    c.implicit_direction = false;
+    res.lagged_direction = true;
+    converged = newton();
   }
   if (!converged) {
     res.success = false;
     res.reason = "return mapping did not converge";
     return res;
   }
-  const double lam = x[2];
-  if (lam < -1e-14) {
-    res.success = false;
-    res.reason = "negative plastic multiplier";
-    return res;
-  }
+  const double lam = std::max(x[2], 0.0);
   double p = x[0], tau = t.isotropic ? 0.0 : x[1];
   if (tau < 0.0) {
     if (tau < -1e-10 * c.scale) {
@@ -267,6 +275,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.yield_value = o.R[2].v;
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
   finish(p, tau, rp);
+  {
+    const double dp = p - h.p_n, dtau = tau - h.tau_n, len = std::hypot(dp, dtau);
+    if (len > 1e-12 * c.scale) {
+      out.path_dp = dp / len;
+      out.path_dtau = dtau / len;
+    }
+  }
 
   if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.

@@ -5,6 +5,7 @@
 
 #include "nanopress/constitutive/material.hpp"
 #include "nanopress/constitutive/model_parameters.hpp"
+#include "nanopress/constitutive/stress_tests.hpp"
 
 namespace nanopress::constitutive::testing {
 
@@ -13,32 +14,58 @@ inline const ModelParameters& paper_model() {
   return m;
 }
 
-inline Vector6 diagonal_increment(double ex, double ey, double ez) {
+inline Vector6 diagonal_increment(double ex, double ey, double ez, double scale = 1.0) {
   Vector6 v = Vector6::Zero();
-  v[0] = ex;
-  v[1] = ey;
-  v[2] = ez;
+  v[0] = ex * scale;
+  v[1] = ey * scale;
+  v[2] = ez * scale;
   return v;
 }
 
-/// A state reached by a compressive diagonal strain path from a loose packing: random
-/// kx, ky in [-0.3, 1], loaded until p_z reaches pz_max, then optionally partly unloaded.
+/// A random admissible state (library helper, see stress_tests.hpp).
 inline MaterialState loaded_state(const NanopowderMaterial& mat, std::mt19937_64& rng, double pz_max,
                                   double unload_fraction = 0.0) {
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const double kx = -0.3 + 1.3 * u(rng), ky = -0.3 + 1.3 * u(rng);
+  return random_loaded_state(mat, rng(), pz_max, unload_fraction);
+}
+
+/// A state loaded along the process kx:ky to p_z = pz_max.
+inline MaterialState process_state(const NanopowderMaterial& mat, double kx, double ky, double pz_max) {
   MaterialState s = mat.initial_state(0.32), next;
-  const Vector6 de = diagonal_increment(kx, ky, 1.0) * -0.002;
-  for (int k = 0; k < 2000 && -s.stress(2, 2) < pz_max; ++k) {
-    mat.update(s, de, next, nullptr);
-    s = next;
-  }
-  const double target = -s.stress(2, 2) * (1.0 - unload_fraction);
-  for (int k = 0; k < 2000 && -s.stress(2, 2) > target; ++k) {
-    mat.update(s, Vector6(-de * 0.05), next, nullptr);
+  for (int k = 0; k < 4000 && -s.stress(2, 2) < pz_max; ++k) {
+    mat.update(s, diagonal_increment(kx, ky, 1.0, -0.001), next, nullptr);
     s = next;
   }
   return s;
+}
+
+}  // namespace nanopress::constitutive::testing
+
+namespace nanopress::constitutive::testing {
+
+/// Central finite differences of sigma_new with respect to the Mandel strain increment.
+inline Matrix6 fd_tangent(const NanopowderMaterial& mat, const MaterialState& s, const Vector6& de, double h,
+                          bool* branch_changed = nullptr) {
+  Matrix6 D;
+  MaterialState a, b;
+  const UpdateResult r0 = mat.update(s, de, a, nullptr);
+  for (int j = 0; j < 6; ++j) {
+    Vector6 e = Vector6::Zero();
+    e[j] = h;
+    const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
+    const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
+    if (branch_changed && (rp.plastic != r0.plastic || rm.plastic != r0.plastic ||
+                           rp.tension_cutoff != r0.tension_cutoff || rm.tension_cutoff != r0.tension_cutoff))
+      *branch_changed = true;
+    D.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
+  }
+  return D;
+}
+
+inline Eigen::Matrix3d random_rotation(std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  q.normalize();
+  return q.toRotationMatrix();
 }
 
 }  // namespace nanopress::constitutive::testing

@@ -23,6 +23,9 @@ struct MaterialState {
   Eigen::Matrix3d stress = Eigen::Matrix3d::Zero();  ///< tension positive [GPa]
   double density = 0.0;                              ///< relative density rho (solid fraction)
   double density_plast = 0.0;                        ///< rho_plast: the hardening variable
+  /// Unit direction (dp, dtau) of the stress path over the last plastic step: sets t and
+  /// omega = omega1 - omega2 tau_p of the next one. (1, 0): uniform compression.
+  double path_dp = 1.0, path_dtau = 0.0;
 };
 
 struct UpdateResult {
@@ -31,6 +34,7 @@ struct UpdateResult {
   bool tension_cutoff = false;      ///< the state was put on the tension cut-off
   bool extrapolated = false;        ///< rho_plast left the model's valid range (stated extrapolation)
   bool tangent_approximate = false; ///< substepped: the tangent is that of the last substep
+  bool lagged_direction = false;    ///< the fallback flow direction (last step's stress path) was used
   int iterations = 0;               ///< Newton iterations, all substeps
   int substeps = 1;
   double lambda = 0.0;              ///< plastic multiplier (norm of (e^p, gamma^p) per unit direction)

@@ -1,0 +1,240 @@
+#include "nanopress/constitutive/stress_tests.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace nanopress::constitutive {
+
+namespace {
+
+Vector6 diag(double a, double b, double c) {
+  Vector6 v = Vector6::Zero();
+  v << a, b, c, 0, 0, 0;
+  return v;
+}
+
+Eigen::Matrix3d rotation(std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  q.normalize();
+  return q.toRotationMatrix();
+}
+
+Vector6 random_direction(std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Vector6 v;
+  for (int i = 0; i < 6; ++i) v[i] = g(rng);
+  return v / v.norm();
+}
+
+}  // namespace
+
+MaterialState random_loaded_state(const NanopowderMaterial& mat, std::uint64_t seed, double pz_max,
+                                  double unload_fraction) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double kx = -0.3 + 1.3 * u(rng), ky = -0.3 + 1.3 * u(rng);
+  MaterialState s = mat.initial_state(0.32), next;
+  const Vector6 de = diag(kx, ky, 1.0) * -0.002;
+  for (int k = 0; k < 4000 && -s.stress(2, 2) < pz_max; ++k) {
+    if (!mat.update(s, de, next, nullptr).success) break;
+    s = next;
+  }
+  const double target = -s.stress(2, 2) * (1.0 - unload_fraction);
+  for (int k = 0; k < 4000 && -s.stress(2, 2) > target; ++k) {
+    if (!mat.update(s, Vector6(-de * 0.05), next, nullptr).success) break;
+    s = next;
+  }
+  return s;
+}
+
+FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
+  std::mt19937_64 rng(fs.seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<MaterialState> pool;
+  for (int k = 0; k < fs.states; ++k) {
+    const double pz = std::exp(std::log(0.005) + u(rng) * std::log(4.0 / 0.005));
+    const double unload = u(rng) < 0.3 ? 0.9 * u(rng) : 0.0;
+    MaterialState s = random_loaded_state(mat, rng(), pz, unload);
+    const Eigen::Matrix3d Q = rotation(rng);
+    s.stress = Q * s.stress * Q.transpose();
+    pool.push_back(s);
+  }
+  FuzzReport r;
+  long iterations = 0;
+  const double lmin = std::log(fs.min_strain), lmax = std::log(fs.max_strain);
+  Matrix6 D;
+  for (long k = 0; k < fs.increments; ++k) {
+    const std::size_t i = std::size_t(u(rng) * double(pool.size())) % pool.size();
+    const MaterialState& s = pool[i];
+    Vector6 dir = random_direction(rng);
+    // half of the increments compress in every principal direction
+    if (u(rng) < 0.5) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(from_mandel(dir));
+      Eigen::Vector3d ev = -es.eigenvalues().cwiseAbs();
+      dir = to_mandel(es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose());
+      dir /= dir.norm();
+    }
+    const Vector6 de = std::exp(lmin + u(rng) * (lmax - lmin)) * dir;
+    const Eigen::Vector3d principal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(from_mandel(de)).eigenvalues();
+    const bool compressive = principal.maxCoeff() <= 0.0;
+    MaterialState n;
+    const UpdateResult res = mat.update(s, de, n, fs.with_tangent ? &D : nullptr);
+    ++r.increments;
+    iterations += res.iterations;
+    r.max_iterations = std::max(r.max_iterations, res.iterations);
+    r.max_substeps = std::max(r.max_substeps, res.substeps);
+    if (!res.success) {
+      ++r.failed;
+      if (r.failure_reasons.size() < 5) r.failure_reasons.push_back(res.reason);
+      continue;
+    }
+    if (res.substeps > 1) ++r.substepped;
+    if (!n.stress.allFinite() || !std::isfinite(n.density_plast) || (fs.with_tangent && !D.allFinite())) {
+      ++r.non_finite;
+      continue;
+    }
+    if (res.tension_cutoff) ++r.tension;
+    else if (res.plastic) ++r.plastic;
+    else ++r.elastic;
+    const double f = mat.yield_function(n);
+    if (res.plastic && res.substeps == 1) r.max_abs_f = std::max(r.max_abs_f, std::fabs(f));
+    if ((res.plastic && std::fabs(f) > fs.f_tolerance) || f > fs.f_tolerance) ++r.yield_violations;
+    r.min_lambda = std::min(r.min_lambda, res.lambda);
+    if (res.lambda < 0.0) ++r.negative_lambda;
+    if (compressive) {
+      ++r.compressive_increments;
+      if (n.density_plast < s.density_plast - 1e-14) ++r.rho_plast_decrease_in_compression;
+    }
+    // keep walking from some results: cycles, reversals, states deep in the table
+    if (u(rng) < 0.3 && n.density > 0.25 && n.density < 0.85 && pressure(n.stress) < 8.0) pool[i] = n;
+  }
+  r.mean_iterations = double(iterations) / double(std::max(1L, r.increments));
+  return r;
+}
+
+namespace {
+
+MaterialState integrate(const NanopowderMaterial& mat, MaterialState s, const std::vector<double>& cuts) {
+  // path: eps(t) for t in [0, 1]: uniaxial compression, then compression with shear
+  auto eps = [](double t) {
+    Vector6 e = Vector6::Zero();
+    const double a = std::min(t, 0.5), b = std::max(t - 0.5, 0.0);
+    e[2] = -0.02 * a - 0.01 * b;
+    e[0] = 0.004 * b;
+    e[5] = sqrt2 * 0.01 * b;
+    return e;
+  };
+  MaterialState next;
+  double t0 = 0.0;
+  for (double t1 : cuts) {
+    if (!mat.update(s, Vector6(eps(t1) - eps(t0)), next, nullptr).success) return MaterialState{};
+    s = next;
+    t0 = t1;
+  }
+  return s;
+}
+
+std::vector<double> equal_cuts(int n) {
+  std::vector<double> c;
+  for (int k = 1; k <= n; ++k) c.push_back(double(k) / n);
+  // the kink of the path at t = 0.5 is a cut point for every even n
+  return c;
+}
+
+}  // namespace
+
+ConvergenceReport convergence_study(const NanopowderMaterial& mat, int max_steps, int reference_steps) {
+  ConvergenceReport r;
+  r.reference_steps = reference_steps;
+  const MaterialState start = random_loaded_state(mat, 42, 0.5, 0.0);
+  const Vector6 ref = to_mandel(integrate(mat, start, equal_cuts(reference_steps)).stress);
+  for (int n = 2; n <= max_steps; n *= 2) {
+    const Vector6 s = to_mandel(integrate(mat, start, equal_cuts(n)).stress);
+    ConvergencePoint p;
+    p.steps = n;
+    p.strain_step = 0.0224 / n;  // |d eps| of the path (about 0.02 + 0.0108 over halves)
+    p.error = (s - ref).norm() / ref.norm();
+    r.points.push_back(p);
+  }
+  // order from the finest half of the points
+  const std::size_t m = r.points.size(), from = m / 2;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int cnt = 0;
+  for (std::size_t k = from; k < m; ++k) {
+    const double x = std::log(r.points[k].strain_step), y = std::log(r.points[k].error);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+    ++cnt;
+  }
+  r.order = (cnt * sxy - sx * sy) / (cnt * sxx - sx * sx);
+  r.constant = r.points.back().error / r.points.back().strain_step;
+  // same N, random unequal cuts (still cut at the kink)
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0.5, 1.5);
+  const int n = r.points.back().steps;
+  std::vector<double> w(n);
+  for (double& x : w) x = u(rng);
+  std::vector<double> cuts;
+  for (int half = 0; half < 2; ++half) {
+    double sum = 0, acc = 0;
+    for (int k = 0; k < n / 2; ++k) sum += w[half * n / 2 + k];
+    for (int k = 0; k < n / 2; ++k) {
+      acc += w[half * n / 2 + k];
+      cuts.push_back(0.5 * half + 0.5 * acc / sum);
+    }
+  }
+  cuts.back() = 1.0;
+  const Vector6 a = to_mandel(integrate(mat, start, equal_cuts(n)).stress);
+  const Vector6 b = to_mandel(integrate(mat, start, cuts).stress);
+  r.cut_difference = (a - b).norm() / ref.norm();
+  return r;
+}
+
+TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uint64_t seed, double tolerance) {
+  TangentCheck c;
+  c.tolerance = tolerance;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (long k = 0; k < samples; ++k) {
+    const double pz = std::exp(std::log(0.01) + u(rng) * std::log(300.0));
+    MaterialState s = random_loaded_state(mat, rng(), pz, u(rng) < 0.2 ? 0.5 * u(rng) : 0.0);
+    const Eigen::Matrix3d Q = rotation(rng);
+    s.stress = Q * s.stress * Q.transpose();
+    Vector6 de = random_direction(rng) * 1e-3;
+    de.head<3>().array() -= 1.5e-3 * u(rng);
+    Matrix6 D;
+    MaterialState n;
+    const UpdateResult r = mat.update(s, de, n, &D);
+    ++c.samples;
+    if (!r.success || r.substeps > 1) continue;
+    Matrix6 F;
+    MaterialState a, b;
+    bool changed = false;
+    const double h = 1e-7;
+    for (int j = 0; j < 6; ++j) {
+      Vector6 e = Vector6::Zero();
+      e[j] = h;
+      const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
+      const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
+      changed |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
+                 rm.tension_cutoff != r.tension_cutoff;
+      F.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
+    }
+    if (changed) {
+      ++c.skipped_branch_change;
+      continue;
+    }
+    ++c.checked;
+    const double err = (D - F).norm() / D.norm();
+    c.max_relative_error = std::max(c.max_relative_error, err);
+    if (err > tolerance) ++c.failed;
+  }
+  return c;
+}
+
+}  // namespace nanopress::constitutive

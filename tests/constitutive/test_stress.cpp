@@ -1,0 +1,88 @@
+// Stress tests of numerical stability in their CI size; `nanopress bench material` runs the
+// same code at full size (docs/material.md).
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "nanopress/constitutive/stress_tests.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+
+TEST_CASE("the consistent tangent matches central finite differences at random states", "[tangent]") {
+  const NanopowderMaterial mat(testing::paper_model());
+  const TangentCheck c = check_tangent(mat, 300, 1, 1e-4);
+  INFO("checked " << c.checked << ", skipped (branch change within h) " << c.skipped_branch_change
+                  << ", max relative error " << c.max_relative_error);
+  CHECK(c.failed == 0);
+  CHECK(c.checked > 250);
+}
+
+TEST_CASE("10^4 random increments of 1e-6 to 10 % strain: no NaN, yield holds, lambda >= 0", "[fuzz]") {
+  const NanopowderMaterial mat(testing::paper_model());
+  FuzzSettings fs;
+  fs.increments = 10000;
+  fs.states = 60;
+  const FuzzReport r = run_fuzz(mat, fs);
+  INFO("elastic " << r.elastic << " plastic " << r.plastic << " tension " << r.tension << " substepped "
+                  << r.substepped << " failed " << r.failed << " max|f| " << r.max_abs_f << " mean it "
+                  << r.mean_iterations << (r.failure_reasons.empty() ? "" : " first failure: " + r.failure_reasons[0]));
+  CHECK(r.failed == 0);
+  CHECK(r.non_finite == 0);
+  CHECK(r.yield_violations == 0);
+  CHECK(r.negative_lambda == 0);
+  CHECK(r.rho_plast_decrease_in_compression == 0);
+  CHECK(r.plastic > 1000);
+  CHECK(r.tension > 10);
+}
+
+TEST_CASE("backward Euler converges at first order under step refinement", "[convergence]") {
+  const NanopowderMaterial mat(testing::paper_model());
+  const ConvergenceReport r = convergence_study(mat, 256, 8192);
+  for (const ConvergencePoint& p : r.points) INFO(p.steps << " steps: error " << p.error);
+  INFO("order " << r.order << ", constant " << r.constant << ", cut difference " << r.cut_difference);
+  CHECK(r.order > 0.85);
+  CHECK(r.order < 1.3);
+  // cutting the same path into unequal increments changes the answer only at the integrator's order
+  CHECK(r.cut_difference < 2.0 * r.points.back().error + 1e-12);
+}
+
+TEST_CASE("increments from 1e-6 to 10 % strain along the DEM processes all succeed", "[fuzz]") {
+  const NanopowderMaterial mat(testing::paper_model());
+  for (double size : {1e-6, 1e-4, 1e-3, 1e-2, 0.05, 0.1}) {
+    for (double kx : {1.0, 0.5, 0.0, -0.3}) {
+      MaterialState s = mat.initial_state(0.32), n;
+      const Vector6 de = testing::diagonal_increment(kx, kx == -0.3 ? 0.0 : 1.0, 1.0, -size);
+      int steps = 0;
+      for (; steps < 200000 && -s.stress(2, 2) < 2.0 && s.density < 0.9; ++steps) {
+        const UpdateResult r = mat.update(s, de, n, nullptr);
+        REQUIRE(r.success);
+        if (r.plastic) REQUIRE(std::fabs(mat.yield_function(n)) < 1e-9);
+        s = n;
+        if (size < 1e-5 && steps > 20000) break;  // enough to see it is fine
+      }
+      CHECK(s.stress.allFinite());
+    }
+  }
+}
+
+TEST_CASE("cyclic loading: repeated unload-reload cycles stay on or inside the surface", "[fuzz]") {
+  const NanopowderMaterial mat(testing::paper_model());
+  MaterialState s = mat.initial_state(0.32), n;
+  const Vector6 de = testing::diagonal_increment(0, 0, 1, -0.001);
+  double last_rho_plast = 0;
+  for (int cycle = 0; cycle < 8; ++cycle) {
+    const double pmax = 0.2 * (cycle + 1);
+    while (-s.stress(2, 2) < pmax) {
+      REQUIRE(mat.update(s, de, n, nullptr).success);
+      s = n;
+    }
+    CHECK(s.density_plast >= last_rho_plast);
+    last_rho_plast = s.density_plast;
+    while (-s.stress(2, 2) > 0.02) {
+      const UpdateResult r = mat.update(s, Vector6(-de), n, nullptr);
+      REQUIRE(r.success);
+      CHECK(mat.yield_function(n) < 1e-9);
+      s = n;
+    }
+  }
+}
