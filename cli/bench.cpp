@@ -12,6 +12,7 @@ namespace nanopress::cli {
 void add_bench_commands(CLI::App& app) {
   CLI::App* bench = app.add_subcommand("bench", "benchmarks (timings, not tests)");
   bench->require_subcommand(1);
+  add_bench_material_command(*bench);
   CLI::App* dem = bench->add_subcommand("dem", "particle-iterations per second and iterations per strain step");
   auto b = std::make_shared<dem::BenchmarkSettings>();
   auto threads = std::make_shared<int>(1);

@@ -7,5 +7,9 @@ namespace nanopress::cli {
 void add_dem_commands(CLI::App& app);
 /// Registers `nanopress bench ...` subcommands.
 void add_bench_commands(CLI::App& app);
+/// Registers `nanopress bench material` under `bench`.
+void add_bench_material_command(CLI::App& bench);
+/// Registers `nanopress point` (the material law at one point).
+void add_point_command(CLI::App& app);
 
 }  // namespace nanopress::cli

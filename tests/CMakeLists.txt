@@ -38,3 +38,11 @@ add_executable(test_constitutive
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(test_constitutive)
+
+# `nanopress point` and `bench material`
+add_test(NAME cli.point_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/point_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/point_run ${PROJECT_SOURCE_DIR})
+add_test(NAME cli.point_bad_model_key COMMAND ${FAIL} "bad_model.json: yeild is not a known key" ${NP} point --model ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_model.json)
+add_test(NAME cli.point_missing_model COMMAND ${FAIL} "model file '/nonexistent.json' cannot be read" ${NP} point --model /nonexistent.json)
+add_test(NAME cli.point_bad_process COMMAND ${FAIL} "largest compression" ${NP} point --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --process 2:1)
+add_test(NAME cli.bench_material_small COMMAND ${NP} bench material --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --updates 20000 --stress-tests --fuzz 5000 --tangent-samples 50)
+set_tests_properties(cli.bench_material_small PROPERTIES PASS_REGULAR_EXPRESSION "fuzz_ok: yes")

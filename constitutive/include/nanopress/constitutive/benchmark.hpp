@@ -1,0 +1,21 @@
+#pragma once
+// Speed of the stress update (`nanopress bench material`).
+#include <cstdint>
+
+#include "nanopress/constitutive/material.hpp"
+
+namespace nanopress::constitutive {
+
+struct MaterialBenchmark {
+  long updates = 0;
+  double elastic_per_second = 0, elastic_tangent_per_second = 0;
+  double plastic_per_second = 0, plastic_tangent_per_second = 0;
+  double mean_plastic_iterations = 0;
+};
+
+/// Times updates from 256 states on the surface (DEM-like processes at 0.05-4 GPa): the
+/// next loading increment (plastic) and an unloading one (elastic), each with and without
+/// the tangent, single thread.
+MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long updates, std::uint64_t seed);
+
+}  // namespace nanopress::constitutive

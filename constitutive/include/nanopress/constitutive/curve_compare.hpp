@@ -1,0 +1,47 @@
+#pragma once
+// Comparison of a material-point curve with a DEM curve CSV (any file with the shared column
+// names: a single run or an averaged campaign curve with <name>_sem columns).
+#include <map>
+#include <string>
+#include <vector>
+
+#include "nanopress/constitutive/point_driver.hpp"
+
+namespace nanopress::constitutive {
+
+struct CurveTable {
+  std::vector<std::string> columns;
+  std::map<std::string, std::vector<double>> values;  ///< phase as 0 (load) / 1 (unload)
+  bool has(const std::string& c) const { return values.count(c) > 0; }
+  std::size_t rows() const { return values.empty() ? 0 : values.begin()->second.size(); }
+};
+
+/// Reads a curve CSV; requires phase, eps_xx, eps_yy, eps_zz, density, p_x, p_y, p_z, p, tau.
+CurveTable read_curve_csv(const std::string& path);
+
+/// The DEM settings the point driver should reproduce: process from the cumulative strains,
+/// p_max = largest p_z, density0 = first density.
+PointSettings settings_from_curve(const CurveTable& dem);
+
+struct QuantityError {
+  std::string name;   ///< p_z, p_x, p_y, p, tau (against density)
+  int phase = 0;
+  std::size_t points = 0;
+  double rms = 0, max_abs = 0;     ///< model - DEM [GPa]
+  double within_2sem = -1;         ///< fraction of points with |error| <= 2 SEM (-1: no SEM column)
+};
+
+struct CurveComparison {
+  std::vector<QuantityError> errors;
+  /// loading: rho_model(p_z) - rho_DEM(p_z) at these p_z [GPa] (NaN where not covered)
+  std::vector<std::pair<double, double>> density_error_at_pz;
+  double density_rms_load = 0, density_max_load = 0;
+  double unloaded_density_dem = 0, unloaded_density_model = 0;
+};
+
+CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow>& model);
+
+/// Long table for plots: density, quantity, phase, dem, model.
+void write_comparison_csv(const std::string& path, const CurveTable& dem, const std::vector<PointRow>& model);
+
+}  // namespace nanopress::constitutive

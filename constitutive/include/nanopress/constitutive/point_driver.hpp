@@ -1,0 +1,55 @@
+#pragma once
+// Material point driver in the spirit of MFront's MTest: diagonal strain paths (the DEM
+// processes), stress paths (isostatic, constant stress ratio) and mixed control (lateral stress
+// held, axial strain driven), loading to p_max on p_z and unloading. Rows carry the column
+// names of the DEM curves (architecture.md).
+#include <string>
+#include <vector>
+
+#include "nanopress/constitutive/material.hpp"
+
+namespace nanopress::constitutive {
+
+struct PointProcess {
+  double kappa_x = 1.0, kappa_y = 1.0;
+  /// Parses "kx:ky", "kx;ky" or "kx,ky" with the DEM's rules (kx, ky <= 1, kx + ky > -1).
+  static PointProcess parse(const std::string& text);
+  std::string name() const;
+};
+
+enum class PointControl {
+  strain,        ///< d eps = d eps_zz (kx, ky, 1), |d eps_zz| = strain_step
+  stress_ratio,  ///< p_x = p_y = ratio p_z, p_z in equal steps (ratio 1: isostatic)
+  mixed,         ///< p_x = p_y = lateral_GPa held, eps_zz driven by strain_step
+};
+
+struct PointSettings {
+  PointControl control = PointControl::strain;
+  PointProcess process;
+  double stress_ratio = 1.0;
+  double lateral_GPa = 0.0;
+  double p_max = 5.0;           ///< load until p_z reaches this [GPa]
+  double strain_step = 0.0005;  ///< |d eps_zz| per step (strain and mixed control)
+  int stress_steps = 200;       ///< steps to p_max (stress-ratio control)
+  double density0 = 0.24;       ///< initial relative density, stress free
+  bool unload = true;
+  long max_steps = 1000000;
+};
+
+struct PointRow {
+  long step = 0;
+  int phase = 0;  ///< 0 load, 1 unload
+  double eps_xx = 0, eps_yy = 0, eps_zz = 0;
+  double density = 0, p_x = 0, p_y = 0, p_z = 0, p = 0, tau = 0;
+  double density_plast = 0, omega = 0;
+  int plastic = 0, iterations = 0;
+};
+
+/// Runs the path; throws std::runtime_error with the step and the reason if the material
+/// fails (after its own sub-stepping) or a stress-controlled step does not converge.
+std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& s);
+
+/// CSV with the DEM column names first, then density_plast, plastic, omega, iterations.
+void write_point_csv(const std::string& path, const std::vector<PointRow>& rows);
+
+}  // namespace nanopress::constitutive

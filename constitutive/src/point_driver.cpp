@@ -1,0 +1,190 @@
+#include "nanopress/constitutive/point_driver.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+
+namespace nanopress::constitutive {
+
+PointProcess PointProcess::parse(const std::string& text) {
+  // the same rules and wording as dem::Process::parse (not linked: constitutive knows no DEM)
+  const auto sep = text.find_first_of(":;,");
+  auto fail = [&](const std::string& why) {
+    throw std::invalid_argument("process '" + text + "': " + why +
+                                " (expected \"kx:ky\" with kx, ky <= 1 and kx + ky > -1, e.g. 1:1, 0:0, 0:-0.3)");
+  };
+  if (sep == std::string::npos) fail("missing ':' between kx and ky");
+  PointProcess pr;
+  try {
+    std::size_t used = 0;
+    const std::string a = text.substr(0, sep), b = text.substr(sep + 1);
+    pr.kappa_x = std::stod(a, &used);
+    if (used != a.size()) fail("kx is not a number");
+    pr.kappa_y = std::stod(b, &used);
+    if (used != b.size()) fail("ky is not a number");
+  } catch (const std::invalid_argument&) {
+    fail("kx or ky is not a number");
+  } catch (const std::out_of_range&) {
+    fail("kx or ky is out of range");
+  }
+  if (!std::isfinite(pr.kappa_x) || !std::isfinite(pr.kappa_y)) fail("kx and ky must be finite");
+  if (pr.kappa_x > 1.0 || pr.kappa_y > 1.0) fail("Oz must be the axis of largest compression");
+  if (pr.kappa_x + pr.kappa_y + 1.0 <= 0.0) fail("the process must reduce the cell volume");
+  return pr;
+}
+
+std::string PointProcess::name() const {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g:%.6g", kappa_x, kappa_y);
+  return buf;
+}
+
+namespace {
+
+PointRow make_row(long step, int phase, const Eigen::Vector3d& eps, const MaterialState& s, const UpdateResult& r) {
+  PointRow row;
+  row.step = step;
+  row.phase = phase;
+  row.eps_xx = eps[0];
+  row.eps_yy = eps[1];
+  row.eps_zz = eps[2];
+  row.density = s.density;
+  row.p_x = -s.stress(0, 0);
+  row.p_y = -s.stress(1, 1);
+  row.p_z = -s.stress(2, 2);
+  row.p = pressure(s.stress);
+  row.tau = tau_norm(s.stress);
+  row.density_plast = s.density_plast;
+  row.plastic = r.plastic ? 1 : 0;
+  row.omega = r.omega;
+  row.iterations = r.iterations;
+  return row;
+}
+
+/// One increment with the diagonal components i in `stress_controlled` set so that
+/// -sigma_ii = target[i]; the other diagonal strain increments are given in `de`.
+/// Newton on the unknown strain components with the consistent tangent.
+UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState& s, Eigen::Vector3d& de,
+                             const bool stress_controlled[3], const Eigen::Vector3d& target, MaterialState& out) {
+  int free_idx[3], nf = 0;
+  for (int i = 0; i < 3; ++i)
+    if (stress_controlled[i]) free_idx[nf++] = i;
+  UpdateResult r;
+  Matrix6 D;
+  for (int it = 0; it < 50; ++it) {
+    Vector6 v = Vector6::Zero();
+    v.head<3>() = de;
+    r = mat.update(s, v, out, &D);
+    if (!r.success) return r;
+    if (nf == 0) return r;
+    Eigen::VectorXd res(nf);
+    Eigen::MatrixXd J(nf, nf);
+    double scale = 1e-3;
+    for (int a = 0; a < nf; ++a) {
+      res[a] = out.stress(free_idx[a], free_idx[a]) + target[free_idx[a]];
+      scale = std::max(scale, std::fabs(target[free_idx[a]]));
+      for (int b = 0; b < nf; ++b) J(a, b) = D(free_idx[a], free_idx[b]);
+    }
+    if (res.cwiseAbs().maxCoeff() < 1e-11 * scale) return r;
+    const Eigen::VectorXd d = J.fullPivLu().solve(-res);
+    // a Newton step larger than 5 % strain is cut: the tangent of a far state is a poor guide
+    const double big = d.cwiseAbs().maxCoeff();
+    const double cut = big > 0.05 ? 0.05 / big : 1.0;
+    for (int a = 0; a < nf; ++a) de[free_idx[a]] += cut * d[a];
+  }
+  r.success = false;
+  r.reason = "stress-controlled increment did not converge";
+  return r;
+}
+
+}  // namespace
+
+std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& st) {
+  if (!(st.p_max > 0)) throw std::invalid_argument("pmax must be > 0 GPa");
+  if (!(st.strain_step > 0 && st.strain_step < 0.2)) throw std::invalid_argument("strain-step must lie in (0, 0.2)");
+  if (!(st.density0 > 0 && st.density0 < 1)) throw std::invalid_argument("density0 must lie in (0, 1)");
+  if (st.stress_steps < 1) throw std::invalid_argument("stress-steps must be >= 1");
+  std::vector<PointRow> rows;
+  MaterialState s = mat.initial_state(st.density0), next;
+  Eigen::Vector3d eps = Eigen::Vector3d::Zero();
+  rows.push_back(make_row(0, 0, eps, s, UpdateResult{}));
+  long step = 0;
+  auto fail = [&](const UpdateResult& r) {
+    throw std::runtime_error("material point failed at step " + std::to_string(step) + " (p_z = " +
+                             std::to_string(-s.stress(2, 2)) + " GPa): " + r.reason);
+  };
+  const double lateral_sign = 1.0;
+  if (st.control == PointControl::strain) {
+    const Eigen::Vector3d dir(st.process.kappa_x, st.process.kappa_y, 1.0);
+    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
+      const Eigen::Vector3d de = dir * (phase == 0 ? -st.strain_step : st.strain_step);
+      while (step < st.max_steps) {
+        if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
+        if (phase == 1 && -s.stress(2, 2) <= 0.0) break;
+        Vector6 v = Vector6::Zero();
+        v.head<3>() = de;
+        const UpdateResult r = mat.update(s, v, next, nullptr);
+        ++step;
+        if (!r.success) fail(r);
+        s = next;
+        eps += de;
+        rows.push_back(make_row(step, phase, eps, s, r));
+      }
+    }
+  } else if (st.control == PointControl::stress_ratio) {
+    const bool all[3] = {true, true, true};
+    Eigen::Vector3d de(-1e-4, -1e-4, -1e-4);
+    const int n = st.stress_steps;
+    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
+      for (int k = 1; k <= n && step < st.max_steps; ++k) {
+        const double pz = phase == 0 ? st.p_max * k / n : st.p_max * (n - k) / n;
+        const Eigen::Vector3d target(st.stress_ratio * pz, st.stress_ratio * pz, pz);
+        const UpdateResult r = mixed_increment(mat, s, de, all, target, next);
+        ++step;
+        if (!r.success) fail(r);
+        s = next;
+        eps += de;
+        rows.push_back(make_row(step, phase, eps, s, r));
+      }
+      de = -de;
+    }
+  } else {
+    const bool lateral[3] = {true, true, false};
+    const double lat = lateral_sign * st.lateral_GPa;
+    // first bring the lateral stress up isostatically-free: the axial strain drives everything
+    Eigen::Vector3d de(0.0, 0.0, -st.strain_step);
+    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
+      de[2] = phase == 0 ? -st.strain_step : st.strain_step;
+      while (step < st.max_steps) {
+        if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
+        if (phase == 1 && -s.stress(2, 2) <= std::max(lat, 0.0)) break;
+        const Eigen::Vector3d target(lat, lat, 0.0);
+        const UpdateResult r = mixed_increment(mat, s, de, lateral, target, next);
+        ++step;
+        if (!r.success) fail(r);
+        s = next;
+        eps += de;
+        rows.push_back(make_row(step, phase, eps, s, r));
+      }
+    }
+  }
+  if (step >= st.max_steps) throw std::runtime_error("max-steps reached before the path ended");
+  return rows;
+}
+
+void write_point_csv(const std::string& path, const std::vector<PointRow>& rows) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  out << "step,phase,eps_xx,eps_yy,eps_zz,density,p_x,p_y,p_z,p,tau,density_plast,plastic,omega,iterations\n";
+  char buf[512];
+  for (const PointRow& r : rows) {
+    std::snprintf(buf, sizeof buf, "%ld,%s,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%d,%.6g,%d\n",
+                  r.step, r.phase == 0 ? "load" : "unload", r.eps_xx, r.eps_yy, r.eps_zz, r.density, r.p_x, r.p_y,
+                  r.p_z, r.p, r.tau, r.density_plast, r.plastic, r.omega, r.iterations);
+    out << buf;
+  }
+  if (!out.flush()) throw std::runtime_error("error while writing '" + path + "'");
+}
+
+}  // namespace nanopress::constitutive
