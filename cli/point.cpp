@@ -96,6 +96,11 @@ void run(PointOptions& o, CLI::App* cmd) {
                 rows.size() - 1, plastic, rho_max, rows.back().density, 100 * (rho_max - rows.back().density),
                 o.csv.empty() ? "" : "; wrote ", o.csv.c_str());
   }
+  double pz_top = 0;
+  for (const PointRow& r : rows) pz_top = std::max(pz_top, r.p_z);
+  if (pz_top < s.p_max)
+    std::printf("note: stopped at --max-steps with p_z = %.4g GPa < p_max (e.g. a critical state under --lateral)\n",
+                pz_top);
   if (o.compare.empty()) return;
   const CurveComparison c = compare_curves(dem, rows);
   std::printf("comparison with %s (model - DEM, at equal density):\n", o.compare.c_str());

@@ -92,6 +92,7 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
       continue;
     }
     if (res.substeps > 1) ++r.substepped;
+    if (res.lagged_direction) ++r.lagged_direction;
     if (!n.stress.allFinite() || !std::isfinite(n.density_plast) || (fs.with_tangent && !D.allFinite())) {
       ++r.non_finite;
       continue;
@@ -221,8 +222,11 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
       e[j] = h;
       const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
       const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
+      // switching between the implicit and the lagged flow direction is a jump of the
+      // algorithm, not of the tangent: such samples are counted, not checked
       changed |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
-                 rm.tension_cutoff != r.tension_cutoff;
+                 rm.tension_cutoff != r.tension_cutoff || rp.lagged_direction != r.lagged_direction ||
+                 rm.lagged_direction != r.lagged_direction;
       F.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
     }
     if (changed) {

@@ -23,6 +23,7 @@ struct FuzzReport {
   long increments = 0, elastic = 0, plastic = 0, tension = 0, substepped = 0, failed = 0;
   long non_finite = 0, yield_violations = 0, negative_lambda = 0, rho_plast_decrease_in_compression = 0;
   long compressive_increments = 0;
+  long lagged_direction = 0;  ///< plastic returns that needed the lagged-direction fallback
   double max_abs_f = 0.0, min_lambda = 0.0;
   double mean_iterations = 0.0;
   int max_iterations = 0, max_substeps = 1;
