@@ -1,0 +1,159 @@
+#pragma once
+// The local (return-mapping) residual, written once for double and dual numbers.
+//
+// Unknowns x = (p, tau, lambda); inputs y = (p_tr, tau_tr, K, 2G, rho_new); history
+// (p_n, tau_n, rho_plast_n). With the deviator direction fixed to the trial one,
+//   R0 = (p_tr - p - K lambda m_p) / s           (volumetric elastic relation)
+//   R1 = (tau_tr - tau - 2G lambda m_tau) / s     (deviatoric elastic relation)
+//   R2 = f(p, tau; rho_plast)                     (consistency, squared form of Eq. 14)
+// m = (1 - omega) n + omega t: n the unit normal of the iso-level in (p, tau) at the end of
+// the step, t and omega from the stress-path direction (p - p_n, tau - tau_n) of this very
+// step (implicit, as Eq. 21 measures it), or, as the fallback where that fixed point on the
+// path angle has no root (the path turns within the step), from the direction of the previous
+// plastic step kept as history (docs/material.md, "The tau_p hazard"). rho_plast = rho_plast_n + rho_new e^p, e^p =
+// max(p_tr - p, 0)/K: Eq. (13)'s split, the one the p_a table was derived with.
+#include <cmath>
+
+#include "dual.hpp"
+#include "nanopress/constitutive/model_parameters.hpp"
+#include "nanopress/constitutive/yield_surface.hpp"
+
+namespace nanopress::constitutive::detail {
+
+inline double lift(double x, double fx, double) {
+  (void)x;
+  return fx;
+}
+template <int N>
+Dual<N> lift(const Dual<N>& x, double fx, double dfx) {
+  return chain(x, fx, dfx);
+}
+
+struct History {
+  double p_n = 0, tau_n = 0, rho_plast_n = 0;
+  double dir_p = 1, dir_tau = 0;  ///< unit stress-path direction of the last plastic step
+};
+
+struct Context {
+  const ApexTable* apex = nullptr;
+  LinearLaw tau1, tau2;
+  double rho_min = 0, rho_max = 1;
+  FlowParameters flow;
+  double scale = 1;  ///< residual scale [GPa]
+  double well_posed_beta = 0.1;
+  double dilatant_blend = 0.02;
+  bool implicit_direction = true;  ///< t from this step's stress path; false: the last step's
+  // unit t at the two edges of the calibrated cone
+  double t_lo_p = 1, t_lo_t = 0, t_hi_p = 1, t_hi_t = 0, s_lo = 0, s_hi = 0;
+
+  void set_flow(const FlowParameters& f) {
+    flow = f;
+    s_lo = (f.omega1 - f.omega_max) / f.omega2;  // slope where omega reaches its upper clamp
+    s_hi = (f.omega1 - f.omega_min) / f.omega2;  // ... its lower clamp
+    t_lo_p = 1 / std::sqrt(1 + s_lo * s_lo);
+    t_lo_t = s_lo * t_lo_p;
+    t_hi_p = 1 / std::sqrt(1 + s_hi * s_hi);
+    t_hi_t = s_hi * t_hi_p;
+  }
+};
+
+/// omega and unit t from the stress-path increment (dp, dtau) of the step.
+/// Inside the cone s_lo <= dtau/dp <= s_hi (dp > 0) this is Eq. (22) with tau_p = dtau/dp;
+/// above it omega = omega_min (associated), below it (down to dp = 0) omega = omega_max with t
+/// held at the cone edge; paths that recede in p (dp < 0) are associated except a linear ramp
+/// in angle over the 45 degrees next to straight down, which makes omega continuous around
+/// the whole circle. t always has t_p > 0: the stress-path part of the flow always compacts.
+template <class T>
+void flow_weight(const Context& c, const T& dp, const T& dt, T& omega, T& tp, T& tt) {
+  const double p = value_of(dp), q = value_of(dt);
+  const FlowParameters& f = c.flow;
+  if (p > 0 && q >= c.s_lo * p && q <= c.s_hi * p) {
+    const T slope = dt / dp;
+    omega = f.omega1 - f.omega2 * slope;
+    const T inv = 1.0 / sqrt(1.0 + slope * slope);
+    tp = inv;
+    tt = slope * inv;
+    return;
+  }
+  if ((p >= 0 && q > c.s_hi * p) || (p < 0 && q > 0)) {
+    omega = f.omega_min;
+    tp = c.t_hi_p;
+    tt = c.t_hi_t;
+    return;
+  }
+  tp = c.t_lo_p;
+  tt = c.t_lo_t;
+  if (p >= 0) {
+    omega = f.omega_max;
+    return;
+  }
+  constexpr double pi = 3.14159265358979323846;
+  T phi = atan2(dt, dp);
+  if (value_of(phi) > 0) phi = phi - 2 * pi;  // dtau = +0 with dp < 0 is the same direction as -0
+  const double w = (value_of(phi) + 0.75 * pi) / (0.25 * pi);
+  if (w <= 0) omega = f.omega_min;
+  else if (w >= 1) omega = f.omega_max;
+  else omega = f.omega_min + (f.omega_max - f.omega_min) * ((phi + 0.75 * pi) / (0.25 * pi));
+}
+
+template <class T>
+struct LocalOut {
+  T R[3];
+  T rho_plast, omega;
+};
+
+template <class T>
+LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& tau, const T& lam, const T& p_tr,
+                     const T& tau_tr, const T& K, const T& G2, const T& rho_new) {
+  LocalOut<T> o;
+  // Only compaction hardens: dilatant plastic volume change (possible on the dilatant side
+  // p < p_peak, where n_p < 0) leaves rho_plast as it is. Letting it soften the surface made
+  // the local problem lose its root there (snap-back, docs/material.md).
+  const T ep = (p_tr - p) / K;
+  if (value_of(ep) > 0) o.rho_plast = h.rho_plast_n + rho_new * ep;
+  else o.rho_plast = T(h.rho_plast_n);
+  const double rp = value_of(o.rho_plast);
+  double ln_pa, dln_pa;
+  c.apex->evaluate(rp, ln_pa, dln_pa);
+  const T pa = exp(lift(o.rho_plast, ln_pa, dln_pa));
+  T t1, t2;
+  if (rp >= c.rho_min && rp <= c.rho_max) {
+    t1 = c.tau1.c0 + c.tau1.c1 * o.rho_plast;
+    t2 = c.tau2.c0 + c.tau2.c1 * o.rho_plast;
+  } else {
+    const double r = rp < c.rho_min ? c.rho_min : c.rho_max;
+    t1 = c.tau1.at(r);
+    t2 = c.tau2.at(r);
+  }
+  const T x = p / pa, g = t1 + t2 * x, h1 = 1.0 - x, q = tau / pa;
+  const T f = q * q - g * g * h1;
+  const T gp = g * (g - 2.0 * t2 * h1), gt = 2.0 * q;
+  const T gn = sqrt(gp * gp + gt * gt);
+  const T np = gp / gn, nt = gt / gn;
+  T tp, tt;
+  if (c.implicit_direction) flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt);
+  else flow_weight(c, T(h.dir_p), T(h.dir_tau), o.omega, tp, tt);
+  // Dilatant side (n_p <= 0, left of the top of the iso-level, never visited by the DEM
+  // processes): associated flow. The blend over 0 < n_p < n_blend keeps omega continuous.
+  // There the surface does not move (no softening, see rho_plast above), the stress-path
+  // increment of a plastic step tends to zero and its direction carries no information.
+  if (value_of(np) <= 0) o.omega = T(0.0);
+  else if (value_of(np) < c.dilatant_blend) o.omega = o.omega * (np / c.dilatant_blend);
+  // Well-posedness cap: the flow must push the stress back across the iso-level in the elastic
+  // metric, (K n_p m_p + 2G n_tau m_tau) >= beta (K n_p^2 + 2G n_tau^2); where the stress-path
+  // direction t points along or out of the surface (near its top, on the dilatant side) omega
+  // is lowered just enough. Without it the return has no lambda > 0 root there (model notes).
+  const T a = K * np * np + G2 * nt * nt, b = K * np * tp + G2 * nt * tt;
+  if (value_of(b) < c.well_posed_beta * value_of(a)) {
+    const T cap = (1.0 - c.well_posed_beta) * a / (a - b);
+    if (value_of(cap) < value_of(o.omega)) o.omega = cap;
+  }
+  const T mp = (1.0 - o.omega) * np + o.omega * tp;
+  const T mt = (1.0 - o.omega) * nt + o.omega * tt;
+  o.R[0] = (p_tr - p - K * lam * mp) / c.scale;
+  o.R[1] = (tau_tr - tau - G2 * lam * mt) / c.scale;
+  o.R[2] = f;
+  return o;
+}
+
+}  // namespace nanopress::constitutive::detail
