@@ -13,7 +13,7 @@ without rerunning); a cached run is never repeated. Two single-threaded runs go 
 (--jobs), the fastest way to use two cores for many small runs.
 
     benchmarks/dem_performance_study.py --nanopress build/cli/nanopress --jobs 2
-    benchmarks/dem_performance_study.py --report-only      # rewrite the document from the cache
+    benchmarks/dem_performance_study.py --report-only      # rewrite docs/performance.md from the cache
 
 Plain Python 3 (standard library only). A benchmark, not a test: it takes an hour or more.
 """
@@ -120,7 +120,19 @@ def summarise(rows):
         "iterations": sum(its),
         "initial_iterations": int(rows[0]["iterations"]),
         "seconds": sum(float(r["seconds"]) for r in rows),
+        "profile": iteration_profile(rows),
     }
+
+
+def iteration_profile(rows):
+    """Steps and iterations per density band of 0.05 on loading, and on unloading."""
+    bands = {}
+    for r in rows[1:]:
+        key = "unload" if r["phase"] == "unload" else "%.2f" % (math.floor(float(r["density"]) / 0.05) * 0.05)
+        b = bands.setdefault(key, [0, 0])
+        b[0] += 1
+        b[1] += int(r["iterations"])
+    return bands
 
 
 def run_one(nanopress, results, process, particles, seed, options):
@@ -257,6 +269,57 @@ def size_table(args):
     return lines
 
 
+BENCH = [("paper", 1), ("paper", 2), ("hertz-mindlin", 1), ("hertz-mindlin", 2)]
+
+
+def run_bench(args, law, threads, repeat):
+    path = os.path.join(args.results, "bench_%s_t%d_r%d.json" % (law, threads, repeat))
+    if os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    packing = os.path.join(args.results, "..", "packing_n4000_phi0.62.h5")
+    cmd = [args.nanopress, "bench", "dem", "--particles", "4000", "--solid-fraction", "0.62", "--threads",
+           str(threads), "--law", law, "--steps", "5", "--iterations", "2000", "--packing", packing]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError("failed: %s\n%s" % (" ".join(cmd), proc.stderr))
+    out = {}
+    for line in proc.stdout.splitlines():
+        if ": " in line:
+            k, v = line.split(": ", 1)
+            out[k] = v
+    out["date"] = time.strftime("%Y-%m-%d %H:%M")
+    with open(path + ".tmp", "w") as f:
+        json.dump(out, f, indent=1)
+    os.replace(path + ".tmp", path)
+    return out
+
+
+def bench_table(args):
+    lines = ["| law | threads | particle-iterations/s (wall) | per CPU second | coordination | iterations/step "
+             "(median) | s/step | repeats |", "|---|---|---|---|---|---|---|---|"]
+    for law, threads in BENCH:
+        runs = [run_bench(args, law, threads, k) for k in range(args.bench_repeats)]
+        wall = sorted(float(r["particle_iterations_per_second"]) for r in runs)
+        cpu = sorted(float(r.get("particle_iterations_per_cpu_second", "nan")) for r in runs)
+        lines.append("| %s | %d | %.2e (%.2e–%.2e) | %.2e | %s | %s | %s | %d |" % (
+            law, threads, wall[len(wall) // 2], wall[0], wall[-1], cpu[len(cpu) // 2] / threads,
+            runs[0]["coordination"], runs[0]["iterations_per_step"], runs[0]["seconds_per_step"], len(runs)))
+    return lines
+
+
+def profile_table(run):
+    prof = run["summary"].get("profile")
+    if not prof:
+        return []
+    lines = ["| density band | steps | iterations | iterations/step |", "|---|---|---|---|"]
+    for key in sorted(k for k in prof if k != "unload") + (["unload"] if "unload" in prof else []):
+        steps, its = prof[key]
+        label = key if key == "unload" else "%s–%.2f" % (key, float(key) + 0.05)
+        lines.append("| %s | %d | %d | %.0f |" % (label, steps, its, its / max(steps, 1)))
+    return lines
+
+
 def report(args):
     out = []
     out.append("## Run time against error (`benchmarks/dem_performance_study.py`)\n")
@@ -276,7 +339,23 @@ def report(args):
     out.append("### particle number (candidate settings), absolute values in density points\n")
     out += size_table(args)
     out.append("")
+    big = cached(args, args.process, max(args.sizes), 1, merged(args.candidate))
+    if big:
+        out.append("### iterations per step across a whole \"%s\" run (N = %d, candidate settings, seed 1)\n" % (
+            args.process, max(args.sizes)))
+        out += profile_table(big)
+        out.append("")
+    if not args.skip_bench:
+        out.append("## Kernel speed (`nanopress bench dem`, N = 4000, solid fraction 0.62)\n")
+        out.append("Median (range) of %d repeats; \"per CPU second\" divides by the process CPU time per thread, "
+                   "the fair measure while other jobs share the machine.\n" % args.bench_repeats)
+        out += bench_table(args)
+        out.append("")
     text = "\n".join(out) + "\n"
+    template = os.path.join(os.path.dirname(os.path.abspath(__file__)), "performance_template.md")
+    if os.path.exists(template):
+        with open(template) as f:
+            text = f.read().replace("{{TABLES}}", text.rstrip("\n")).replace("{{DATE}}", time.strftime("%Y-%m-%d"))
     tmp = args.out + ".tmp"
     with open(tmp, "w") as f:
         f.write(text)
@@ -288,16 +367,18 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--nanopress", default="build/cli/nanopress")
     ap.add_argument("--results", default="benchmarks/results/dem_performance")
-    ap.add_argument("--out", default="docs/performance_accuracy.md")
+    ap.add_argument("--out", default="docs/performance.md")
     ap.add_argument("--process", default="0:0")
     ap.add_argument("--particles", type=int, default=1000)
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--sizes", type=int, nargs="*", default=[1000, 2000, 4000])
     ap.add_argument("--size-seeds", type=int, default=2)
-    ap.add_argument("--candidate", nargs="*", default=["--strain-step", "0.001", "--force-tolerance", "1e-3",
+    ap.add_argument("--candidate", nargs="*", default=["--strain-step", "0.002", "--force-tolerance", "1e-3",
                                                       "--torque-tolerance", "1e-3"])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--skip-bench", action="store_true", help="no kernel benchmark section")
+    ap.add_argument("--bench-repeats", type=int, default=3)
     args = ap.parse_args()
     os.makedirs(args.results, exist_ok=True)
     migrate_cache(args.results)

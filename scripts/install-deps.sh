@@ -8,7 +8,9 @@ packages=(
   libeigen3-dev            # small dense algebra
   libhdf5-openmpi-dev      # HDF5 results; the OpenMPI build, the one deal.II links (docs/architecture)
   hdf5-tools               # h5dump/h5ls for inspecting results
-  libopenmpi-dev openmpi-bin
+  libopenmpi-dev openmpi-bin   # DEM campaigns across ranks; deal.II's MPI
+  zlib1g-dev               # gzip-compressed campaign curves
+  python3-matplotlib python3-numpy  # PNG figures of the reports
   catch2                   # unit tests (Catch2 2.13)
   libcli11-dev             # the nanopress command line
   nlohmann-json3-dev       # JSON settings in run files, model files
