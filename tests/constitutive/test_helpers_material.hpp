@@ -1,0 +1,71 @@
+#pragma once
+// Shared fixtures of the constitutive tests: the shipped paper model and random states.
+#include <random>
+#include <string>
+
+#include "nanopress/constitutive/material.hpp"
+#include "nanopress/constitutive/model_parameters.hpp"
+#include "nanopress/constitutive/stress_tests.hpp"
+
+namespace nanopress::constitutive::testing {
+
+inline const ModelParameters& paper_model() {
+  static const ModelParameters m = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json");
+  return m;
+}
+
+inline Vector6 diagonal_increment(double ex, double ey, double ez, double scale = 1.0) {
+  Vector6 v = Vector6::Zero();
+  v[0] = ex * scale;
+  v[1] = ey * scale;
+  v[2] = ez * scale;
+  return v;
+}
+
+/// A random admissible state (library helper, see stress_tests.hpp).
+inline MaterialState loaded_state(const NanopowderMaterial& mat, std::mt19937_64& rng, double pz_max,
+                                  double unload_fraction = 0.0) {
+  return random_loaded_state(mat, rng(), pz_max, unload_fraction);
+}
+
+/// A state loaded along the process kx:ky to p_z = pz_max.
+inline MaterialState process_state(const NanopowderMaterial& mat, double kx, double ky, double pz_max) {
+  MaterialState s = mat.initial_state(0.32), next;
+  for (int k = 0; k < 4000 && -s.stress(2, 2) < pz_max; ++k) {
+    mat.update(s, diagonal_increment(kx, ky, 1.0, -0.001), next, nullptr);
+    s = next;
+  }
+  return s;
+}
+
+}  // namespace nanopress::constitutive::testing
+
+namespace nanopress::constitutive::testing {
+
+/// Central finite differences of sigma_new with respect to the Mandel strain increment.
+inline Matrix6 fd_tangent(const NanopowderMaterial& mat, const MaterialState& s, const Vector6& de, double h,
+                          bool* branch_changed = nullptr) {
+  Matrix6 D;
+  MaterialState a, b;
+  const UpdateResult r0 = mat.update(s, de, a, nullptr);
+  for (int j = 0; j < 6; ++j) {
+    Vector6 e = Vector6::Zero();
+    e[j] = h;
+    const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
+    const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
+    if (branch_changed && (rp.plastic != r0.plastic || rm.plastic != r0.plastic ||
+                           rp.tension_cutoff != r0.tension_cutoff || rm.tension_cutoff != r0.tension_cutoff))
+      *branch_changed = true;
+    D.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
+  }
+  return D;
+}
+
+inline Eigen::Matrix3d random_rotation(std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  q.normalize();
+  return q.toRotationMatrix();
+}
+
+}  // namespace nanopress::constitutive::testing
