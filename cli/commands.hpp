@@ -14,4 +14,7 @@ void add_bench_material_command(CLI::App& bench);
 /// Registers `nanopress point` (the material law at one point).
 void add_point_command(CLI::App& app);
 
+/// Registers `nanopress calibrate` (DEM campaign -> material model file).
+void add_calibrate_command(CLI::App& app);
+
 }  // namespace nanopress::cli

@@ -8,6 +8,12 @@ add_library(nanopress_constitutive
   src/point_driver.cpp
   src/curve_compare.cpp
   src/benchmark.cpp
+  src/calibration_data.cpp
+  src/calibration_formulas.cpp
+  src/calibration.cpp
+  src/calibration_bootstrap.cpp
+  src/calibration_output.cpp
+  src/calibration_report.cpp
 )
 target_include_directories(nanopress_constitutive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(nanopress_constitutive PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(nanopress_constitutive PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)

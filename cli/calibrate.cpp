@@ -1,0 +1,149 @@
+// `nanopress calibrate`: DEM campaign results -> material model file + report (docs/calibration.md).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "commands.hpp"
+#include "nanopress/constitutive/calibration_output.hpp"
+#include "nanopress/constitutive/model_parameters.hpp"
+
+namespace nanopress::cli {
+
+namespace {
+
+namespace cal = nanopress::constitutive::calibration;
+namespace fs = std::filesystem;
+
+struct CalibrateOptions {
+  std::string data, out = "calibrated_model.json", report, figures, paper_model, paper_model_out;
+  cal::Settings settings;
+  int bootstrap = 200;
+  int seed = 1;
+  bool quiet = false;
+};
+
+void write_text(const std::string& path, const std::string& text) {
+  if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path());
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  out << text;
+  if (!out.flush()) throw std::runtime_error("error while writing '" + path + "'");
+}
+
+/// The paper's model file with its p_a table from our "1:1" curve, rho_plast by Eq. (13) with
+/// the PAPER's K(rho) (the split that goes with the paper's coefficients).
+std::string refresh_paper_model(const std::string& path, const cal::CampaignData& data,
+                                const std::vector<cal::ProcessCurve>& curves, const cal::Settings& s) {
+  const constitutive::ModelParameters paper = constitutive::read_model_file(path);
+  const cal::ProcessCurve* u = nullptr;
+  for (const auto& c : curves)
+    if (c.name == "1:1") u = &c;
+  if (!u) throw std::invalid_argument("--paper-model-out: process 1:1 is missing from the data");
+  std::vector<double> rho, p;
+  const auto& ph = u->avg.at("phase");
+  for (std::size_t i = 0; i < ph.size() && ph[i] == 0.0; ++i)
+    rho.push_back(u->avg.at("density")[i]), p.push_back(u->avg.at("p")[i]);
+  std::vector<double> tr, tp;
+  cal::apex_table(rho, p, paper.elastic, s, tr, tp);
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return cal::model_with_apex_table(text.str(), tr, tp, data.directory, data.version_line);
+}
+
+void run(CalibrateOptions& o, const std::string& command) {
+  const cal::CampaignData data = cal::read_campaign(o.data);
+  const std::vector<cal::ProcessCurve> curves = cal::average_campaign(data, o.settings.average);
+  const cal::Result r = cal::calibrate(curves, o.settings);
+  if (!o.quiet)
+    std::printf("calibrated on %zu processes; bootstrap over realizations: %d replicates ...\n", curves.size(), o.bootstrap);
+  const cal::BootstrapResult b = o.bootstrap > 0 ? cal::bootstrap(data, o.settings, o.bootstrap, std::uint64_t(o.seed))
+                                                 : cal::BootstrapResult{};
+  cal::RunInfo info;
+  info.data_directory = o.data;
+  info.campaign_version = data.version_line;
+  info.command = command;
+  info.settings = o.settings;
+  info.bootstrap_seed = o.seed;
+  for (const auto& p : data.processes) info.processes_realizations.push_back(p.name() + " (" + std::to_string(p.runs.size()) + ")");
+
+  // The report and tables first: they show why, should the model be refused below.
+  if (!o.figures.empty()) cal::write_tables(r, b, o.figures + "/tables");
+  if (!o.report.empty()) {
+    const std::string fig = o.figures.empty() ? "." :
+        fs::relative(fs::absolute(o.figures), fs::absolute(fs::path(o.report)).parent_path()).string();
+    write_text(o.report, cal::report_markdown(r, b, info, o.out, fig));
+  }
+  const std::string model = cal::model_json(r, b, info);
+  // Never write a model the material would not load: say which coefficient is inadmissible.
+  try {
+    constitutive::parse_model_json(model, o.out);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("the calibrated model is not admissible for the material, not written: ") +
+                             e.what() + (o.report.empty() ? "" : " (see " + o.report + ")"));
+  }
+  write_text(o.out, model);
+  if (!o.paper_model_out.empty()) write_text(o.paper_model_out, refresh_paper_model(o.paper_model, data, curves, o.settings));
+  if (!o.quiet) {
+    std::printf("K(rho): k1 = %.4g GPa, k2 = %.4g GPa, k3 = %.4g (paper 10.987, 0.638, 5.744)\n", r.K.k1_GPa, r.K.k2_GPa, r.K.k3);
+    std::printf("tau1 = %.4g + (%.4g) rho_plast, tau2 = %.4g + (%.4g) rho_plast (paper 2.40 - 3.62, 0.51 - 0.42)\n",
+                r.tau1_law.c0, r.tau1_law.c1, r.tau2_law.c0, r.tau2_law.c1);
+    std::printf("omega = %.4g - (%.4g) tau_p (paper 0.9 - 1.0)\n", r.omega_law.c0, -r.omega_law.c1);
+    std::printf("bootstrap: %d of %d replicates succeeded\n", b.succeeded, b.requested);
+    for (const std::string& w : r.warnings) std::printf("warning: %s\n", w.c_str());
+    std::printf("model written to %s%s%s\n", o.out.c_str(), o.report.empty() ? "" : ", report to ", o.report.c_str());
+  }
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app) {
+  auto o = std::make_shared<CalibrateOptions>();
+  auto input_file = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand("calibrate", "derive the continuum model from DEM campaign results (paper sections 4-6)");
+  cmd->add_option("--input", *input_file, "read options from a TOML file (keys = long option names)");
+  cmd->add_option("--data", o->data, "campaign output directory (runs/<process>_seed<k>.csv.gz)")->required();
+  cmd->add_option("--out", o->out, "model file to write (JSON, the material's schema + provenance)")->capture_default_str();
+  cmd->add_option("--levels", o->settings.levels, "rho_plast iso-lines of the yield surface")->delimiter(',')->capture_default_str();
+  cmd->add_option("--bootstrap", o->bootstrap, "bootstrap replicates over realizations (0: no intervals)")
+      ->check(CLI::Range(0, 100000))->capture_default_str();
+  cmd->add_option("--seed", o->seed, "bootstrap random seed")->capture_default_str();
+  cmd->add_option("--report", o->report, "write the markdown report here (e.g. docs/calibration.md)");
+  cmd->add_option("--figures", o->figures, "folder for the figure tables (<dir>/tables/*.csv) and PNGs (scripts/calibration_figures.py)");
+  cmd->add_option("--pmax", o->settings.average.p_max_GPa, "p_max of the campaign [GPa]")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--density-spacing", o->settings.average.density_spacing, "loading averaging grid")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--pressure-spacing", o->settings.average.pressure_spacing, "unloading averaging grid [GPa]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--rho-inf-pmin", o->settings.rho_inf_p_min_GPa, "rows with p_z above this enter the rho_inf fit [GPa]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--slope-window", o->settings.slope_window, "half-width in density of the local slope fits")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--k-fit-rho-min", o->settings.k_fit_rho_min, "probe rows with density below this stay out of Eq. (12)")
+      ->capture_default_str();
+  cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
+  cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--paper-model", o->paper_model, "the paper's model file to refresh (with --paper-model-out)")
+      ->capture_default_str();
+  cmd->add_option("--paper-model-out", o->paper_model_out,
+                  "write the paper's coefficients with a p_a table from this data's 1:1 curve (Eq. 13 with the paper's K)");
+  cmd->add_flag("--quiet", o->quiet, "no summary on stdout");
+  cmd->callback([o, cmd]() {
+    if (!o->paper_model_out.empty() && o->paper_model.empty())
+      throw std::invalid_argument("--paper-model-out needs --paper-model (e.g. data/models/paper.json)");
+    for (double L : o->settings.levels)
+      if (!(L > 0 && L < 1)) throw std::invalid_argument("--levels: " + std::to_string(L) + " is not a solid fraction in (0, 1)");
+    std::string command = "nanopress calibrate";
+    for (const CLI::Option* opt : cmd->get_options()) {
+      if (opt->count() == 0 || opt->get_lnames().empty() || opt->get_lnames().front() == "input") continue;
+      command += " --" + opt->get_lnames().front();
+      for (const std::string& v : opt->results()) command += " " + v;
+    }
+    run(*o, command);
+  });
+}
+
+}  // namespace nanopress::cli

@@ -1,0 +1,123 @@
+#pragma once
+// `nanopress calibrate`: the continuum model of sections 4-6 from averaged DEM point tests.
+// calibrate() is the paper's analysis on one set of averaged curves; bootstrap() repeats it on
+// realizations resampled per process to put an interval on every coefficient.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "nanopress/constitutive/calibration_data.hpp"
+#include "nanopress/constitutive/calibration_formulas.hpp"
+#include "nanopress/constitutive/model_parameters.hpp"
+
+namespace nanopress::constitutive::calibration {
+
+struct Settings {
+  std::vector<double> levels = {0.55, 0.58, 0.60, 0.61, 0.617, 0.622, 0.627};  ///< rho_plast iso-lines (Fig. 7)
+  AverageSettings average;
+  double rho_inf_p_min_GPa = 1.0;   ///< rows with p_z >= this enter rho_plast = rho_inf - k_rho / sqrt(p_max)
+  double slope_window = 0.01;       ///< half-width in density of the local fits that give path directions
+  double k_fit_rho_min = 0.0;       ///< probe rows with density >= this enter Eq. (12)
+  int pa_nodes = 40;                ///< nodes of the p_a(rho_plast) table
+  double pa_bandwidth = 0.1;        ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
+  double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
+};
+
+/// One process's averaged curve.
+struct ProcessCurve {
+  std::string name;  ///< "0:-0.3"
+  double kx = 0, ky = 0;
+  int realizations = 0;
+  Table avg;  ///< average_runs() output
+  /// Extension along Ox or Oy: excluded from the K fit as in the paper.
+  bool extension() const { return kx < 0 || ky < 0; }
+  /// Three distinct strain rates: Eq. (16) is a check, not a symmetry.
+  bool three_distinct() const;
+};
+
+/// Everything derived along one loading curve (rows of its averaged table with phase load).
+struct ProcessAnalysis {
+  std::string name;
+  double kx = 0, ky = 0;
+  std::vector<double> density, p, tau, p_x, p_y, p_z, eps_xx, eps_yy, eps_zz;
+  std::vector<double> K_probe, nu_x, nu_y;        ///< Eqs. (9), (11); NaN where undefined
+  std::vector<double> drho_ela, rho_plast;        ///< Eq. (13) with the fitted K(rho)
+  std::vector<double> eps_p_xx, eps_p_yy, eps_p_zz;  ///< cumulative plastic strain, Eq. (15)
+  std::vector<double> p_y_coaxial;                ///< Eq. (16) from local slopes; NaN unless three_distinct
+  double drho_ela_pmax = 0, rho_pmax = 0, rho_plast_pmax = 0, drho_unload = 0;
+  LineFit rho_inf;  ///< c0 = rho_inf, c1 = -k_rho against 1/sqrt(p_z)
+  bool in_K_fit = false;
+  double K_rms_GPa = 0;  ///< residual of Eq. (12) on this process's probe points
+};
+
+/// A point (p, tau) where a process reaches a rho_plast level, with its flow-rule vectors.
+struct LevelPoint {
+  std::string process;
+  double level = 0;
+  double density = 0, p = 0, tau = 0, p_x = 0, p_y = 0, p_z = 0;
+  double p_a = 0;            ///< p_a(level) from the table
+  double residual_level = 0; ///< tau - tau of Eq. (14) with this level's own tau1, tau2 [GPa]
+  double residual_law = 0;   ///< tau - tau of Eq. (14) with the linear laws [GPa]
+  bool has_flow = false;     ///< not uniform compression, slopes defined
+  std::array<double, 2> v{}, n{}, t{};  ///< unit plastic strain (e, gamma), normal, path direction
+  double tau_p = 0, omega = 0;
+  double p_y_coaxial = 0;    ///< Eq. (16) at the point (NaN unless three distinct rates)
+};
+
+struct LevelFit {
+  double level = 0, p_a = 0, tau1 = 0, tau2 = 0, rms_GPa = 0;
+  double p_a_raw = 0;               ///< p where the averaged 1:1 curve itself crosses the level (no smoothing)
+  double tau1_se = 0, tau2_se = 0;  ///< standard errors from the fit (pooled residual variance)
+  double inv11 = 0, inv22 = 0;      ///< diagonal of (A^T A)^-1 of the level's fit
+  int points = 0;
+};
+
+struct Result {
+  BulkLawFit K;
+  std::vector<std::string> K_processes, K_excluded;
+  std::vector<ProcessAnalysis> processes;  ///< sorted by name
+  std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"
+  std::vector<LevelFit> levels;
+  LineFit tau1_law, tau2_law;  ///< against rho_plast, one joint fit of Eq. (14) to all points
+  std::vector<LevelPoint> points;
+  LineFit omega_law;  ///< omega = c0 + c1 tau_p: omega1 = c0, omega2 = -c1
+  std::vector<std::string> warnings;
+
+  /// Every number the bootstrap puts an interval on, by a stable name.
+  std::vector<std::pair<std::string, double>> scalars() const;
+  ModelParameters model() const;  ///< the calibrated material (validated by the caller)
+  /// rho_plast range of the model: the longest run of levels where tau1 and tau2 laws are > 0;
+  /// throws naming the levels if shorter than 2 levels.
+  std::pair<double, double> admissible_range() const;
+};
+
+/// Runs sections 4-6 on averaged curves. Throws std::invalid_argument naming what is missing
+/// ("1:1" absent, a level "1:1" never reaches, too few points for a fit, ...).
+Result calibrate(const std::vector<ProcessCurve>& curves, const Settings& s);
+
+/// p_a(rho_plast) table from the "1:1" loading curve, rho_plast by Eq. (13) with `law`:
+/// local linear smoothing in ln p, then monotone (isotonic), strictly increasing nodes.
+void apex_table(const std::vector<double>& rho, const std::vector<double>& p_GPa, const ElasticParameters& law,
+                const Settings& s, std::vector<double>& rho_plast, std::vector<double>& p_a_GPa);
+
+/// Averages every process of the campaign; `picks[i]` (if given) lists the run indices of process i
+/// (with repetition) to average instead of all.
+std::vector<ProcessCurve> average_campaign(const CampaignData& data, const AverageSettings& s,
+                                           const std::vector<std::vector<int>>* picks = nullptr);
+
+struct Interval {
+  double lo = 0, hi = 0, sd = 0;
+  int samples = 0;
+};
+struct BootstrapResult {
+  int requested = 0, succeeded = 0;
+  double level_percent = 95;
+  std::map<std::string, Interval> intervals;
+  std::vector<std::string> failures;  ///< distinct messages of failed replicates
+};
+/// Resamples realizations with replacement per process, `n` times, and recomputes everything.
+/// Percentile intervals. Deterministic for a given seed; independent of file order.
+BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, std::uint64_t seed);
+
+}  // namespace nanopress::constitutive::calibration

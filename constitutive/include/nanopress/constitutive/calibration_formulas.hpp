@@ -1,0 +1,75 @@
+#pragma once
+// The paper's formulas as the calibration evaluates them, one function each, so that every one
+// can be checked against a hand-computed case (tests/constitutive/test_calibration_formulas.cpp).
+// Signs: pressures compression positive, strains logarithmic and compression negative,
+// volumetric plastic strain e^p = -tr(d eps^p) compaction positive (docs/calibration.md).
+#include <array>
+#include <vector>
+
+#include "nanopress/constitutive/model_parameters.hpp"
+
+namespace nanopress::constitutive::calibration {
+
+using Vec3 = std::array<double, 3>;
+
+/// Eq. (9): K_p = rho dp/drho|_ela = dp_ela / d eps_vol with d rho / rho = d eps_vol, where
+/// d eps_vol = -(d eps_xx + d eps_yy + d eps_zz) is the volumetric compression of the step
+/// and dp_ela = (dp_x + dp_y + dp_z)/3 its elastic-probe pressure increment [GPa].
+double bulk_modulus_probe_GPa(const Vec3& dp_ela_GPa, double deps_vol);
+
+/// Eq. (11-a/b), all processes at once: Hooke (10) under d eps = (kx, ky, 1) d eps_zz gives
+/// dp_i/dp_z = [s(1-a) + 3 a k_i] / [s(1-a) + 3 a], s = kx+ky+1, a = (1-2nu)/(1+nu); solved for
+/// nu from the ratio r = dp_i/dp_z of component i (0 = x, 1 = y). Undefined (NaN) where k_i = 1,
+/// where r does not determine nu. Reduces to (11-a) for "0.5;1", "0;1", "0;0", to (11-b) for "0;0.5".
+double poisson_from_ratio(double ratio, double kx, double ky, int component);
+
+/// Eq. (13) along a loading curve: drho_ela(p_i) = integral_0^{p_i} rho / K(rho) dp, trapezoids in p
+/// between rows, the first from p = 0 with rho of the first row.
+std::vector<double> elastic_density_increment(const std::vector<double>& rho, const std::vector<double>& p_GPa,
+                                              const ElasticParameters& law);
+
+/// Eq. (15): d eps^p_ii = d eps_ii - d eps^e_ii, d eps^e_ii = -dp_i / (3 K).
+Vec3 plastic_strain_increment(const Vec3& deps, const Vec3& dp_GPa, double K_GPa);
+
+/// (e^p, gamma^p) of a diagonal plastic strain increment: e^p = -tr, gamma^p = |dev| (plain norm),
+/// the pair the material's return mapping uses (p_tr - p = K e^p, tau_tr - tau = 2G gamma^p).
+std::array<double, 2> plastic_invariants(const Vec3& deps_p);
+
+/// Eq. (16): p_y that coaxiality of stress and plastic strain-rate deviators implies.
+double coaxial_p_y(const Vec3& deps_p, double p_x_GPa, double p_z_GPa);
+
+/// Unit normal (d f/dp, d f/dtau)/|.| of the squared yield form f = (tau/p_a)^2 - (tau1 + tau2 x)^2 (1-x),
+/// x = p/p_a, as the material evaluates it (constitutive/src/local_problem.hpp).
+std::array<double, 2> yield_normal(double p_GPa, double tau_GPa, double p_a_GPa, double tau1, double tau2);
+
+/// tau on Eq. (14) at p: p_a (tau1 + tau2 x) sqrt(1 - x), 0 for x >= 1.
+double yield_tau_GPa(double p_GPa, double p_a_GPa, double tau1, double tau2);
+
+/// Eq. (21): omega such that v is parallel to (1-omega) n + omega t (unit vectors in the
+/// (e, gamma) / (p, tau) plane). NaN where n and t are parallel (uniform compression).
+double omega_eq21(const std::array<double, 2>& v, const std::array<double, 2>& n, const std::array<double, 2>& t);
+
+struct LineFit {
+  double c0 = 0, c1 = 0;      ///< y = c0 + c1 x
+  double rms = 0;             ///< root mean square residual
+  int points = 0;
+};
+/// Least squares straight line; throws std::invalid_argument naming `what` with fewer than 2 points.
+LineFit fit_line(const std::vector<double>& x, const std::vector<double>& y, const char* what);
+
+/// Weighted least squares line (weights w_i > 0); rms is the unweighted residual RMS.
+LineFit fit_line_weighted(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& w,
+                          const char* what);
+
+struct BulkLawFit {
+  double k1_GPa = 0, k2_GPa = 0, k3 = 0, rms_GPa = 0;
+  int points = 0;
+};
+/// Eq. (12) K = k1 rho + k2 rho exp(k3 rho) by least squares: (k1, k2) linear, k3 by a scan and a
+/// golden-section refinement of the profile; k1, k2 >= 0 (the material requires it).
+BulkLawFit fit_bulk_law(const std::vector<double>& rho, const std::vector<double>& K_GPa);
+
+/// Pool-adjacent-violators: the non-decreasing sequence nearest to y in least squares.
+std::vector<double> isotonic_increasing(const std::vector<double>& y);
+
+}  // namespace nanopress::constitutive::calibration

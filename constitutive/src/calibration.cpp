@@ -1,0 +1,541 @@
+#include "nanopress/constitutive/calibration.hpp"
+
+#include <Eigen/Dense>
+#include <array>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "nanopress/constitutive/elasticity.hpp"
+#include "nanopress/constitutive/yield_surface.hpp"
+
+namespace nanopress::constitutive::calibration {
+
+namespace {
+
+const double nan_value = std::numeric_limits<double>::quiet_NaN();
+
+std::string fmt(double v, const char* f = "%g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+bool is_uniform(double kx, double ky) { return std::abs(kx - 1) < 1e-9 && std::abs(ky - 1) < 1e-9; }
+bool is_uniform_name(const std::string& n) { return n == "1:1"; }
+
+/// Slopes d y / d density of each y by least squares over rows with |density - d0| <= w.
+bool local_slopes(const std::vector<double>& d, const std::vector<const std::vector<double>*>& ys, double d0, double w,
+                  std::vector<double>& slopes) {
+  std::vector<std::size_t> rows;
+  for (std::size_t i = 0; i < d.size(); ++i)
+    if (std::abs(d[i] - d0) <= w) rows.push_back(i);
+  if (rows.size() < 3) return false;
+  double mx = 0;
+  for (std::size_t i : rows) mx += d[i];
+  mx /= double(rows.size());
+  double sxx = 0;
+  for (std::size_t i : rows) sxx += (d[i] - mx) * (d[i] - mx);
+  if (!(sxx > 0)) return false;
+  slopes.assign(ys.size(), 0.0);
+  for (std::size_t k = 0; k < ys.size(); ++k) {
+    double my = 0, sxy = 0;
+    for (std::size_t i : rows) my += (*ys[k])[i];
+    my /= double(rows.size());
+    for (std::size_t i : rows) sxy += (d[i] - mx) * ((*ys[k])[i] - my);
+    slopes[k] = sxy / sxx;
+  }
+  return true;
+}
+
+/// First rising crossing of `level` by y; w is the interpolation weight between rows i and i+1.
+bool crossing(const std::vector<double>& y, double level, std::size_t& i, double& w) {
+  for (std::size_t k = 0; k + 1 < y.size(); ++k)
+    if (y[k] <= level && level <= y[k + 1]) {
+      i = k;
+      w = y[k + 1] == y[k] ? 0.0 : (level - y[k]) / (y[k + 1] - y[k]);
+      return true;
+    }
+  return false;
+}
+
+double lerp(const std::vector<double>& v, std::size_t i, double w) { return v[i] + w * (v[i + 1] - v[i]); }
+
+double max_of(const std::vector<double>& v) {
+  double m = -1e300;
+  for (double x : v) m = std::max(m, x);
+  return m;
+}
+
+ProcessAnalysis analyse_loading(const ProcessCurve& c) {
+  ProcessAnalysis a;
+  a.name = c.name;
+  a.kx = c.kx;
+  a.ky = c.ky;
+  const std::string what = "process " + c.name;
+  const Table& t = c.avg;
+  const auto& ph = t.at("phase", what);
+  std::size_t le = 0;
+  while (le < ph.size() && ph[le] == 0.0) ++le;
+  if (le < 3) throw std::invalid_argument(what + ": fewer than 3 averaged loading rows");
+  if (le == ph.size()) throw std::invalid_argument(what + ": no unloading branch (no averaged 'unload' rows)");
+  auto take = [&](const char* name) {
+    const auto& v = t.at(name, what);
+    return std::vector<double>(v.begin(), v.begin() + long(le));
+  };
+  a.density = take("density");
+  a.p = take("p");
+  a.tau = take("tau");
+  a.p_x = take("p_x");
+  a.p_y = take("p_y");
+  a.p_z = take("p_z");
+  a.eps_xx = take("eps_xx");
+  a.eps_yy = take("eps_yy");
+  a.eps_zz = take("eps_zz");
+  const auto dpx = take("dp_x_ela"), dpy = take("dp_y_ela"), dpz = take("dp_z_ela"), dev = take("deps_vol_step");
+  a.K_probe.resize(le);
+  a.nu_x.resize(le);
+  a.nu_y.resize(le);
+  for (std::size_t i = 0; i < le; ++i) {
+    a.K_probe[i] = dev[i] > 0 ? bulk_modulus_probe_GPa({dpx[i], dpy[i], dpz[i]}, dev[i]) : nan_value;
+    const bool ok = dev[i] > 0 && dpz[i] != 0.0;
+    a.nu_x[i] = ok ? poisson_from_ratio(dpx[i] / dpz[i], c.kx, c.ky, 0) : nan_value;
+    a.nu_y[i] = ok ? poisson_from_ratio(dpy[i] / dpz[i], c.kx, c.ky, 1) : nan_value;
+  }
+  a.rho_pmax = a.density.back();
+  a.drho_unload = a.rho_pmax - t.at("density").back();
+  return a;
+}
+
+void split(ProcessAnalysis& a, const ElasticParameters& law, const Settings& s, std::vector<std::string>& warnings) {
+  const std::size_t n = a.density.size();
+  a.drho_ela = elastic_density_increment(a.density, a.p, law);
+  a.rho_plast.resize(n);
+  for (std::size_t i = 0; i < n; ++i) a.rho_plast[i] = a.density[i] - a.drho_ela[i];
+  a.drho_ela_pmax = a.drho_ela.back();
+  a.rho_plast_pmax = a.rho_plast.back();
+  a.eps_p_xx.assign(n, 0.0);
+  a.eps_p_yy.assign(n, 0.0);
+  a.eps_p_zz.assign(n, 0.0);
+  for (std::size_t i = 1; i < n; ++i) {
+    const Vec3 deps{a.eps_xx[i] - a.eps_xx[i - 1], a.eps_yy[i] - a.eps_yy[i - 1], a.eps_zz[i] - a.eps_zz[i - 1]};
+    const Vec3 dp{a.p_x[i] - a.p_x[i - 1], a.p_y[i] - a.p_y[i - 1], a.p_z[i] - a.p_z[i - 1]};
+    const double K = bulk_modulus_GPa(law, 0.5 * (a.density[i] + a.density[i - 1]));
+    const Vec3 d = plastic_strain_increment(deps, dp, K);
+    a.eps_p_xx[i] = a.eps_p_xx[i - 1] + d[0];
+    a.eps_p_yy[i] = a.eps_p_yy[i - 1] + d[1];
+    a.eps_p_zz[i] = a.eps_p_zz[i - 1] + d[2];
+  }
+  std::vector<double> x, y;
+  for (std::size_t i = 0; i < n; ++i)
+    if (a.p_z[i] >= s.rho_inf_p_min_GPa) x.push_back(1.0 / std::sqrt(a.p_z[i])), y.push_back(a.rho_plast[i]);
+  if (x.size() >= 2) a.rho_inf = fit_line(x, y, "rho_inf fit");
+  else {
+    a.rho_inf.c0 = a.rho_inf.c1 = nan_value;
+    warnings.push_back("process " + a.name + ": fewer than 2 rows with p_z >= " + fmt(s.rho_inf_p_min_GPa) +
+                       " GPa, no rho_inf");
+  }
+}
+
+}  // namespace
+
+bool ProcessCurve::three_distinct() const {
+  return std::abs(kx - ky) > 1e-9 && std::abs(kx - 1) > 1e-9 && std::abs(ky - 1) > 1e-9;
+}
+
+void apex_table(const std::vector<double>& rho, const std::vector<double>& p, const ElasticParameters& law,
+                const Settings& s, std::vector<double>& rho_plast, std::vector<double>& p_a) {
+  const std::vector<double> drho = elastic_density_increment(rho, p, law);
+  std::vector<double> lx, ry;
+  for (std::size_t i = 0; i < rho.size(); ++i)
+    if (p[i] >= s.pa_p_min_GPa) lx.push_back(std::log(p[i])), ry.push_back(rho[i] - drho[i]);
+  if (lx.size() < 4)
+    throw std::invalid_argument("process 1:1: fewer than 4 loading rows with p >= " + fmt(s.pa_p_min_GPa) +
+                                " GPa, no p_a(rho_plast) table");
+  const double lo = *std::min_element(lx.begin(), lx.end()), hi = *std::max_element(lx.begin(), lx.end());
+  const int m = std::max(4, s.pa_nodes);
+  const double step = (hi - lo) / double(m - 1), h = s.pa_bandwidth;
+  std::vector<double> nodes_lp, nodes_r;
+  for (int k = 0; k < m; ++k) {
+    const double x0 = lo + step * double(k);
+    // Gaussian-weighted local line in ln p: smooths the realization noise, keeps the ends unbiased
+    double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (std::size_t i = 0; i < lx.size(); ++i) {
+      const double u = (lx[i] - x0) / h, w = std::exp(-0.5 * u * u);
+      sw += w, sx += w * lx[i], sy += w * ry[i], sxx += w * lx[i] * lx[i], sxy += w * lx[i] * ry[i];
+    }
+    const double mx = sx / sw, my = sy / sw, vxx = sxx / sw - mx * mx;
+    const double slope = vxx > 1e-12 ? (sxy / sw - mx * my) / vxx : 0.0;
+    nodes_lp.push_back(x0);
+    nodes_r.push_back(my + slope * (x0 - mx));
+  }
+  const std::vector<double> mono = isotonic_increasing(nodes_r);
+  rho_plast.clear();
+  p_a.clear();
+  for (int k = 0; k < m; ++k) {
+    if (!rho_plast.empty() && mono[k] <= rho_plast.back() + 1e-6) continue;
+    rho_plast.push_back(mono[k]);
+    p_a.push_back(std::exp(nodes_lp[k]));
+  }
+  if (rho_plast.size() < 2) throw std::invalid_argument("process 1:1: rho_plast never increases with p, no p_a table");
+}
+
+std::vector<ProcessCurve> average_campaign(const CampaignData& data, const AverageSettings& s,
+                                           const std::vector<std::vector<int>>* picks) {
+  std::vector<ProcessCurve> out;
+  for (std::size_t i = 0; i < data.processes.size(); ++i) {
+    const ProcessRuns& pr = data.processes[i];
+    std::vector<const Table*> runs;
+    if (picks) for (int k : (*picks)[i]) runs.push_back(&pr.runs[std::size_t(k)]);
+    else for (const Table& t : pr.runs) runs.push_back(&t);
+    ProcessCurve c;
+    c.name = pr.name();
+    c.kx = pr.kx;
+    c.ky = pr.ky;
+    c.realizations = int(runs.size());
+    c.avg = average_runs(runs, s, "process " + c.name);
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) {
+  if (s.levels.size() < 2) throw std::invalid_argument("--levels: at least 2 rho_plast levels are needed");
+  std::vector<const ProcessCurve*> curves;
+  for (const ProcessCurve& c : curves_in) curves.push_back(&c);
+  std::sort(curves.begin(), curves.end(), [](auto* a, auto* b) { return a->name < b->name; });
+  Result r;
+  const ProcessCurve* uniform = nullptr;
+  for (const ProcessCurve* c : curves)
+    if (is_uniform(c->kx, c->ky)) uniform = c;
+  if (!uniform)
+    throw std::invalid_argument("process 1:1 (uniform compression) is missing from the data: p_a(rho_plast) of Eq. (14) "
+                                "is its curve");
+
+  // 1. Elastic: Eq. (9) per process, Eq. (12) over processes without extension.
+  for (const ProcessCurve* c : curves) r.processes.push_back(analyse_loading(*c));
+  std::vector<double> rho_fit, K_fit;
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    ProcessAnalysis& a = r.processes[k];
+    if (curves[k]->extension()) {
+      r.K_excluded.push_back(a.name);
+      continue;
+    }
+    a.in_K_fit = true;
+    r.K_processes.push_back(a.name);
+    for (std::size_t i = 0; i < a.density.size(); ++i)
+      if (std::isfinite(a.K_probe[i]) && a.K_probe[i] > 0 && a.density[i] >= s.k_fit_rho_min)
+        rho_fit.push_back(a.density[i]), K_fit.push_back(a.K_probe[i]);
+  }
+  r.K = fit_bulk_law(rho_fit, K_fit);
+  ElasticParameters law;
+  law.k1_GPa = r.K.k1_GPa;
+  law.k2_GPa = r.K.k2_GPa;
+  law.k3 = r.K.k3;
+  for (ProcessAnalysis& a : r.processes) {
+    double ss = 0;
+    int n = 0;
+    for (std::size_t i = 0; i < a.density.size(); ++i)
+      if (std::isfinite(a.K_probe[i]) && a.K_probe[i] > 0)
+        ss += std::pow(a.K_probe[i] - bulk_modulus_GPa(law, a.density[i]), 2), ++n;
+    a.K_rms_GPa = n ? std::sqrt(ss / n) : nan_value;
+  }
+
+  // 2. Elastic-plastic split, Eqs. (13), (15); rho_inf.
+  for (ProcessAnalysis& a : r.processes) split(a, law, s, r.warnings);
+  const ProcessAnalysis* ua = nullptr;
+  for (const ProcessAnalysis& a : r.processes)
+    if (is_uniform(a.kx, a.ky)) ua = &a;
+  apex_table(ua->density, ua->p, law, s, r.pa_rho_plast, r.pa_GPa);
+  YieldParameters yp;
+  yp.rho_plast = r.pa_rho_plast;
+  yp.p_a_GPa = r.pa_GPa;
+  const ApexTable apex(yp);
+
+  // 3. Yield surface points and Eq. (14) per level.
+  std::vector<double> levels = s.levels;
+  std::sort(levels.begin(), levels.end());
+  std::vector<std::string> unreached;
+  for (double L : levels)
+    if (!(L <= max_of(ua->rho_plast) && L >= r.pa_rho_plast.front() && L <= r.pa_rho_plast.back()))
+      unreached.push_back(fmt(L));
+  if (!unreached.empty()) {
+    std::string list;
+    for (const std::string& u : unreached) list += (list.empty() ? "" : ", ") + u;
+    throw std::invalid_argument("rho_plast level(s) " + list + " never reached by process 1:1 (its rho_plast spans " +
+                                fmt(r.pa_rho_plast.front(), "%.4f") + " to " + fmt(r.pa_rho_plast.back(), "%.4f") +
+                                " up to p_max): choose --levels inside that range");
+  }
+  for (double L : levels) {
+    LevelFit lf;
+    lf.level = L;
+    lf.p_a = apex.p_a_GPa(L);
+    {
+      std::size_t i;
+      double w;
+      lf.p_a_raw = crossing(ua->rho_plast, L, i, w) ? lerp(ua->p, i, w) : nan_value;
+    }
+    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
+    for (std::size_t k = 0; k < r.processes.size(); ++k) {
+      const ProcessAnalysis& a = r.processes[k];
+      std::size_t i;
+      double w;
+      if (!crossing(a.rho_plast, L, i, w)) {
+        r.warnings.push_back("process " + a.name + " never reaches rho_plast = " + fmt(L) + " (it ends at " +
+                             fmt(a.rho_plast_pmax, "%.4f") + "); no point there");
+        continue;
+      }
+      LevelPoint pt;
+      pt.process = a.name;
+      pt.level = L;
+      pt.density = lerp(a.density, i, w);
+      pt.p = lerp(a.p, i, w);
+      pt.tau = lerp(a.tau, i, w);
+      pt.p_x = lerp(a.p_x, i, w);
+      pt.p_y = lerp(a.p_y, i, w);
+      pt.p_z = lerp(a.p_z, i, w);
+      pt.p_a = lf.p_a;
+      pt.p_y_coaxial = nan_value;
+      r.points.push_back(pt);
+      if (is_uniform(a.kx, a.ky)) continue;
+      const double x = pt.p / lf.p_a;
+      if (x >= 1) {
+        r.warnings.push_back("process " + a.name + " at rho_plast = " + fmt(L) + ": p = " + fmt(pt.p, "%.4f") +
+                             " GPa >= p_a = " + fmt(lf.p_a, "%.4f") + " GPa, outside Eq. (14); not fitted");
+        continue;
+      }
+      const double f1 = std::sqrt(1 - x), f2 = x * f1, y = pt.tau / lf.p_a;
+      a11 += f1 * f1, a12 += f1 * f2, a22 += f2 * f2, b1 += f1 * y, b2 += f2 * y;
+      ++lf.points;
+    }
+    const double det = a11 * a22 - a12 * a12;
+    if (lf.points < 2 || !(std::abs(det) > 1e-14 * (a11 * a22 + 1e-300)))
+      throw std::invalid_argument("rho_plast level " + fmt(L) + ": " + std::to_string(lf.points) +
+                                  " usable point(s) off the p axis; Eq. (14) needs 2 at different p/p_a");
+    lf.tau1 = (a22 * b1 - a12 * b2) / det;
+    lf.tau2 = (a11 * b2 - a12 * b1) / det;
+    lf.inv11 = a22 / det;
+    lf.inv22 = a11 / det;
+    r.levels.push_back(lf);
+  }
+  // Residual variance of tau/p_a pooled over the levels (a level with 2 points has none of its
+  // own); each level's tau1, tau2 then get the standard error its geometry (spread of p/p_a) allows.
+  double ssr = 0, dof = 0;
+  for (LevelFit& lf : r.levels) {
+    for (const LevelPoint& pt : r.points) {
+      if (pt.level != lf.level || is_uniform_name(pt.process)) continue;
+      const double x = pt.p / lf.p_a;
+      if (x >= 1) continue;
+      ssr += std::pow(pt.tau / lf.p_a - (lf.tau1 + lf.tau2 * x) * std::sqrt(1 - x), 2);
+    }
+    dof += lf.points - 2;
+  }
+  const double s2 = dof > 0 ? ssr / dof : 1.0;
+  std::vector<double> lv, t1, t2, w1, w2;
+  for (LevelFit& lf : r.levels) {
+    lf.tau1_se = std::sqrt(s2 * lf.inv11);
+    lf.tau2_se = std::sqrt(s2 * lf.inv22);
+    lv.push_back(lf.level), t1.push_back(lf.tau1), t2.push_back(lf.tau2);
+    w1.push_back(1.0 / std::max(1e-300, s2 * lf.inv11));
+    w2.push_back(1.0 / std::max(1e-300, s2 * lf.inv22));
+  }
+  (void)w1;
+  (void)w2;
+  // The laws tau_i = c0 + c1 rho_plast by one least-squares fit of Eq. (14) to all points at once:
+  // the same as fitting the per-level (tau1, tau2) with their full covariance. Within a level the
+  // two are strongly anticorrelated where its points sit near the apex (p/p_a -> 1), so a plain
+  // fit through the per-level values is dragged by such a level (rho_plast = 0.55 at N = 400).
+  {
+    Eigen::MatrixXd A(0, 4);
+    Eigen::VectorXd y(0);
+    std::vector<std::array<double, 5>> rows;
+    for (const LevelFit& lf : r.levels)
+      for (const LevelPoint& pt : r.points) {
+        if (pt.level != lf.level || is_uniform_name(pt.process)) continue;
+        const double x = pt.p / lf.p_a;
+        if (x >= 1) continue;
+        const double f1 = std::sqrt(1 - x), f2 = x * f1;
+        rows.push_back({f1, f1 * lf.level, f2, f2 * lf.level, pt.tau / lf.p_a});
+      }
+    A.resize(long(rows.size()), 4);
+    y.resize(long(rows.size()));
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      for (int k = 0; k < 4; ++k) A(long(i), k) = rows[i][std::size_t(k)];
+      y(long(i)) = rows[i][4];
+    }
+    const Eigen::Vector4d c = A.colPivHouseholderQr().solve(y);
+    r.tau1_law = fit_line(lv, t1, "tau1(rho_plast)");  // for rms of the per-level values about the law
+    r.tau2_law = fit_line(lv, t2, "tau2(rho_plast)");
+    r.tau1_law.c0 = c(0), r.tau1_law.c1 = c(1), r.tau2_law.c0 = c(2), r.tau2_law.c1 = c(3);
+    double e1 = 0, e2 = 0;
+    for (std::size_t i = 0; i < lv.size(); ++i)
+      e1 += std::pow(t1[i] - c(0) - c(1) * lv[i], 2), e2 += std::pow(t2[i] - c(2) - c(3) * lv[i], 2);
+    r.tau1_law.rms = std::sqrt(e1 / double(lv.size()));
+    r.tau2_law.rms = std::sqrt(e2 / double(lv.size()));
+  }
+  for (LevelFit& lf : r.levels) {
+    double ss = 0;
+    for (LevelPoint& pt : r.points) {
+      if (pt.level != lf.level) continue;
+      pt.residual_level = pt.tau - yield_tau_GPa(pt.p, lf.p_a, lf.tau1, lf.tau2);
+      pt.residual_law = pt.tau - yield_tau_GPa(pt.p, lf.p_a, r.tau1_law.c0 + r.tau1_law.c1 * lf.level,
+                                               r.tau2_law.c0 + r.tau2_law.c1 * lf.level);
+      ss += pt.residual_level * pt.residual_level;
+    }
+    int n = 0;
+    for (const LevelPoint& pt : r.points) n += pt.level == lf.level;
+    lf.rms_GPa = std::sqrt(ss / std::max(1, n));
+  }
+
+  // 4. Flow rule at every intersection; Eq. (16) along three-rate processes.
+  std::vector<double> taup, om;
+  for (LevelPoint& pt : r.points) {
+    const auto it = std::find_if(r.processes.begin(), r.processes.end(), [&](auto& a) { return a.name == pt.process; });
+    const ProcessAnalysis& a = *it;
+    std::vector<double> sl;
+    if (!local_slopes(a.density, {&a.p, &a.tau, &a.eps_p_xx, &a.eps_p_yy, &a.eps_p_zz}, pt.density, s.slope_window, sl)) {
+      r.warnings.push_back("process " + a.name + " at rho_plast = " + fmt(pt.level) +
+                           ": fewer than 3 rows inside the slope window");
+      continue;
+    }
+    const Vec3 dep{sl[2], sl[3], sl[4]};
+    const std::size_t k = std::size_t(it - r.processes.begin());
+    if (curves[k]->three_distinct()) pt.p_y_coaxial = coaxial_p_y(dep, pt.p_x, pt.p_z);
+    if (is_uniform(a.kx, a.ky)) continue;
+    const auto e = plastic_invariants(dep);
+    const double ne = std::hypot(e[0], e[1]), nt = std::hypot(sl[0], sl[1]);
+    if (!(ne > 0 && nt > 0 && sl[0] > 0)) {
+      r.warnings.push_back("process " + a.name + " at rho_plast = " + fmt(pt.level) +
+                           ": p does not rise along the path there, no tau_p");
+      continue;
+    }
+    const double t1L = r.tau1_law.c0 + r.tau1_law.c1 * pt.level, t2L = r.tau2_law.c0 + r.tau2_law.c1 * pt.level;
+    const double tau_s = pt.p < pt.p_a ? yield_tau_GPa(pt.p, pt.p_a, t1L, t2L) : pt.tau;
+    pt.v = {e[0] / ne, e[1] / ne};
+    pt.n = yield_normal(pt.p, tau_s, pt.p_a, t1L, t2L);
+    pt.t = {sl[0] / nt, sl[1] / nt};
+    pt.tau_p = sl[1] / sl[0];
+    pt.omega = omega_eq21(pt.v, pt.n, pt.t);
+    pt.has_flow = std::isfinite(pt.omega);
+    if (pt.has_flow) taup.push_back(pt.tau_p), om.push_back(pt.omega);
+  }
+  r.omega_law = fit_line(taup, om, "omega(tau_p), Eq. (22)");
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    ProcessAnalysis& a = r.processes[k];
+    a.p_y_coaxial.assign(a.density.size(), nan_value);
+    if (!curves[k]->three_distinct()) continue;
+    std::vector<double> sl;
+    for (std::size_t i = 0; i < a.density.size(); ++i)
+      if (local_slopes(a.density, {&a.eps_p_xx, &a.eps_p_yy, &a.eps_p_zz}, a.density[i], s.slope_window, sl))
+        a.p_y_coaxial[i] = coaxial_p_y({sl[0], sl[1], sl[2]}, a.p_x[i], a.p_z[i]);
+  }
+  try {
+    const auto [lo, hi] = r.admissible_range();
+    if (lo > levels.front() || hi < levels.back())
+      r.warnings.push_back("the laws give tau1 <= 0 or tau2 <= 0 at some levels: the model's rho_plast_range is cut to [" +
+                           fmt(lo) + ", " + fmt(hi) + "] (tau1, tau2 held at its ends outside)");
+  } catch (const std::invalid_argument& e) {
+    r.warnings.push_back(e.what());
+  }
+  return r;
+}
+
+std::vector<std::pair<std::string, double>> Result::scalars() const {
+  std::vector<std::pair<std::string, double>> s = {
+      {"k1_GPa", K.k1_GPa},     {"k2_GPa", K.k2_GPa},     {"k3", K.k3},
+      {"tau1.c0", tau1_law.c0}, {"tau1.c1", tau1_law.c1}, {"tau2.c0", tau2_law.c0},
+      {"tau2.c1", tau2_law.c1}, {"omega1", omega_law.c0}, {"omega2", -omega_law.c1}};
+  for (const LevelFit& l : levels) {
+    s.push_back({"level " + fmt(l.level) + " tau1", l.tau1});
+    s.push_back({"level " + fmt(l.level) + " tau2", l.tau2});
+    s.push_back({"level " + fmt(l.level) + " p_a_GPa", l.p_a});
+  }
+  for (const ProcessAnalysis& a : processes) {
+    if (std::isfinite(a.rho_inf.c0)) {
+      s.push_back({a.name + " rho_inf", a.rho_inf.c0});
+      s.push_back({a.name + " k_rho", -a.rho_inf.c1});
+    }
+    s.push_back({a.name + " drho_ela(pmax)", a.drho_ela_pmax});
+    s.push_back({a.name + " rho(pmax)", a.rho_pmax});
+    s.push_back({a.name + " rho_plast(pmax)", a.rho_plast_pmax});
+    s.push_back({a.name + " drho_u", a.drho_unload});
+    for (double d : {0.5, 0.6, 0.7}) {
+      for (int comp = 0; comp < 2; ++comp) {
+        const std::vector<double>& nu = comp ? a.nu_y : a.nu_x;
+        double sum = 0;
+        int n = 0;
+        for (std::size_t i = 0; i < a.density.size(); ++i)
+          if (std::abs(a.density[i] - d) <= 0.025 && std::isfinite(nu[i])) sum += nu[i], ++n;
+        if (n) s.push_back({a.name + (comp ? " nu_y" : " nu_x") + "(rho=" + fmt(d) + ")", sum / n});
+      }
+    }
+  }
+  for (const LevelPoint& p : points) {
+    const std::string k = p.process + " @" + fmt(p.level);
+    s.push_back({k + " p", p.p});
+    s.push_back({k + " tau", p.tau});
+    if (p.has_flow) {
+      s.push_back({k + " tau_p", p.tau_p});
+      s.push_back({k + " omega", p.omega});
+    }
+    if (std::isfinite(p.p_y_coaxial)) s.push_back({k + " p_y - p_y_ass", p.p_y - p.p_y_coaxial});
+  }
+  return s;
+}
+
+std::pair<double, double> Result::admissible_range() const {
+  // the longest run of consecutive levels where both laws stay > 0 (Eq. 14 must contain p = 0)
+  std::size_t best_a = 0, best_n = 0;
+  for (std::size_t a = 0; a < levels.size();) {
+    std::size_t e = a;
+    while (e < levels.size() && tau1_law.c0 + tau1_law.c1 * levels[e].level > 0 &&
+           tau2_law.c0 + tau2_law.c1 * levels[e].level > 0)
+      ++e;
+    if (e - a > best_n) best_a = a, best_n = e - a;
+    a = e + 1;
+  }
+  if (best_n < 2) {
+    std::string list;
+    for (const LevelFit& l : levels)
+      list += (list.empty() ? "" : ", ") + fmt(l.level) + ": tau1 = " + fmt(tau1_law.c0 + tau1_law.c1 * l.level, "%.3g") +
+              ", tau2 = " + fmt(tau2_law.c0 + tau2_law.c1 * l.level, "%.3g");
+    throw std::invalid_argument("the fitted laws tau1(rho_plast), tau2(rho_plast) are > 0 (as the material requires) "
+                                "at fewer than 2 consecutive levels (" + list + "); try other --levels");
+  }
+  return {levels[best_a].level, levels[best_a + best_n - 1].level};
+}
+
+ModelParameters Result::model() const {
+  ModelParameters m;
+  m.elastic.law = ElasticLaw::k_rho_eq15;
+  m.elastic.k1_GPa = K.k1_GPa;
+  m.elastic.k2_GPa = K.k2_GPa;
+  m.elastic.k3 = K.k3;
+  for (const ProcessAnalysis& a : processes) {
+    if (!(std::abs(a.kx) < 1e-9 && std::abs(a.ky) < 1e-9)) continue;  // nu(rho) from "0:0", the die-pressing alternative
+    std::vector<double> x, y;
+    for (std::size_t i = 0; i < a.density.size(); ++i)
+      if (a.density[i] >= 0.45 && std::isfinite(a.nu_x[i])) x.push_back(a.density[i]), y.push_back(a.nu_x[i]);
+    if (x.size() >= 2) {
+      const LineFit f = fit_line(x, y, "nu(rho) of 0:0");
+      m.elastic.nu0 = f.c0;
+      m.elastic.nu1 = f.c1;
+    }
+  }
+  m.yield.rho_plast = pa_rho_plast;
+  m.yield.p_a_GPa = pa_GPa;
+  m.yield.tau1 = {tau1_law.c0, tau1_law.c1};
+  m.yield.tau2 = {tau2_law.c0, tau2_law.c1};
+  const auto [lo, hi] = admissible_range();
+  m.yield.rho_plast_min = lo;
+  m.yield.rho_plast_max = hi;
+  m.flow.omega1 = omega_law.c0;
+  m.flow.omega2 = -omega_law.c1;
+  return m;
+}
+
+}  // namespace nanopress::constitutive::calibration

@@ -1,0 +1,76 @@
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "nanopress/constitutive/calibration.hpp"
+
+namespace nanopress::constitutive::calibration {
+
+namespace {
+
+/// splitmix64: a fixed, portable stream (std:: distributions differ between libraries).
+struct Rng {
+  std::uint64_t s;
+  std::uint64_t next() {
+    std::uint64_t z = (s += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+  int below(int n) { return int(next() % std::uint64_t(n)); }
+};
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * double(v.size() - 1);
+  const std::size_t i = std::size_t(std::floor(pos));
+  const double w = pos - double(i);
+  return i + 1 < v.size() ? v[i] + w * (v[i + 1] - v[i]) : v.back();
+}
+
+}  // namespace
+
+BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, std::uint64_t seed) {
+  BootstrapResult out;
+  out.requested = n;
+  std::map<std::string, std::vector<double>> samples;
+  std::set<std::string> messages;
+  for (int b = 0; b < n; ++b) {
+    // One stream per replicate and process, keyed by the process tag: the draw never depends
+    // on the order in which processes or files were listed.
+    std::vector<std::vector<int>> picks(data.processes.size());
+    for (std::size_t i = 0; i < data.processes.size(); ++i) {
+      std::uint64_t h = seed * 0x100000001b3ULL + std::uint64_t(b);
+      for (char c : data.processes[i].tag) h = (h ^ std::uint64_t(static_cast<unsigned char>(c))) * 0x100000001b3ULL;
+      Rng rng{h};
+      const int m = int(data.processes[i].runs.size());
+      for (int k = 0; k < m; ++k) picks[i].push_back(rng.below(m));
+    }
+    try {
+      const Result r = calibrate(average_campaign(data, s.average, &picks), s);
+      for (const auto& [name, v] : r.scalars())
+        if (std::isfinite(v)) samples[name].push_back(v);
+      ++out.succeeded;
+    } catch (const std::exception& e) {
+      if (messages.size() < 20) messages.insert(e.what());
+    }
+  }
+  out.failures.assign(messages.begin(), messages.end());
+  const double a = (1.0 - out.level_percent / 100.0) / 2.0;
+  for (auto& [name, v] : samples) {
+    if (v.size() < 2) continue;
+    Interval iv;
+    iv.samples = int(v.size());
+    iv.lo = percentile(v, a);
+    iv.hi = percentile(v, 1.0 - a);
+    double m = 0, ss = 0;
+    for (double x : v) m += x;
+    m /= double(v.size());
+    for (double x : v) ss += (x - m) * (x - m);
+    iv.sd = std::sqrt(ss / double(v.size() - 1));
+    out.intervals[name] = iv;
+  }
+  return out;
+}
+
+}  // namespace nanopress::constitutive::calibration
