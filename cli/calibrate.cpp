@@ -126,6 +126,8 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--omega-min-angle", o->settings.omega_min_angle_deg,
+                  "intersections where n and t are closer than this [degrees] stay out of Eq. (22)")->capture_default_str();
   cmd->add_option("--paper-model", o->paper_model, "the paper's model file to refresh (with --paper-model-out)")
       ->capture_default_str();
   cmd->add_option("--paper-model-out", o->paper_model_out,

@@ -38,6 +38,8 @@ add_executable(test_constitutive
   constitutive/test_elastic.cpp
   constitutive/test_return.cpp
   constitutive/test_stress.cpp
+  constitutive/test_calibration_formulas.cpp
+  constitutive/test_calibration.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

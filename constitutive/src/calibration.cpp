@@ -420,7 +420,12 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
     pt.t = {sl[0] / nt, sl[1] / nt};
     pt.tau_p = sl[1] / sl[0];
     pt.omega = omega_eq21(pt.v, pt.n, pt.t);
-    pt.has_flow = std::isfinite(pt.omega);
+    // Near the apex n and t both point along p and Eq. (21) is 0/0: omega is not measurable there.
+    const double angle_deg = std::acos(std::min(1.0, pt.n[0] * pt.t[0] + pt.n[1] * pt.t[1])) * 180.0 / 3.14159265358979;
+    pt.has_flow = std::isfinite(pt.omega) && angle_deg >= s.omega_min_angle_deg;
+    if (std::isfinite(pt.omega) && !pt.has_flow)
+      r.warnings.push_back("process " + a.name + " at rho_plast = " + fmt(pt.level) + ": normal and path direction only " +
+                           fmt(angle_deg, "%.2g") + " degrees apart, omega (Eq. 21) not measurable; left out of Eq. (22)");
     if (pt.has_flow) taup.push_back(pt.tau_p), om.push_back(pt.omega);
   }
   r.omega_law = fit_line(taup, om, "omega(tau_p), Eq. (22)");

@@ -20,7 +20,8 @@ struct Settings {
   double slope_window = 0.01;       ///< half-width in density of the local fits that give path directions
   double k_fit_rho_min = 0.0;       ///< probe rows with density >= this enter Eq. (12)
   int pa_nodes = 40;                ///< nodes of the p_a(rho_plast) table
-  double pa_bandwidth = 0.1;        ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
+  double omega_min_angle_deg = 3.0; ///< points where n and t are closer than this leave Eq. (22) out
+  double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
 };
 

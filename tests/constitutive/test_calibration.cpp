@@ -1,0 +1,248 @@
+// Calibration end to end on synthetic DEM-like data made by the material's own equations
+// (the shipped paper model driven along the DEM processes): the coefficients must come back,
+// inside the bootstrap intervals; the result must not depend on file order; bad input must
+// be refused with a message naming what is missing.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/elasticity.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+using namespace nanopress::constitutive::calibration;
+using Catch::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::vector<std::pair<double, double>> synthetic_processes = {{1, 1},   {0.5, 1}, {0, 1},    {0, 0.5},
+                                                                    {0, 0},   {0, -0.1}, {0, -0.2}};
+const std::vector<double> synthetic_levels = {0.5, 0.53, 0.56, 0.58};
+
+/// One realization: the material along kx:ky, stresses scaled by (1 + noise) as a realization's
+/// scatter, probe columns from the Eq. (15) elasticity (dp_i = -3 K d eps_ii).
+Table synthetic_run(double kx, double ky, double noise) {
+  const NanopowderMaterial mat(testing::paper_model());
+  PointSettings s;
+  s.process.kappa_x = kx;
+  s.process.kappa_y = ky;
+  s.density0 = 0.34;
+  s.strain_step = 0.0005;  // the material's rho_plast update is first order in the step (see docs/calibration.md)
+  s.p_max = 5.0;
+  const std::vector<PointRow> rows = run_point(mat, s);
+  Table t;
+  for (const char* c : {"phase", "eps_xx", "eps_yy", "eps_zz", "density", "p_x", "p_y", "p_z", "p", "tau", "dp_x_ela",
+                        "dp_y_ela", "dp_z_ela"})
+    t.add(c);
+  const double f = 1.0 + noise;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const PointRow& r = rows[i];
+    t.columns["phase"].push_back(r.phase);
+    t.columns["eps_xx"].push_back(r.eps_xx);
+    t.columns["eps_yy"].push_back(r.eps_yy);
+    t.columns["eps_zz"].push_back(r.eps_zz);
+    t.columns["density"].push_back(r.density);
+    t.columns["p_x"].push_back(f * r.p_x);
+    t.columns["p_y"].push_back(f * r.p_y);
+    t.columns["p_z"].push_back(r.phase == 0 ? r.p_z : f * r.p_z);  // p_max stays where the run stopped
+    t.columns["p"].push_back(f * r.p);
+    t.columns["tau"].push_back(f * r.tau);
+    const double K = bulk_modulus_GPa(testing::paper_model().elastic, r.density) * f;
+    const double dx = i ? r.eps_xx - rows[i - 1].eps_xx : 0, dy = i ? r.eps_yy - rows[i - 1].eps_yy : 0,
+                 dz = i ? r.eps_zz - rows[i - 1].eps_zz : 0;
+    t.columns["dp_x_ela"].push_back(-3 * K * dx);
+    t.columns["dp_y_ela"].push_back(-3 * K * dy);
+    t.columns["dp_z_ela"].push_back(-3 * K * dz);
+  }
+  return t;
+}
+
+void write_csv(const Table& t, const std::string& path) {
+  std::ofstream o(path);
+  for (std::size_t k = 0; k < t.names.size(); ++k) o << (k ? "," : "") << t.names[k];
+  o << '\n';
+  char b[40];
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    for (std::size_t k = 0; k < t.names.size(); ++k) {
+      const double v = t.columns.at(t.names[k])[i];
+      if (t.names[k] == "phase") o << (k ? "," : "") << (v == 0 ? "load" : "unload");
+      else std::snprintf(b, sizeof b, "%s%.10g", k ? "," : "", v), o << b;
+    }
+    o << '\n';
+  }
+}
+
+/// A synthetic campaign directory (runs/*.csv) with realization scatter `noise` (relative, in
+/// stresses and probe); the file list is returned sorted.
+std::vector<std::string> make_synthetic(double noise, const std::string& name) {
+  {
+    const fs::path dir = fs::temp_directory_path() / "nanopress_test_calibration" / name / "runs";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> g(0.0, noise);
+    std::vector<std::string> out;
+    for (const auto& [kx, ky] : synthetic_processes) {
+      char tag[64];
+      std::snprintf(tag, sizeof tag, "kx%g_ky%g", kx, ky);
+      for (int seed = 1; seed <= 4; ++seed) {
+        const std::string path = (dir / (std::string(tag) + "_seed" + std::to_string(seed) + ".csv")).string();
+        write_csv(synthetic_run(kx, ky, g(rng)), path);
+        out.push_back(path);
+      }
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+}
+
+const std::vector<std::string>& synthetic_files() {
+  static const std::vector<std::string> f = make_synthetic(0.01, "noisy");
+  return f;
+}
+const std::vector<std::string>& exact_files() {
+  static const std::vector<std::string> f = make_synthetic(0.0, "exact");
+  return f;
+}
+
+Settings synthetic_settings() {
+  Settings s;
+  s.levels = synthetic_levels;
+  s.average.density_spacing = 0.0025;
+  s.pa_p_min_GPa = 1e-3;
+  return s;
+}
+
+double value(const Result& r, const std::string& name) {
+  for (const auto& [k, v] : r.scalars())
+    if (k == name) return v;
+  FAIL("no scalar " << name);
+  return 0;
+}
+
+}  // namespace
+
+TEST_CASE("synthetic data without scatter: the model's own coefficients come back", "[calibration]") {
+  const CampaignData data = campaign_from_files(exact_files());
+  const Settings s = synthetic_settings();
+  const Result r = calibrate(average_campaign(data, s.average), s);
+  const ModelParameters& truth = testing::paper_model();
+  CHECK(r.K.k1_GPa == Approx(truth.elastic.k1_GPa).epsilon(1e-3));
+  CHECK(r.K.k2_GPa == Approx(truth.elastic.k2_GPa).epsilon(1e-2));
+  CHECK(r.K.k3 == Approx(truth.elastic.k3).epsilon(1e-3));
+  // p_a from 1:1 reproduces the model's table where the levels lie
+  const YieldSurface ys(truth);
+  for (const LevelFit& l : r.levels) CHECK(l.p_a == Approx(ys.apex().p_a_GPa(l.level)).epsilon(0.02));
+  // tau1, tau2 at the levels: a line's two coefficients are strongly correlated over a short range
+  // of rho_plast, so the laws are compared where they are used
+  for (const LevelFit& l : r.levels) {
+    INFO("rho_plast = " << l.level);
+    CHECK(r.tau1_law.c0 + r.tau1_law.c1 * l.level == Approx(truth.yield.tau1.at(l.level)).margin(0.04));
+    CHECK(r.tau2_law.c0 + r.tau2_law.c1 * l.level == Approx(truth.yield.tau2.at(l.level)).margin(0.06));
+    for (const LevelPoint& q : r.points)
+      if (q.level == l.level) CHECK(std::abs(q.residual_law) < 0.01 * ys.apex().p_a_GPa(l.level) + 1e-4);
+  }
+  // omega: the material's implicit step direction against slopes along the averaged curve
+  CHECK(r.omega_law.c0 == Approx(truth.flow.omega1).margin(0.08));
+  CHECK(-r.omega_law.c1 == Approx(truth.flow.omega2).margin(0.15));
+  // and the calibrated file is one the material accepts
+  REQUIRE_NOTHROW(r.model().validate());
+}
+
+TEST_CASE("synthetic data with realization scatter: the true coefficients lie inside the intervals", "[calibration]") {
+  const CampaignData data = campaign_from_files(synthetic_files());
+  const Settings s = synthetic_settings();
+  const Result r = calibrate(average_campaign(data, s.average), s);
+  const ModelParameters& truth = testing::paper_model();
+  const BootstrapResult b = bootstrap(data, s, 40, 3);
+  CHECK(b.succeeded == 40);
+  auto inside = [&](const std::string& name, double t) {
+    const Interval& iv = b.intervals.at(name);
+    INFO(name << ": true " << t << ", interval [" << iv.lo << ", " << iv.hi << "], fit " << value(r, name));
+    CHECK((iv.lo <= t && t <= iv.hi));
+  };
+  inside("k1_GPa", truth.elastic.k1_GPa);
+  inside("k2_GPa", truth.elastic.k2_GPa);
+  inside("k3", truth.elastic.k3);
+  inside("tau1.c0", truth.yield.tau1.c0);
+  inside("tau1.c1", truth.yield.tau1.c1);
+  inside("tau2.c0", truth.yield.tau2.c0);
+  inside("tau2.c1", truth.yield.tau2.c1);
+  inside("omega1", truth.flow.omega1);
+  inside("omega2", truth.flow.omega2);
+}
+
+TEST_CASE("the fit does not depend on the order of the input files", "[calibration]") {
+  std::vector<std::string> files = synthetic_files();
+  const Settings s = synthetic_settings();
+  const CampaignData a = campaign_from_files(files);
+  std::reverse(files.begin(), files.end());
+  std::rotate(files.begin(), files.begin() + 5, files.end());
+  const CampaignData b = campaign_from_files(files);
+  const auto sa = calibrate(average_campaign(a, s.average), s).scalars();
+  const auto sb = calibrate(average_campaign(b, s.average), s).scalars();
+  REQUIRE(sa.size() == sb.size());
+  for (std::size_t i = 0; i < sa.size(); ++i) {
+    CHECK(sa[i].first == sb[i].first);
+    CHECK(sa[i].second == sb[i].second);
+  }
+  const BootstrapResult ba = bootstrap(a, s, 5, 11), bb = bootstrap(b, s, 5, 11);
+  for (const auto& [name, iv] : ba.intervals) {
+    CHECK(iv.lo == bb.intervals.at(name).lo);
+    CHECK(iv.hi == bb.intervals.at(name).hi);
+  }
+}
+
+TEST_CASE("bad or incomplete input is named, never a silent NaN", "[calibration]") {
+  const Settings s = synthetic_settings();
+  std::vector<std::string> files;
+  for (const std::string& f : synthetic_files())
+    if (f.find("kx1_ky1_") == std::string::npos) files.push_back(f);
+  SECTION("process 1:1 missing") {
+    const CampaignData d = campaign_from_files(files);
+    CHECK_THROWS_WITH(calibrate(average_campaign(d, s.average), s), Contains("process 1:1") &&
+                                                                        Contains("missing"));
+  }
+  SECTION("a level never reached") {
+    Settings t = s;
+    t.levels = {0.5, 0.95};
+    const CampaignData d = campaign_from_files(synthetic_files());
+    CHECK_THROWS_WITH(calibrate(average_campaign(d, t.average), t),
+                      Contains("0.95") && Contains("never reached by process 1:1"));
+  }
+  SECTION("no unloading branch") {
+    Table t = synthetic_run(0, 0, 0);
+    Table cut;
+    const auto& ph = t.at("phase");
+    for (const std::string& n : t.names) {
+      auto& c = cut.add(n);
+      for (std::size_t i = 0; i < ph.size(); ++i)
+        if (ph[i] == 0.0) c.push_back(t.columns[n][i]);
+    }
+    const fs::path dir = fs::temp_directory_path() / "nanopress_test_calibration" / "cut";
+    fs::create_directories(dir);
+    write_csv(cut, (dir / "kx0_ky0_seed1.csv").string());
+    const CampaignData d = campaign_from_files({(dir / "kx0_ky0_seed1.csv").string()});
+    CHECK_THROWS_WITH(average_campaign(d, s.average), Contains("process 0:0") &&
+                                                          Contains("no unloading branch"));
+  }
+  SECTION("a column missing, a bad number, a bad name") {
+    const fs::path dir = fs::temp_directory_path() / "nanopress_test_calibration" / "bad";
+    fs::create_directories(dir);
+    { std::ofstream(dir / "kx0_ky0_seed1.csv") << "phase,density\nload,0.3\n"; }
+    CHECK_THROWS_WITH(campaign_from_files({(dir / "kx0_ky0_seed1.csv").string()}),
+                      Contains("column 'eps_xx' is missing"));
+    { std::ofstream(dir / "kx0_ky0_seed2.csv") << "phase,density\nload,abc\n"; }
+    CHECK_THROWS_WITH(read_csv((dir / "kx0_ky0_seed2.csv").string()),
+                      Contains(":2: column 'density': 'abc' is not a number"));
+    CHECK_THROWS_WITH(campaign_from_files({(dir / "whatever.csv").string()}), Contains("is not named"));
+    CHECK_THROWS_WITH(read_campaign((dir / "nonexistent").string()), Contains("does not exist"));
+  }
+}
