@@ -52,3 +52,10 @@ add_test(NAME cli.point_missing_model COMMAND ${FAIL} "model file '/nonexistent.
 add_test(NAME cli.point_bad_process COMMAND ${FAIL} "largest compression" ${NP} point --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --process 2:1)
 add_test(NAME cli.bench_material_small COMMAND ${NP} bench material --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --updates 20000 --stress-tests --fuzz 5000 --tangent-samples 50)
 set_tests_properties(cli.bench_material_small PROPERTIES PASS_REGULAR_EXPRESSION "fuzz_ok: yes")
+
+# `nanopress calibrate` (issue 4) on the small committed campaign tests/data/calibration_small
+set(CAL_DATA ${PROJECT_SOURCE_DIR}/tests/data/calibration_small)
+add_test(NAME cli.calibrate_small COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/calibrate_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/calibrate_small ${PROJECT_SOURCE_DIR})
+add_test(NAME cli.calibrate_no_runs COMMAND ${FAIL} "runs' does not exist" ${NP} calibrate --data ${PROJECT_SOURCE_DIR}/tests/data --bootstrap 0 --out ${CMAKE_CURRENT_BINARY_DIR}/no_runs.json)
+add_test(NAME cli.calibrate_level_not_reached COMMAND ${FAIL} "level\\(s\\) 0.9 never reached by process 1:1" ${NP} calibrate --data ${CAL_DATA} --levels 0.6,0.9 --bootstrap 0 --out ${CMAKE_CURRENT_BINARY_DIR}/unreached.json)
+add_test(NAME cli.calibrate_bad_levels COMMAND ${FAIL} "--levels: 1.5" ${NP} calibrate --data ${CAL_DATA} --levels 0.6,1.5)
