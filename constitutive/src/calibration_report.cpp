@@ -60,6 +60,16 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << (info.campaign_version.empty() ? "" : " — " + info.campaign_version) << "\n- Processes (realizations): ";
   for (std::size_t i = 0; i < info.processes_realizations.size(); ++i)
     o << (i ? ", " : "") << "`" << info.processes_realizations[i] << "`";
+  {
+    const std::vector<double> paper_levels = Settings{}.levels;
+    o << "\n- ρ_plast levels: ";
+    for (std::size_t i = 0; i < info.settings.levels.size(); ++i) o << (i ? ", " : "") << lvl(info.settings.levels[i]);
+    if (info.settings.levels != paper_levels) {
+      o << " (the paper's: ";
+      for (std::size_t i = 0; i < paper_levels.size(); ++i) o << (i ? ", " : "") << lvl(paper_levels[i]);
+      o << ")";
+    }
+  }
   o << "\n- Model file written: `" << model_path << "` (schema below; loads with the material's reader)\n"
     << "- Intervals: " << b.level_percent << " % percentile bootstrap over realizations (resampled with replacement per "
     << "process, averages recomputed, the whole analysis repeated), " << b.succeeded << " of " << b.requested
