@@ -20,6 +20,7 @@ struct CalibrateOptions {
   std::string data, out = "calibrated_model.json", report, figures, paper_model, paper_model_out;
   cal::Settings settings;
   int bootstrap = 200;
+  double validation_step = 0.0005;
   int seed = 1;
   bool quiet = false;
 };
@@ -68,6 +69,13 @@ void run(CalibrateOptions& o, const std::string& command) {
   info.settings = o.settings;
   info.bootstrap_seed = o.seed;
   for (const auto& p : data.processes) info.processes_realizations.push_back(p.name() + " (" + std::to_string(p.runs.size()) + ")");
+  try {
+    const constitutive::ModelParameters m = r.model();
+    m.validate();
+    info.validation = cal::validate_against_dem(m, curves, o.settings.average.p_max_GPa, o.validation_step);
+  } catch (const std::exception& e) {
+    info.validation_note = std::string("Not run: the calibrated model is not admissible (") + e.what() + ").";
+  }
 
   // The report and tables first: they show why, should the model be refused below.
   if (!o.figures.empty()) cal::write_tables(r, b, o.figures + "/tables");
@@ -128,6 +136,8 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::PositiveNumber)->capture_default_str();
   cmd->add_option("--omega-min-angle", o->settings.omega_min_angle_deg,
                   "intersections where n and t are closer than this [degrees] stay out of Eq. (22)")->capture_default_str();
+  cmd->add_option("--validation-step", o->validation_step, "strain step of the material runs along the DEM processes")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   cmd->add_option("--paper-model", o->paper_model, "the paper's model file to refresh (with --paper-model-out)")
       ->capture_default_str();
   cmd->add_option("--paper-model-out", o->paper_model_out,

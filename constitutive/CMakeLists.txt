@@ -14,6 +14,7 @@ add_library(nanopress_constitutive
   src/calibration_bootstrap.cpp
   src/calibration_output.cpp
   src/calibration_report.cpp
+  src/calibration_validation.cpp
 )
 target_include_directories(nanopress_constitutive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(nanopress_constitutive PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)

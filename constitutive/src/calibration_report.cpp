@@ -176,6 +176,40 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << "![coaxiality](" << fig << "/fig8_coaxiality.png)\n![flow directions](" << fig << "/fig9_flow_directions.png)\n!["
     << "omega](" << fig << "/fig10_omega.png)\n\n";
 
+  o << "## 5. The calibrated material against the DEM\n\n"
+    << "The model file run by the material's own point driver (`nanopress point`) along each process, from the "
+       "averaged curve's first density, stress free, to p_z = p_max and back, against the averaged DEM curve.\n\n";
+  if (info.validation.empty()) o << (info.validation_note.empty() ? "Not run." : info.validation_note) << "\n\n";
+  else {
+    o << "| process | ρ(p_max) DEM | model | τ(p_max) DEM [GPa] | model | ρ unloaded DEM | model |\n"
+         "|---|---|---|---|---|---|---|\n";
+    for (const ValidationRow& v : info.validation) {
+      if (!v.error.empty()) {
+        o << "| " << v.process << " | " << num(v.rho_pmax_dem) << " | failed: " << v.error << " | | | | |\n";
+        continue;
+      }
+      o << "| " << v.process << " | " << num(v.rho_pmax_dem) << " | " << num(v.rho_pmax_model) << " | "
+        << num(v.tau_pmax_dem) << " | " << num(v.tau_pmax_model) << " | " << num(v.rho_unloaded_dem) << " | "
+        << num(v.rho_unloaded_model) << " |\n";
+    }
+    o << "\n";
+  }
+  o << "## Method notes\n\n"
+    << "- Same definitions as the material (docs/material.md): v = unit (−tr dε^p, |dev dε^p|) with the Eq. (15) "
+       "split (ν = 0), n = unit ∇f of the squared form of Eq. (14), t = unit (dp, dτ) of the stress path, "
+       "τ_p = dτ/dp, ω by Eq. (21) unclamped (the material clamps to `flow.clamp`). The material takes (dp, dτ) "
+       "over one implicit step; here it is the slope of the averaged DEM curve over the slope window, because one "
+       "DEM step's Δτ/Δp is dominated by realization noise. tests/constitutive/test_calibration.cpp runs the "
+       "material with known coefficients along the DEM processes and recovers K(ρ), p_a, τ1, τ2 and ω1, ω2 "
+       "from its curves, so the two definitions agree on smooth paths.\n"
+    << "- ρ_plast here is Eq. (13), ρ − ∫ρ/K dp, by trapezoids. The material's update ρ_plast += ρ_new e^p is "
+       "first order in the step (it differs by about ρ dε_vol²/2 per plastic step); with the DEM's step of 0.0005 "
+       "that is a few 1e-4 in ρ_plast at 5 GPa.\n"
+    << "- K(ρ) is fitted with k1, k2 ≥ 0 (the material requires it); a coefficient at that bound has a degenerate "
+       "interval.\n"
+    << "- Points of a level with p ≥ p_a (beyond the apex by noise) are left out of Eq. (14); intersections where "
+       "n and t are closer than " << num(info.settings.omega_min_angle_deg) << "° (near the apex) are left out of "
+       "Eq. (22): Eq. (21) is 0/0 there.\n\n";
   o << "## Warnings\n\n";
   if (r.warnings.empty()) o << "None.\n";
   for (const std::string& w : r.warnings) o << "- " << w << "\n";

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/calibration_validation.hpp"
 
 namespace nanopress::constitutive::calibration {
 
@@ -15,6 +16,8 @@ struct RunInfo {
   std::vector<std::string> processes_realizations;  ///< "0:0 (3)"
   Settings settings;
   int bootstrap_seed = 0;
+  std::vector<ValidationRow> validation;  ///< the calibrated material along the DEM processes
+  std::string validation_note;            ///< why there is none
 };
 
 /// The paper's value for a scalar name of Result::scalars(), or NaN where it reports none.
