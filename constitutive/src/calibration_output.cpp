@@ -133,13 +133,15 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
 void write_tables(const Result& r, const BootstrapResult& b, const std::string& dir) {
   std::filesystem::create_directories(dir);
   std::ostringstream pr;
-  pr << "process,kx,ky,in_K_fit,density,p,tau,p_x,p_y,p_z,K_probe,nu_x,nu_y,drho_ela,rho_plast,p_y_coaxial\n";
+  pr << "process,kx,ky,in_K_fit,density,p,tau,p_x,p_y,p_z,K_probe,nu_x,nu_y,drho_ela,rho_plast,p_y_coaxial,eps_p_xx,eps_p_yy,"
+        "eps_p_zz\n";
   for (const ProcessAnalysis& a : r.processes)
     for (std::size_t i = 0; i < a.density.size(); ++i)
       pr << a.name << ',' << num(a.kx) << ',' << num(a.ky) << ',' << int(a.in_K_fit) << ',' << num(a.density[i]) << ','
          << num(a.p[i]) << ',' << num(a.tau[i]) << ',' << num(a.p_x[i]) << ',' << num(a.p_y[i]) << ',' << num(a.p_z[i])
          << ',' << num(a.K_probe[i]) << ',' << num(a.nu_x[i]) << ',' << num(a.nu_y[i]) << ',' << num(a.drho_ela[i])
-         << ',' << num(a.rho_plast[i]) << ',' << num(a.p_y_coaxial[i]) << '\n';
+         << ',' << num(a.rho_plast[i]) << ',' << num(a.p_y_coaxial[i]) << ',' << num(a.eps_p_xx[i]) << ','
+         << num(a.eps_p_yy[i]) << ',' << num(a.eps_p_zz[i]) << '\n';
   write_file(dir + "/processes.csv", pr.str());
 
   auto ci = [&](const std::string& name, std::ostringstream& o) {
