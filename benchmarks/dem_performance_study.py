@@ -29,6 +29,8 @@ import sys
 import tempfile
 import time
 
+from dem_settings_study import density_at  # density on the loading branch at a given p_z
+
 # (group, label, options); the first entry of each group is its reference.
 GROUPS = {
     "tolerance": [
@@ -96,16 +98,6 @@ def migrate_cache(results):
                 os.remove(path)
             else:
                 os.replace(path, target)
-
-
-def density_at(rows, pz):
-    load = [r for r in rows if r["phase"] == "load"]
-    for a, b in zip(load, load[1:]):
-        pa, pb = float(a["p_z"]), float(b["p_z"])
-        if pa < pz <= pb:
-            ra, rb = float(a["density"]), float(b["density"])
-            return ra + (pz - pa) / (pb - pa) * (rb - ra)
-    return float("nan")
 
 
 def summarise(rows):

@@ -22,7 +22,7 @@ struct DemRunOptions {
   CompactionSettings settings;
   std::string process = "1:1";
   std::string law = "paper";
-  std::string normal_law, tangential_law, bond_unloading = "to-zero";
+  std::string normal_law, tangential_law, bond_unloading = "hertz-slope";
   std::string preconditioner = "none";
   bool no_adhesion = false, no_tangential = false, no_twisting = false, no_rolling = false, no_bonds = false;
   std::string output = "run.h5";

@@ -79,7 +79,8 @@ TEST_CASE("tangential (5), twisting (6) and rolling (7) stiffnesses and limits b
 }
 
 TEST_CASE("strong bond: formation, linear unloading, partial and complete destruction", "[laws][bond]") {
-  const Material m;
+  Material m;
+  m.bond_unloading = BondUnloading::to_zero;
   const laws::BondParameters b(m);
   const auto fe = [&](double h) { return laws::elastic_force(b.elastic, h); };
   laws::NormalMemory mem{10.0, false};

@@ -209,6 +209,7 @@ TEST_CASE("contact history survives neighbour-list rebuilds unchanged", "[pair][
 TEST_CASE("pulling a bonded pair apart ends bond and contact at r = d_g", "[pair][bond]") {
   Material m;
   m.adhesion = false;  // isolate the elastic/bond law
+  m.bond_unloading = BondUnloading::to_zero;  // the reading whose force vanishes at r_min + dr_ch
   System sys = make_system(m, 60.0, {{25.1, 30.0, 30.0}, {34.9, 30.0, 30.0}});  // h = 0.2: bonds
   EvaluationSummary s = sys.evaluate();
   REQUIRE(s.bonded == 1);
@@ -229,4 +230,21 @@ TEST_CASE("pulling a bonded pair apart ends bond and contact at r = d_g", "[pair
   s = sys.evaluate();
   CHECK(s.contacts == 1);
   CHECK(-p.fx[0] == Approx(laws::elastic_force(laws::ElasticCoefficients(m), 0.1)).epsilon(1e-9));
+}
+
+TEST_CASE("default bond reading (hertz-slope): a stretched bond unloads with the slope of (4) at r_min", "[pair][bond]") {
+  Material m;
+  m.adhesion = false;
+  REQUIRE(m.bond_unloading == BondUnloading::hertz_slope);
+  System sys = make_system(m, 60.0, {{25.1, 30.0, 30.0}, {34.9, 30.0, 30.0}});  // h = 0.2: bonds
+  REQUIRE(sys.evaluate().bonded == 1);
+  const laws::ElasticCoefficients c(m);
+  const double fe = laws::elastic_force(c, 0.2), k = laws::elastic_stiffness(c, 0.2);
+  Particles& p = sys.particles;
+  p.sx[1] += 0.05 / 60.0;
+  sys.evaluate();
+  CHECK(-p.fx[0] == Approx(fe - 0.05 * k).epsilon(1e-9));
+  p.sx[1] -= 0.05 / 60.0;  // back to r_min: the Hertz force again
+  sys.evaluate();
+  CHECK(-p.fx[0] == Approx(fe).epsilon(1e-9));
 }

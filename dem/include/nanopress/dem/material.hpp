@@ -22,8 +22,8 @@ enum class TangentialLaw {
 
 /// How a strong bond unloads when stretched (section 2; model notes).
 enum class BondUnloading {
-  to_zero,        ///< f_e falls linearly from f_e(r_min) to 0 at r_min + dr_ch (default)
-  hertz_slope,    ///< f_e falls with the slope of (4) at r_min and may become tensile
+  to_zero,        ///< f_e falls linearly from f_e(r_min) to 0 at r_min + dr_ch (the model notes' first reading)
+  hertz_slope,    ///< f_e falls with the slope of (4) at r_min and may become tensile (default: docs/dem.md §8)
   reversible      ///< r_min stays where the bond formed: deeper compression is reversible (4),
                   ///< the linear branch only acts beyond that point (a third reading, see docs/dem.md)
 };
@@ -41,7 +41,7 @@ struct Material {
 
   NormalLaw normal_law = NormalLaw::paper;
   TangentialLaw tangential_law = TangentialLaw::paper;
-  BondUnloading bond_unloading = BondUnloading::to_zero;
+  BondUnloading bond_unloading = BondUnloading::hertz_slope;
 
   bool adhesion = true;       ///< Hamaker attraction (3)
   bool tangential = true;     ///< Cattaneo-Mindlin friction (5)

@@ -18,7 +18,7 @@ struct BondParameters {
   double diameter = 10.0;
   double bond_compression = 0.1;  ///< dr_ch [nm]
   bool bonds = true;
-  BondUnloading unloading = BondUnloading::to_zero;
+  BondUnloading unloading = BondUnloading::hertz_slope;
   BondParameters() = default;
   explicit BondParameters(const Material& m)
       : elastic(m), diameter(m.diameter), bond_compression(m.bond_compression), bonds(m.bonds),
