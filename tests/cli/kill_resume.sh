@@ -10,7 +10,7 @@ opts=(dem run --process 0:0 --particles 200 --seed 4 --strain-step 0.004 --max-s
 
 "$exe" "${opts[@]}" --output b.h5 --csv b.csv --checkpoint-interval 0.2 &
 pid=$!
-for _ in $(seq 1 200); do [ -e b.h5.checkpoint ] && break; sleep 0.05; done
+for _ in $(seq 1 1200); do [ -e b.h5.checkpoint ] && break; sleep 0.05; done  # up to 60 s on a loaded machine
 sleep 0.3
 kill -9 $pid 2>/dev/null
 wait $pid 2>/dev/null
