@@ -1,3 +1,4 @@
-add_executable(nanopress main.cpp dem_run.cpp bench.cpp input_file.cpp)
+add_executable(nanopress main.cpp dem_run.cpp bench.cpp input_file.cpp press.cpp)
 target_include_directories(nanopress PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(nanopress PRIVATE nanopress_dem CLI11::CLI11)
+target_link_libraries(nanopress PRIVATE nanopress_fem)   # links deal.II; its flags stay on fem (fem/CMakeLists.txt)

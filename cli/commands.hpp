@@ -7,5 +7,7 @@ namespace nanopress::cli {
 void add_dem_commands(CLI::App& app);
 /// Registers `nanopress bench ...` subcommands.
 void add_bench_commands(CLI::App& app);
+/// Registers `nanopress press` (finite-element pressing scenes, fem/).
+void add_press_commands(CLI::App& app);
 
 }  // namespace nanopress::cli

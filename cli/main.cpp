@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("nanopress ") + nanopress::version);
   nanopress::cli::add_dem_commands(app);
   nanopress::cli::add_bench_commands(app);
+  nanopress::cli::add_press_commands(app);
   try {
     std::vector<std::string> args = nanopress::cli::expand_input_files(app, argc, argv);
     std::vector<char*> argp;

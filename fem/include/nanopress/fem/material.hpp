@@ -1,0 +1,74 @@
+#pragma once
+// The solver's own small material interface (deal.II tensors). Materials: isotropic linear
+// elasticity, a volumetric-hardening compaction model (both for checks), and the
+// nanopowder law of constitutive/ through one adapter (nanopowder_adapter.cc).
+#include <deal.II/base/symmetric_tensor.h>
+
+#include <array>
+#include <memory>
+#include <string>
+
+namespace nanopress::fem {
+
+using dealii::SymmetricTensor;
+
+/// State of one material point. sigma tension-positive [GPa]; density relative.
+struct MaterialState {
+  SymmetricTensor<2, 3> stress;
+  double density = 0;
+  double density_plast = 0;
+  bool plastic = false;             ///< last increment was plastic
+  std::array<double, 8> internal{}; ///< material-specific internal variables
+};
+
+/// Result of one local update.
+struct LocalResult {
+  bool ok = true;
+  int iterations = 0;
+  std::string message;
+};
+
+class Material {
+ public:
+  virtual ~Material() = default;
+  virtual std::string name() const = 0;
+  virtual MaterialState initial_state(double density) const = 0;
+  /// Stress update for the strain increment `deps` (small-strain increment on the
+  /// configuration of the increment; compression negative). Writes the consistent tangent
+  /// d sigma / d deps (not necessarily major-symmetric) when `tangent` is not null. Must not
+  /// throw; reports failure through LocalResult.ok so that the solver can cut the increment.
+  virtual LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
+                             MaterialState& updated, SymmetricTensor<4, 3>* tangent) const = 0;
+};
+
+/// Isotropic linear elasticity, sigma = sigma_old + C : deps; density = rho_old exp(-tr deps).
+class LinearElastic final : public Material {
+ public:
+  LinearElastic(double bulk_modulus, double shear_modulus);
+  std::string name() const override { return "elastic"; }
+  MaterialState initial_state(double density) const override;
+  LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
+                     MaterialState& updated, SymmetricTensor<4, 3>* tangent) const override;
+  double K, G;
+};
+
+/// Volumetric-hardening compaction model (a check material, not the paper's law): elastic
+/// deviatoric part (G), volumetric cap p <= p_c = p0 exp(eps_p / lambda) with eps_p the
+/// plastic compaction (ln rho_plast / rho0), implicit scalar return, consistent tangent.
+/// An increment whose |deps| exceeds `max_increment` is refused (to exercise cutting).
+class VolumetricCap final : public Material {
+ public:
+  VolumetricCap(double bulk_modulus, double shear_modulus, double p0, double lambda,
+                double max_increment);
+  std::string name() const override { return "cap"; }
+  MaterialState initial_state(double density) const override;
+  LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
+                     MaterialState& updated, SymmetricTensor<4, 3>* tangent) const override;
+  double K, G, p0, lambda, max_increment;
+};
+
+/// The nanopowder law of constitutive/ (built when that library is present).
+std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file);
+bool nanopowder_material_available();
+
+}  // namespace nanopress::fem

@@ -1,0 +1,90 @@
+// The one place where deal.II tensors meet the material of constitutive/: conversions between
+// SymmetricTensor<2,3>/<4,3> and the material's Eigen 3x3 / Mandel 6x6 forms.
+#include <nanopress/constitutive/material.hpp>
+#include <nanopress/constitutive/model_parameters.hpp>
+
+#include "nanopress/fem/material.hpp"
+
+namespace nanopress::fem {
+
+namespace cm = nanopress::constitutive;
+
+namespace {
+
+// Mandel order (xx, yy, zz, yz, xz, xy) of constitutive/tensor.hpp
+constexpr unsigned kI[6] = {0, 1, 2, 1, 0, 0};
+constexpr unsigned kJ[6] = {0, 1, 2, 2, 2, 1};
+constexpr double kF[6] = {1, 1, 1, cm::sqrt2, cm::sqrt2, cm::sqrt2};
+
+Eigen::Matrix3d to_eigen(const SymmetricTensor<2, 3>& t) {
+  Eigen::Matrix3d m;
+  for (unsigned i = 0; i < 3; ++i)
+    for (unsigned j = 0; j < 3; ++j) m(i, j) = t[i][j];
+  return m;
+}
+
+SymmetricTensor<2, 3> to_deal(const Eigen::Matrix3d& m) {
+  SymmetricTensor<2, 3> t;
+  for (unsigned i = 0; i < 3; ++i)
+    for (unsigned j = i; j < 3; ++j) t[i][j] = 0.5 * (m(i, j) + m(j, i));
+  return t;
+}
+
+cm::MaterialState to_material(const MaterialState& s) {
+  cm::MaterialState m;
+  m.stress = to_eigen(s.stress);
+  m.density = s.density;
+  m.density_plast = s.density_plast;
+  return m;
+}
+
+class NanopowderAdapter final : public Material {
+ public:
+  explicit NanopowderAdapter(const std::string& file) : law_(cm::read_model_file(file)) {}
+  std::string name() const override { return "nanopowder"; }
+  MaterialState initial_state(double density) const override {
+    const cm::MaterialState m = law_.initial_state(density, 0.0);
+    MaterialState s;
+    s.stress = to_deal(m.stress);
+    s.density = m.density;
+    s.density_plast = m.density_plast;
+    return s;
+  }
+  LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
+                     MaterialState& updated, SymmetricTensor<4, 3>* tangent) const override {
+    cm::MaterialState out;
+    cm::Matrix6 D;
+    const cm::UpdateResult r = law_.update(to_material(old), to_eigen(deps), out, tangent ? &D : nullptr);
+    LocalResult res;
+    res.ok = r.success;
+    res.iterations = r.iterations;
+    if (!r.success) {
+      res.message = std::string("nanopowder return failed: ") + r.reason;
+      return res;
+    }
+    updated = old;
+    updated.stress = to_deal(out.stress);
+    updated.density = out.density;
+    updated.density_plast = out.density_plast;
+    updated.plastic = r.plastic;
+    if (tangent) {
+      // Mandel D_IJ = f_I f_J C_ijkl (f = sqrt 2 for shear); deal.II stores C_ijkl itself
+      for (unsigned I = 0; I < 6; ++I)
+        for (unsigned J = 0; J < 6; ++J)
+          (*tangent)[kI[I]][kJ[I]][kI[J]][kJ[J]] = D(I, J) / (kF[I] * kF[J]);
+    }
+    return res;
+  }
+
+ private:
+  cm::NanopowderMaterial law_;
+};
+
+}  // namespace
+
+std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file) {
+  return std::make_unique<NanopowderAdapter>(model_file);
+}
+bool nanopowder_material_available() { return true; }
+
+}  // namespace nanopress::fem

@@ -1,0 +1,207 @@
+// Declaration and reading of the scene parameters (the self-documenting .prm format).
+#include "parameters.hpp"
+
+#include <ostream>
+
+#include "nanopress/fem/press.hpp"
+
+namespace nanopress::fem {
+
+using dealii::ParameterHandler;
+namespace P = dealii::Patterns;
+
+void declare_parameters(ParameterHandler& prm) {
+  prm.enter_subsection("Scene");
+  prm.declare_entry("Type", "die", P::Selection("die|isostatic|homogeneous"),
+                    "die: powder column in a rigid die pressed by punches (axisymmetric r-z). "
+                    "isostatic: pressure ramp on the outer boundary of a part. homogeneous: one "
+                    "block driven along a DEM strain path kx;ky (the check of the point driver).");
+  prm.declare_entry("Geometry", "axisymmetric", P::Selection("axisymmetric|3d"),
+                    "axisymmetric: the mesh is the r-z half section (x = r, y = z); 3d: full 3D.");
+  prm.declare_entry("Output directory", "press_output", P::Anything(), "Folder of all outputs.");
+  prm.declare_entry("Output name", "scene", P::Anything(),
+                    "Base name: <name>.csv (curves), <name>_wall.csv (die wall profile), "
+                    "<name>_field.csv (final field), <name>.pvd/.pvtu/.vtu, <name>_newton.log.");
+  prm.declare_entry("Write vtu", "true", P::Bool(), "Write .vtu/.pvtu/.pvd fields.");
+  prm.declare_entry("Vtu every", "0", P::Integer(0),
+                    "Write fields every n increments (0: only at the end of each phase).");
+  prm.declare_entry("Write csv", "true", P::Bool(), "Write the CSV curves and fields.");
+  prm.leave_subsection();
+
+  prm.enter_subsection("Material");
+  prm.declare_entry("Model", "elastic", P::Selection("elastic|cap|nanopowder"),
+                    "elastic: isotropic linear elasticity (K, G). cap: volumetric-hardening check "
+                    "model p <= p0 exp(eps_p/lambda). nanopowder: the paper's law from the model "
+                    "file (constitutive library).");
+  prm.declare_entry("Model file", "data/models/paper.json", P::Anything(),
+                    "Model file of the nanopowder law (relative to the working directory).");
+  prm.declare_entry("Initial density", "0.24", P::Double(0, 1), "Relative density of the fill.");
+  prm.declare_entry("Bulk modulus", "3.0", P::Double(0), "elastic, cap: K [GPa].");
+  prm.declare_entry("Shear modulus", "2.0", P::Double(0), "elastic, cap: G [GPa].");
+  prm.declare_entry("Cap p0", "0.02", P::Double(0), "cap: initial yield pressure [GPa].");
+  prm.declare_entry("Cap lambda", "0.2", P::Double(0), "cap: hardening, p_c = p0 exp(eps_p/lambda).");
+  prm.declare_entry("Cap max increment", "0.2", P::Double(0),
+                    "cap: a local update with |d eps| above this is refused (the solver cuts).");
+  prm.leave_subsection();
+
+  prm.enter_subsection("Geometry");
+  prm.declare_entry("Shape", "cylinder", P::Selection("cylinder|hollow|stepped|block|file"),
+                    "cylinder (die: the powder column). hollow: tube (hole diameter). stepped: "
+                    "two cylinders (step height, step diameter). block: unit cube octant "
+                    "(homogeneous, isostatic checks). file: Gmsh mesh 'Mesh file'.");
+  prm.declare_entry("Mesh file", "", P::Anything(),
+                    "Gmsh .msh (shape = file). Symmetry planes are the coordinate planes x = 0, "
+                    "y = 0, z = 0 (axis r = 0 in axisymmetric meshes); every other boundary face "
+                    "is loaded.");
+  prm.declare_entry("Height", "1.0", P::Double(0), "H: powder column / part height.");
+  prm.declare_entry("Diameter", "1.0", P::Double(0), "D: die / part outer diameter.");
+  prm.declare_entry("Hole diameter", "0.4", P::Double(0), "hollow: inner diameter.");
+  prm.declare_entry("Step height", "0.5", P::Double(0), "stepped: height of the narrow part.");
+  prm.declare_entry("Step diameter", "0.6", P::Double(0), "stepped: diameter of the narrow part.");
+  prm.leave_subsection();
+
+  prm.enter_subsection("Mesh");
+  prm.declare_entry("Cells radial", "4", P::Integer(1), "Coarse cells across the radius.");
+  prm.declare_entry("Cells axial", "4", P::Integer(1), "Coarse cells along the height.");
+  prm.declare_entry("Refinement", "1", P::Integer(0), "Global refinements of the coarse mesh.");
+  prm.declare_entry("Degree", "2", P::Integer(1, 4), "Polynomial degree of the displacement.");
+  prm.leave_subsection();
+
+  prm.enter_subsection("Loading");
+  prm.declare_entry("Action", "single", P::Selection("single|double"),
+                    "die: single action (top punch moves) or double action (both punches move).");
+  prm.declare_entry("Control", "pressure", P::Selection("pressure|displacement"),
+                    "die: load until the top punch pressure or the punch travel reaches its target.");
+  prm.declare_entry("Target pressure", "5.0", P::Double(0),
+                    "GPa. die: top punch pressure. isostatic: applied pressure. homogeneous: p_z.");
+  prm.declare_entry("Target displacement", "0.5", P::Double(0, 0.99),
+                    "die, control = displacement: total punch travel / initial height.");
+  prm.declare_entry("Strain increment", "0.01", P::Double(1e-6, 0.5),
+                    "Nominal strain of one increment: die: punch travel / current height; "
+                    "isostatic: volumetric strain; homogeneous: |d eps_zz|.");
+  prm.declare_entry("Target tolerance", "0.002", P::Double(0),
+                    "Relative tolerance on hitting the load target (the last increment is resized).");
+  prm.declare_entry("Unload", "true", P::Bool(), "Unload after the load phase.");
+  prm.declare_entry("Unload increments", "5", P::Integer(1), "Increments of the unloading.");
+  prm.declare_entry("Eject", "true", P::Bool(),
+                    "die: after unloading, release the top punch and open the die wall until the "
+                    "part is free (quasi-static ejection; the springback follows).");
+  prm.declare_entry("Eject increment", "0.002", P::Double(0),
+                    "die: wall opening per increment / radius.");
+  prm.declare_entry("Process", "0;0", P::Anything(),
+                    "homogeneous: DEM strain path kx;ky, d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz.");
+  prm.declare_entry("Pressure surfaces", "all", P::Selection("all|outer"),
+                    "isostatic: the pressure acts on every non-symmetry face (all), or only on the "
+                    "outer cylindrical face r = D/2 (outer; with Plane strain: the Lame check).");
+  prm.declare_entry("Plane strain", "false", P::Bool(),
+                    "isostatic: hold the top plane (u_z = 0) instead of loading it.");
+  prm.leave_subsection();
+
+  prm.enter_subsection("Friction");
+  prm.declare_entry("Coefficient", "0.0", P::Double(0), "Coulomb coefficient at the die wall (0 allowed).");
+  prm.declare_entry("Slip regularisation", "1e-4", P::Double(0),
+                    "Regularised stick-slip: slip increment (/ diameter) over which the friction "
+                    "stress reaches mu p_n (t = -mu p_n v / sqrt(v^2 + d^2)).");
+  prm.declare_entry("Penalty", "1e3", P::Double(0),
+                    "Wall contact penalty, in units of bulk modulus / cell size.");
+  prm.leave_subsection();
+
+  prm.enter_subsection("Solver");
+  prm.declare_entry("Linear solver", "direct", P::Selection("direct|gmres-amg"),
+                    "direct: Trilinos Amesos KLU. gmres-amg: GMRES with Trilinos ML AMG "
+                    "(non-symmetric smoothed aggregation, translation modes).");
+  prm.declare_entry("Newton tolerance", "1e-8", P::Double(0),
+                    "Converged when |R| <= tol * |internal forces incl. reactions|.");
+  prm.declare_entry("Displacement tolerance", "1e-10", P::Double(0),
+                    "... or when |du| <= tol * |increment| with |R| <= 1e3 tol * force level.");
+  prm.declare_entry("Max Newton iterations", "12", P::Integer(1), "Per increment, before a cut.");
+  prm.declare_entry("Line search", "true", P::Bool(), "Backtracking on |R| (halving, 5 trials).");
+  prm.declare_entry("Max cuts", "8", P::Integer(0), "Increment halvings before the run stops.");
+  prm.declare_entry("Linear tolerance", "1e-10", P::Double(0), "gmres-amg: relative tolerance.");
+  prm.declare_entry("Midpoint configuration", "true", P::Bool(),
+                    "Integrate on the configuration at mid-increment, predicted from the "
+                    "previous increment (second order in the increment); false: the "
+                    "configuration at the start of the increment (step-18).");
+  prm.declare_entry("Log", "true", P::Bool(), "Write the Newton log <name>_newton.log.");
+  prm.declare_entry("Verbosity", "1", P::Integer(0, 3), "0 quiet, 1 increments, 2 Newton iterations.");
+  prm.leave_subsection();
+}
+
+SceneParameters get_parameters(ParameterHandler& prm) {
+  SceneParameters s;
+  prm.enter_subsection("Scene");
+  s.type = prm.get("Type");
+  s.geometry = prm.get("Geometry");
+  s.output_directory = prm.get("Output directory");
+  s.output_name = prm.get("Output name");
+  s.write_vtu = prm.get_bool("Write vtu");
+  s.vtu_every = prm.get_integer("Vtu every");
+  s.write_csv = prm.get_bool("Write csv");
+  prm.leave_subsection();
+  prm.enter_subsection("Material");
+  s.model = prm.get("Model");
+  s.model_file = prm.get("Model file");
+  s.initial_density = prm.get_double("Initial density");
+  s.bulk_modulus = prm.get_double("Bulk modulus");
+  s.shear_modulus = prm.get_double("Shear modulus");
+  s.cap_p0 = prm.get_double("Cap p0");
+  s.cap_lambda = prm.get_double("Cap lambda");
+  s.cap_max_increment = prm.get_double("Cap max increment");
+  prm.leave_subsection();
+  prm.enter_subsection("Geometry");
+  s.shape = prm.get("Shape");
+  s.mesh_file = prm.get("Mesh file");
+  s.height = prm.get_double("Height");
+  s.diameter = prm.get_double("Diameter");
+  s.hole_diameter = prm.get_double("Hole diameter");
+  s.step_height = prm.get_double("Step height");
+  s.step_diameter = prm.get_double("Step diameter");
+  prm.leave_subsection();
+  prm.enter_subsection("Mesh");
+  s.cells_radial = prm.get_integer("Cells radial");
+  s.cells_axial = prm.get_integer("Cells axial");
+  s.refinement = prm.get_integer("Refinement");
+  s.degree = prm.get_integer("Degree");
+  prm.leave_subsection();
+  prm.enter_subsection("Loading");
+  s.action = prm.get("Action");
+  s.control = prm.get("Control");
+  s.target_pressure = prm.get_double("Target pressure");
+  s.target_displacement = prm.get_double("Target displacement");
+  s.strain_increment = prm.get_double("Strain increment");
+  s.target_tolerance = prm.get_double("Target tolerance");
+  s.unload = prm.get_bool("Unload");
+  s.unload_increments = prm.get_integer("Unload increments");
+  s.eject = prm.get_bool("Eject");
+  s.eject_increment = prm.get_double("Eject increment");
+  s.process = prm.get("Process");
+  s.pressure_surfaces = prm.get("Pressure surfaces");
+  s.plane_strain = prm.get_bool("Plane strain");
+  prm.leave_subsection();
+  prm.enter_subsection("Friction");
+  s.friction = prm.get_double("Coefficient");
+  s.slip_regularisation = prm.get_double("Slip regularisation");
+  s.penalty = prm.get_double("Penalty");
+  prm.leave_subsection();
+  prm.enter_subsection("Solver");
+  s.linear_solver = prm.get("Linear solver");
+  s.newton_tolerance = prm.get_double("Newton tolerance");
+  s.displacement_tolerance = prm.get_double("Displacement tolerance");
+  s.max_newton = prm.get_integer("Max Newton iterations");
+  s.line_search = prm.get_bool("Line search");
+  s.max_cuts = prm.get_integer("Max cuts");
+  s.linear_tolerance = prm.get_double("Linear tolerance");
+  s.midpoint = prm.get_bool("Midpoint configuration");
+  s.log = prm.get_bool("Log");
+  s.verbosity = prm.get_integer("Verbosity");
+  prm.leave_subsection();
+  return s;
+}
+
+void print_parameters(std::ostream& out) {
+  ParameterHandler prm;
+  declare_parameters(prm);
+  prm.print_parameters(out, ParameterHandler::OutputStyle::PRM);
+}
+
+}  // namespace nanopress::fem

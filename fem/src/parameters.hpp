@@ -1,0 +1,64 @@
+#pragma once
+// Scene parameters (deal.II ParameterHandler). Private to fem/.
+#include <deal.II/base/parameter_handler.h>
+
+#include <string>
+
+namespace nanopress::fem {
+
+struct SceneParameters {
+  // Scene
+  std::string type = "die";            // die | isostatic | homogeneous
+  std::string geometry = "axisymmetric";  // axisymmetric | 3d
+  std::string output_directory = "press_output";
+  std::string output_name = "scene";
+  bool write_vtu = true;
+  int vtu_every = 0;
+  bool write_csv = true;
+  // Material
+  std::string model = "elastic";       // elastic | cap | nanopowder
+  std::string model_file = "data/models/paper.json";
+  double initial_density = 0.24;
+  double bulk_modulus = 3.0, shear_modulus = 2.0;
+  double cap_p0 = 0.02, cap_lambda = 0.2, cap_max_increment = 0.2;
+  // Geometry
+  std::string shape = "cylinder";      // cylinder | hollow | stepped | block | file
+  std::string mesh_file;
+  double height = 1.0, diameter = 1.0, hole_diameter = 0.4, step_height = 0.5, step_diameter = 0.6;
+  // Mesh
+  int cells_radial = 4, cells_axial = 4, refinement = 1, degree = 2;
+  // Loading
+  std::string action = "single";       // single | double
+  std::string control = "pressure";    // pressure | displacement
+  double target_pressure = 5.0;        // GPa: punch (die), applied (isostatic), p_z (homogeneous)
+  double target_displacement = 0.5;    // die: punch travel / initial height
+  double strain_increment = 0.01;      // nominal |d eps| of one increment
+  double target_tolerance = 0.002;     // relative: how close the load phase ends to its target
+  bool unload = true;
+  int unload_increments = 5;
+  bool eject = true;
+  double eject_increment = 0.002;      // die wall opening per increment / radius
+  std::string process = "0;0";
+  std::string pressure_surfaces = "all";  // isostatic: all | outer
+  bool plane_strain = false;           // isostatic: top plane held (u_z = 0)         // homogeneous: kx;ky
+  // Friction
+  double friction = 0.0;
+  double slip_regularisation = 1e-4;   // / diameter
+  double penalty = 1e3;                // wall penalty / (bulk modulus / cell size)
+  // Solver
+  std::string linear_solver = "direct";  // direct | gmres-amg
+  double newton_tolerance = 1e-8;      // residual / force level
+  double displacement_tolerance = 1e-10;
+  int max_newton = 12;
+  bool line_search = true;
+  int max_cuts = 8;
+  double linear_tolerance = 1e-10;
+  bool midpoint = true;                // mid-increment configuration (predicted)
+  bool log = true;
+  int verbosity = 1;
+};
+
+void declare_parameters(dealii::ParameterHandler& prm);
+SceneParameters get_parameters(dealii::ParameterHandler& prm);
+
+}  // namespace nanopress::fem
