@@ -13,6 +13,8 @@ packages=(
   libcli11-dev             # the nanopress command line
   nlohmann-json3-dev       # JSON settings in run files, model files
   python3                  # benchmark and report scripts (standard library only)
+  libdeal.ii-dev           # fem/: deal.II 9.4 (MPI, p4est, Trilinos) for nanopress press
+  python3-matplotlib       # scripts/plot_press.py: PNG plots of the pressing results
 )
 
 if [ "$(id -u)" -ne 0 ]; then

@@ -26,3 +26,20 @@ add_test(NAME cli.resume_wrong_settings COMMAND ${FAIL} "other settings" ${CMAKE
 add_test(NAME cli.tiny_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/tiny_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/tiny_run)
 add_test(NAME cli.kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/kill_resume)
 add_test(NAME cli.non_finite_keeps_state COMMAND ${FAIL} "non-finite forces.*state written to" ${NP} dem run --particles 100 --max-steps 2 --hamaker-epsilon 1e308 --output ${CMAKE_CURRENT_BINARY_DIR}/non_finite.h5)
+
+# fem: the deal.II pressing solver (tests/fem); deal.II's flags on this target only.
+find_package(deal.II 9.4 REQUIRED HINTS ${DEAL_II_DIR} /usr/share/cmake/deal.II)
+add_executable(test_fem fem/test_fem_main.cpp fem/test_fem.cpp)
+DEAL_II_SETUP_TARGET(test_fem)
+target_link_libraries(test_fem nanopress_fem Catch2::Catch2)   # plain signature, as deal.II's macro uses
+target_compile_definitions(test_fem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(test_fem WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES LABELS fem)
+set(PRESS_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+add_test(NAME fem.print_parameters COMMAND sh -c "$<TARGET_FILE:nanopress> press --print-parameters | grep -q 'set Coefficient'")
+add_test(NAME fem.missing_scene COMMAND ${FAIL} "cannot" ${NP} press /nonexistent/scene.prm)
+add_test(NAME fem.mpi_two_ranks COMMAND ${PRESS_TESTS}/press_mpi.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_mpi
+  ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1"
+  --set "Friction/Coefficient=0.3" --set "Loading/Eject=false" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
+add_test(NAME fem.outputs_and_plots COMMAND ${PRESS_TESTS}/press_outputs.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_outputs
+  ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples/die_double_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1"
+  --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")

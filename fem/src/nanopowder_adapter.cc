@@ -3,6 +3,8 @@
 #include <nanopress/constitutive/material.hpp>
 #include <nanopress/constitutive/model_parameters.hpp>
 
+#include <sstream>
+
 #include "nanopress/fem/material.hpp"
 
 namespace nanopress::fem {
@@ -59,7 +61,12 @@ class NanopowderAdapter final : public Material {
     res.ok = r.success;
     res.iterations = r.iterations;
     if (!r.success) {
-      res.message = std::string("nanopowder return failed: ") + r.reason;
+      std::ostringstream m;
+      m << "nanopowder return failed: " << r.reason << " (old: p " << -dealii::trace(old.stress) / 3
+        << " tau " << dealii::deviator(old.stress).norm() << " rho " << old.density << " rho_plast "
+        << old.density_plast << "; increment tr " << dealii::trace(deps) << " |dev| "
+        << dealii::deviator(deps).norm() << ")";
+      res.message = m.str();
       return res;
     }
     updated = old;

@@ -102,7 +102,7 @@ void declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("Slip regularisation", "1e-4", P::Double(0),
                     "Regularised stick-slip: slip increment (/ diameter) over which the friction "
                     "stress reaches mu p_n (t = -mu p_n v / sqrt(v^2 + d^2)).");
-  prm.declare_entry("Penalty", "1e3", P::Double(0),
+  prm.declare_entry("Penalty", "1e4", P::Double(0),
                     "Wall contact penalty, in units of bulk modulus / cell size.");
   prm.leave_subsection();
 

@@ -44,7 +44,7 @@ struct SceneParameters {
   // Friction
   double friction = 0.0;
   double slip_regularisation = 1e-4;   // / diameter
-  double penalty = 1e3;                // wall penalty / (bulk modulus / cell size)
+  double penalty = 1e4;                // wall penalty / (bulk modulus / cell size)
   // Solver
   std::string linear_solver = "direct";  // direct | gmres-amg
   double newton_tolerance = 1e-8;      // residual / force level

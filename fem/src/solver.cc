@@ -121,6 +121,7 @@ class PressSolver {
   Tensor<2, 3> grad3(const Tensor<1, dim>& v, const Tensor<2, dim>& g, double r) const;
   double radius_weight(const Point<dim>& x) const { return axi ? 2 * kPi * x[0] : 1.0; }
   double current_height() const;
+  double volumetric_increment();
 
   const SceneParameters& prm;
   const Material& material;
@@ -380,14 +381,13 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
   FullMatrix<double> cm(n, n);
   Vector<double> cr(n);
   std::vector<types::global_dof_index> dofs(n);
-  std::vector<Tensor<1, dim>> vals(nq), fvals(nfq), fgeom(nfq), ftot(nfq);
+  std::vector<Tensor<1, dim>> vals(nq), fvals(nfq), ftot(nfq);
   std::vector<Tensor<2, dim>> grads(nq);
   std::vector<SymmetricTensor<2, 3>> eps(n), Ceps(n);
   SymmetricTensor<4, 3> C;
   double force2 = 0, top = 0, bottom = 0, wall_r = 0, wall_z = 0, stiff = 0;
   bool ok = true;
   std::string msg;
-  const double R_wall = R0 + load.wall_gap;
   const double kappa = prm.penalty * stiffness_scale / cell_size;
   const double slip_d = prm.slip_regularisation * prm.diameter;
   for (const auto& cell : dof_handler.active_cell_iterators()) {
@@ -438,7 +438,6 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
       ffv.reinit(cell, f);
       if (wall_face) {
         ffv[disp].get_function_values(du_ghost, fvals);
-        ffv[disp].get_function_values(u_geom_ghost, fgeom);
         ffv[disp].get_function_values(u_total_ghost, ftot);
       }
       for (unsigned q = 0; q < nfq; ++q) {
@@ -449,9 +448,9 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
         if (pressure_face) {
           t = -load.pressure * ffv.normal_vector(q);
         } else {
-          // position at the end of the increment: x_geom - u_geom + u_total + du
-          const double r_end = x[0] - fgeom[q][0] + ftot[q][0] + fvals[q][0];
-          const double pen = r_end - R_wall;
+          // penetration at the end of the increment from displacements only (the wall faces
+          // sit at r = R0 in the reference mesh): no round-off of the positions in the penalty
+          const double pen = ftot[q][0] + fvals[q][0] - load.wall_gap;
           if (pen >= 0) {  // in contact (pen = 0: touching, active for the tangent)
             const double tn = kappa * pen;
             const double v = fvals[q][dim - 1];
@@ -686,6 +685,30 @@ void PressSolver<dim>::accept_increment() {
 }
 
 template <int dim>
+double PressSolver<dim>::volumetric_increment() {
+  du_ghost = du;
+  FEValues<dim> fv(*mapping_geom, fe, quadrature,
+                   update_values | update_gradients | update_quadrature_points | update_JxW_values);
+  const FEValuesExtractors::Vector disp(0);
+  std::vector<Tensor<1, dim>> vals(quadrature.size());
+  std::vector<Tensor<2, dim>> grads(quadrature.size());
+  double e = 0, V = 0;
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    fv.reinit(cell);
+    fv[disp].get_function_values(du_ghost, vals);
+    fv[disp].get_function_gradients(du_ghost, grads);
+    for (unsigned q = 0; q < quadrature.size(); ++q) {
+      const Point<dim>& x = fv.quadrature_point(q);
+      const double w = fv.JxW(q) * radius_weight(x);
+      e += trace(grad3(vals[q], grads[q], axi ? x[0] : 1.0)) * w;
+      V += w;
+    }
+  }
+  return Utilities::MPI::sum(e, comm) / Utilities::MPI::sum(V, comm);
+}
+
+template <int dim>
 double PressSolver<dim>::current_height() const {
   return H0 - top_travel - bottom_travel;
 }
@@ -792,7 +815,7 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
     const double kappa = prm.penalty * stiffness_scale / cell_size;
     const double slip_d = prm.slip_regularisation * prm.diameter;
     const FEValuesExtractors::Vector disp(0);
-    std::vector<Tensor<1, dim>> dv(face_quadrature.size());
+    std::vector<Tensor<1, dim>> dv(face_quadrature.size()), ut(face_quadrature.size());
     du_ghost = du;
     std::vector<double> flat;
     for (const auto& cell : dof_handler.active_cell_iterators()) {
@@ -801,9 +824,10 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
         if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == kWall) {
           ffv.reinit(cell, f);
           ffv[disp].get_function_values(du_ghost, dv);
+          ffv[disp].get_function_values(u_total_ghost, ut);
           for (unsigned q = 0; q < face_quadrature.size(); ++q) {
             const Point<dim>& x = ffv.quadrature_point(q);
-            const double pen = x[0] - (R0 + load.wall_gap);
+            const double pen = ut[q][0] - load.wall_gap;
             const double tn = pen > 0 ? kappa * pen : 0.0;
             const double v = dv[q][dim - 1];
             const double s = slip_d > 0 ? v / std::sqrt(v * v + slip_d * slip_d) : 0.0;
@@ -1037,8 +1061,9 @@ void PressSolver<dim>::run_isostatic() {
   IncrementLoad load;
   int cuts = 0;
   const double target = prm.target_pressure;
-  double dp = std::min(target, 0.5 * prm.strain_increment * stiffness_scale);
-  double last_dp = 0, V_prev = V0;
+  // first guess: a small fraction of the target; then sized by the volumetric strain
+  double dp = std::min(target, 1e-3 * target);
+  double last_dp = 0;
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
     ++step;
     IncrementRecord r = measure(phase, load.pressure, info, load, it, cuts);
@@ -1063,14 +1088,18 @@ void PressSolver<dim>::run_isostatic() {
       if (cuts > prm.max_cuts) throw std::runtime_error("isostatic load: too many cuts");
       continue;
     }
+    // volumetric strain of the increment (trace of the strain increment, volume average)
+    const double dev = std::abs(volumetric_increment());
+    if (dev > 2 * prm.strain_increment) {  // far too large a step: redo it smaller
+      dp *= std::max(0.05, prm.strain_increment / dev);
+      continue;
+    }
     accept_increment();
     p_acc = load.pressure;
     last_dp = dp;
-    IncrementRecord r = record("load", info, it);
+    record("load", info, it);
     cuts = 0;
     // next pressure increment: volumetric strain increment ~ strain increment
-    const double dev = std::abs(std::log(V_prev / r.volume));
-    V_prev = r.volume;
     if (dev > 0) dp *= std::clamp(prm.strain_increment / dev, 0.5, 2.0);
   }
   result.max_load_field = sample_field();

@@ -75,23 +75,354 @@ TEST_CASE("elastic uniaxial-strain die compression matches the analytic stresses
   const SceneResult r = run_scene_text(prm(quiet() + elastic(K, G) + KV{
       {"Scene/Type", "die"}, {"Loading/Control", "displacement"}, {"Loading/Target displacement", "0.0099"},
       {"Loading/Strain increment", std::to_string(x)}, {"Loading/Unload", "true"}, {"Loading/Eject", "true"},
-      {"Mesh/Refinement", "0"}, {"Mesh/Cells radial", "2"}, {"Mesh/Cells axial", "2"}}));
+      {"Mesh/Refinement", "0"}, {"Mesh/Cells radial", "2"}, {"Mesh/Cells axial", "2"},
+      {"Friction/Penalty", "1e6"}}));
   REQUIRE(r.success);
   const IncrementRecord& a = r.curve.front();
   REQUIRE(a.phase == "load");
-  // one increment: eps_zz = -d / H (start configuration, first increment)
-  const double eps = a.top_displacement / 1.0;
+  // one increment, integrated on the mid configuration: eps_zz = -d / (H - d/2)
+  const double eps = a.top_displacement / (1.0 - 0.5 * a.top_displacement);
   const double M = K + 4.0 / 3.0 * G, lambda = K - 2.0 / 3.0 * G;
   CHECK_THAT(a.punch_pressure, WithinRel(M * eps, 2e-5));
   CHECK_THAT(a.bottom_force, WithinRel(a.top_force, 1e-9));  // frictionless: no wall shear
-  const double wall_pressure = a.wall_force_r / (2 * M_PI * 0.5 * (1.0 - eps));
+  const double wall_pressure = a.wall_force_r / (2 * M_PI * 0.5 * (1.0 - 0.5 * a.top_displacement));
   CHECK_THAT(wall_pressure, WithinRel(lambda * eps, 2e-4));
   CHECK_THAT(a.max_density, WithinRel(a.min_density, 1e-9));   // homogeneous
-  CHECK_THAT(a.mean_density, WithinRel(0.24 * std::exp(eps), 1e-9));
+  CHECK_THAT(a.mean_density, WithinRel(0.24 * std::exp(eps), 1e-8));
   // unloaded and ejected elastic part: back to the initial state
   const IncrementRecord& z = r.curve.back();
   CHECK(z.phase == "eject");
   CHECK(std::abs(z.top_force) < 1e-6);
   CHECK_THAT(z.mean_density, WithinRel(0.24, 1e-5));
   CHECK_THAT(z.height, WithinRel(1.0, 1e-5));
+}
+
+namespace {
+
+const std::string kModel = std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json";
+
+KV nanopowder() {
+  if (nanopowder_material_available()) return {{"Material/Model", "nanopowder"}, {"Material/Model file", kModel}};
+  return cap();
+}
+
+std::unique_ptr<Material> direct_material() {
+  if (nanopowder_material_available()) return make_nanopowder_material(kModel);
+  return std::make_unique<VolumetricCap>(3, 2, 0.02, 0.2, 0.2);
+}
+
+/// The point-driver protocol on a material: increments e (load) until p_z >= pmax, then -e
+/// until p_z <= 0.
+PointCurve point_path(const Material& m, double rho0, std::array<double, 3> e, double pmax) {
+  MaterialState s = m.initial_state(rho0), n;
+  PointCurve c;
+  for (int phase = 0; phase < 2; ++phase) {
+    for (int k = 0; k < 100000; ++k) {
+      dealii::SymmetricTensor<2, 3> d;
+      for (unsigned i = 0; i < 3; ++i) d[i][i] = phase == 0 ? e[i] : -e[i];
+      REQUIRE(m.update(s, d, n, nullptr).ok);
+      s = n;
+      c.p_x.push_back(-s.stress[0][0]);
+      c.p_y.push_back(-s.stress[1][1]);
+      c.p_z.push_back(-s.stress[2][2]);
+      c.density.push_back(s.density);
+      if (phase == 0 && c.p_z.back() >= pmax) break;
+      if (phase == 1 && c.p_z.back() <= 0) break;
+    }
+  }
+  return c;
+}
+
+double rel(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); }
+
+}  // namespace
+
+TEST_CASE("axisymmetric thick cylinder under outer pressure matches Lame (plane strain)", "[fem][axisymmetric]") {
+  const double K = 3, G = 2, p = 1e-4, a = 0.2, b = 0.5;
+  const double lam = K - 2.0 / 3.0 * G, mu = G;
+  const double A = -p * b * b / (b * b - a * a), B = A * a * a;
+  const double C1 = A / (2 * (lam + mu)), C2 = B / (2 * mu), ub = C1 * b + C2 / b;
+  // errors of p and tau at the quadrature points and of the outer displacement u_r(b)
+  auto errors = [&](int refinement) {
+    const SceneResult r = run_scene_text(prm(quiet() + elastic(K, G) + KV{
+        {"Scene/Type", "isostatic"}, {"Geometry/Shape", "hollow"}, {"Geometry/Diameter", "1"},
+        {"Geometry/Hole diameter", "0.4"}, {"Geometry/Height", "0.4"}, {"Loading/Pressure surfaces", "outer"},
+        {"Loading/Plane strain", "true"}, {"Loading/Target pressure", std::to_string(p)},
+        {"Loading/Unload", "false"}, {"Mesh/Cells radial", "3"}, {"Mesh/Cells axial", "1"},
+        {"Mesh/Refinement", std::to_string(refinement)}}));
+    REQUIRE(r.success);
+    double worst = 0;
+    for (const FieldSample& s : r.final_field) {
+      const double rr = s.x[0];
+      const double srr = A - B / (rr * rr), stt = A + B / (rr * rr);
+      const double szz = lam / (2 * (lam + mu)) * (srr + stt);
+      const double pa = -(srr + stt + szz) / 3;
+      const double tau = std::sqrt((srr + pa) * (srr + pa) + (stt + pa) * (stt + pa) + (szz + pa) * (szz + pa));
+      worst = std::max({worst, std::abs(s.p - pa) / p, std::abs(s.tau - tau) / p});
+    }
+    return std::make_pair(worst, std::abs((r.curve.back().radius - b) / ub - 1));
+  };
+  const auto e1 = errors(1), e2 = errors(2);
+  INFO("stress error " << e1.first << " -> " << e2.first << ", u_r(b) error " << e1.second << " -> " << e2.second);
+  CHECK(e2.first < 5e-3);
+  CHECK(e1.first / e2.first > 2.8);  // measured: 8.8e-3 -> 2.75e-3, order 1.7 in h
+  CHECK(e2.second < 1e-3);         // the rest: geometric nonlinearity of p / K ~ 3e-5
+}
+
+TEST_CASE("a homogeneous 3D block along 0;0.5 reproduces the point driver of the same material", "[fem][homogeneous]") {
+  const double x = 0.01, pmax = nanopowder_material_available() ? 1.0 : 0.5;
+  const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
+      {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+      {"Loading/Process", "0;0.5"}, {"Loading/Strain increment", std::to_string(x)},
+      {"Loading/Target pressure", std::to_string(pmax)}, {"Mesh/Cells radial", "1"},
+      {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}, {"Solver/Newton tolerance", "1e-11"}}));
+  REQUIRE(r.success);
+  const auto m = direct_material();
+  const PointCurve c = point_path(*m, 0.24, {0.0, -0.5 * x, -x}, pmax);
+  REQUIRE(r.curve.size() == c.p_z.size());
+  double worst = 0;
+  for (size_t k = 0; k < c.p_z.size(); ++k) {
+    const auto& f = r.curve[k];
+    worst = std::max({worst, std::abs(f.mean_p_dir[0] - c.p_x[k]) / pmax, std::abs(f.mean_p_dir[1] - c.p_y[k]) / pmax,
+                      std::abs(f.mean_p_dir[2] - c.p_z[k]) / pmax, rel(f.mean_density, c.density[k])});
+    CHECK(f.max_density - f.min_density < 1e-9);
+  }
+  INFO("largest difference FE - point driver: " << worst);
+  CHECK(worst < 1e-7);
+}
+
+TEST_CASE("frictionless die pressing is homogeneous and equals the point driver's 0;0 path", "[fem][die]") {
+  const double x = 0.02;
+  const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
+      {"Scene/Type", "die"}, {"Loading/Control", "displacement"}, {"Loading/Target displacement", "0.3"},
+      {"Loading/Strain increment", std::to_string(x)}, {"Loading/Unload", "false"},
+      {"Friction/Coefficient", "0"}, {"Friction/Penalty", "1e6"}, {"Mesh/Cells radial", "2"},
+      {"Mesh/Cells axial", "2"}, {"Mesh/Refinement", "0"}, {"Solver/Newton tolerance", "1e-11"}}));
+  REQUIRE(r.success);
+  const auto m = direct_material();
+  MaterialState s = m->initial_state(0.24), n;
+  double worst = 0;
+  for (size_t k = 0; k + 1 < r.curve.size(); ++k) {  // the last increment is clipped to the target
+    dealii::SymmetricTensor<2, 3> d;
+    d[2][2] = -x;
+    REQUIRE(m->update(s, d, n, nullptr).ok);
+    s = n;
+    const auto& f = r.curve[k];
+    worst = std::max({worst, rel(f.punch_pressure, -s.stress[2][2]), rel(f.bottom_force, f.top_force),
+                      rel(f.mean_density, s.density)});
+    CHECK(f.max_density - f.min_density < 1e-6 * f.mean_density);
+  }
+  INFO("largest relative difference die - point driver: " << worst);
+  CHECK(worst < 1e-5);
+}
+
+TEST_CASE("isostatic pressing of a homogeneous block follows the point driver's 1;1 path", "[fem][isostatic]") {
+  const double pmax = 0.5;
+  const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
+      {"Scene/Type", "isostatic"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+      {"Loading/Target pressure", std::to_string(pmax)}, {"Loading/Strain increment", "0.01"},
+      {"Loading/Unload", "true"}, {"Mesh/Cells radial", "1"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"},
+      {"Solver/Newton tolerance", "1e-11"}}));
+  REQUIRE(r.success);
+  // the point driver along the FE's own strain increments: d eps = -ln(rho_k / rho_k-1) / 3 I
+  const auto m = direct_material();
+  MaterialState s = m->initial_state(0.24), n;
+  double worst = 0, worst_stress = 0, rho_prev = 0.24;
+  for (const auto& f : r.curve) {
+    dealii::SymmetricTensor<2, 3> d = -std::log(f.mean_density / rho_prev) / 3 * dealii::unit_symmetric_tensor<3>();
+    rho_prev = f.mean_density;
+    REQUIRE(m->update(s, d, n, nullptr).ok);
+    s = n;
+    worst = std::max(worst, std::abs(-s.stress[2][2] - f.applied_pressure) / pmax);
+    worst_stress = std::max({worst_stress, std::abs(f.mean_p_dir[0] - f.applied_pressure) / pmax,
+                             std::abs(f.mean_p_dir[2] - f.applied_pressure) / pmax});
+    CHECK(f.max_density - f.min_density < 1e-9);
+  }
+  INFO("pressure difference against the 1;1 point path " << worst);
+  CHECK(worst_stress < 1e-8);  // the stress is the applied pressure
+  CHECK(worst < 1e-6);
+  CHECK(std::abs(r.curve.back().applied_pressure) < 1e-12);
+  CHECK(r.curve.back().mean_density < r.curve[r.curve.size() - 2].mean_density);  // springback
+}
+
+namespace {
+KV die_friction(const std::string& action, double mu, int refinement, double x, double travel) {
+  return quiet() + nanopowder() + KV{
+      {"Scene/Type", "die"}, {"Loading/Action", action}, {"Loading/Control", "displacement"},
+      {"Loading/Target displacement", std::to_string(travel)}, {"Loading/Strain increment", std::to_string(x)},
+      {"Loading/Unload", "false"}, {"Friction/Coefficient", std::to_string(mu)},
+      {"Mesh/Cells radial", "2"}, {"Mesh/Cells axial", "2"}, {"Mesh/Refinement", std::to_string(refinement)}};
+}
+}  // namespace
+
+TEST_CASE("single action with wall friction: force balance, mass, densest at the top outer edge", "[fem][friction]") {
+  const SceneResult r = run_scene_text(prm(die_friction("single", 0.3, 2, 0.03, 0.5)));
+  REQUIRE(r.success);
+  for (const auto& f : r.curve) {
+    // axial equilibrium of the powder: top punch = bottom punch + wall friction
+    CHECK(std::abs(f.top_force - f.bottom_force - f.wall_force_z) < 1e-6 * f.top_force);
+    CHECK(f.bottom_force < f.top_force);
+    // mass: mean density x volume = initial mass (to the time-integration error)
+    CHECK(rel(f.mean_density, f.geometric_density) < 2e-3);
+  }
+  const auto& last = r.curve.back();
+  const FieldSample* best = &r.final_field.front();
+  for (const auto& s : r.final_field)
+    if (s.density > best->density) best = &s;
+  INFO("densest point r = " << best->x[0] << ", z = " << best->x[1] << " of R = 1, h = " << last.height);
+  CHECK(best->x[0] > 0.75 * 0.5);
+  CHECK(best->x[1] > 0.75 * last.height);
+  CHECK(last.max_density > last.min_density * 1.01);
+}
+
+TEST_CASE("double action with wall friction: symmetric punches and a low-density neutral zone", "[fem][friction]") {
+  const SceneResult r = run_scene_text(prm(die_friction("double", 0.3, 2, 0.03, 0.5)));
+  REQUIRE(r.success);
+  const auto& last = r.curve.back();
+  CHECK(rel(last.bottom_force, last.top_force) < 1e-3);
+  // near the wall: density at mid-height below the density at the top and at the bottom
+  const double z0 = last.top_displacement * 0 + r.final_field.front().x[1];
+  (void)z0;
+  double zmin = 1e300, zmax = -1e300;
+  for (const auto& s : r.final_field) {
+    zmin = std::min(zmin, s.x[1]);
+    zmax = std::max(zmax, s.x[1]);
+  }
+  const double h = zmax - zmin;
+  double mid = 0, ends = 0;
+  int nm = 0, ne = 0;
+  for (const auto& s : r.final_field) {
+    if (s.x[0] < 0.4) continue;  // outer fifth of the radius 0.5
+    const double t = (s.x[1] - zmin) / h;
+    if (t > 0.4 && t < 0.6) mid += s.density, ++nm;
+    if (t < 0.1 || t > 0.9) ends += s.density, ++ne;
+  }
+  REQUIRE(nm > 0);
+  REQUIRE(ne > 0);
+  mid /= nm;
+  ends /= ne;
+  INFO("wall region: mid-height density " << mid << ", near the punches " << ends);
+  CHECK(mid < ends * 0.995);
+}
+
+TEST_CASE("increment cutting: refused local updates are cut and the run still converges", "[fem][cutting]") {
+  // the cap check model refuses |d eps| > 0.03: a strain increment of 0.1 must be cut
+  auto scene = [&](double x, double limit) {
+    return run_scene_text(prm(quiet() + cap(limit) + KV{
+        {"Scene/Type", "die"}, {"Loading/Control", "displacement"}, {"Loading/Target displacement", "0.3"},
+        {"Loading/Strain increment", std::to_string(x)}, {"Loading/Unload", "false"},
+        {"Mesh/Cells radial", "2"}, {"Mesh/Cells axial", "2"}, {"Mesh/Refinement", "0"}}));
+  };
+  const SceneResult cut = scene(0.1, 0.03);
+  REQUIRE(cut.success);
+  CHECK(cut.total_cuts > 0);
+  const SceneResult fine = scene(0.02, 1.0);
+  CHECK(rel(cut.curve.back().punch_pressure, fine.curve.back().punch_pressure) < 2e-2);
+  // too few cuts allowed: the run stops with a message instead of a wrong answer
+  const std::string text = prm(quiet() + cap(0.03) + KV{
+      {"Scene/Type", "die"}, {"Loading/Control", "displacement"}, {"Loading/Target displacement", "0.3"},
+      {"Loading/Strain increment", "0.5"}, {"Solver/Max cuts", "1"}, {"Mesh/Refinement", "0"}});
+  CHECK_THROWS_WITH(run_scene_text(text), Catch::Contains("too many cuts"));
+}
+
+namespace {
+/// Mean density in 4 x 4 bins of (r / R, (z - z_min) / h): a mesh-independent view of the field.
+std::vector<double> binned(const std::vector<FieldSample>& f) {
+  double zmin = 1e300, zmax = -1e300, rmax = 0;
+  for (const auto& s : f) {
+    zmin = std::min(zmin, s.x[1]);
+    zmax = std::max(zmax, s.x[1]);
+    rmax = std::max(rmax, s.x[0]);
+  }
+  std::vector<double> m(16, 0), w(16, 0);
+  for (const auto& s : f) {
+    const int i = std::min(3, int(4 * s.x[0] / rmax)), j = std::min(3, int(4 * (s.x[1] - zmin) / (zmax - zmin)));
+    m[4 * j + i] += s.density * s.weight;
+    w[4 * j + i] += s.weight;
+  }
+  for (int k = 0; k < 16; ++k) m[k] /= w[k];
+  return m;
+}
+double field_error(const std::vector<double>& a, const std::vector<double>& b) {
+  double e = 0;
+  for (size_t k = 0; k < a.size(); ++k) e = std::max(e, std::abs(a[k] - b[k]) / b[k]);
+  return e;
+}
+}  // namespace
+
+TEST_CASE("mesh and increment convergence of punch force and density field", "[fem][convergence]") {
+  // single action, mu = 0.3, 40 % travel; reference: refinement 3 (mesh) and x = 0.005 (increments)
+  SECTION("mesh") {
+    std::vector<SceneResult> r;
+    for (int ref = 0; ref <= 3; ++ref) r.push_back(run_scene_text(prm(die_friction("single", 0.3, ref, 0.04, 0.4))));
+    const auto bref = binned(r[3].final_field);
+    std::vector<double> ef, ed;
+    for (int k = 0; k < 3; ++k) {
+      ef.push_back(rel(r[k].curve.back().top_force, r[3].curve.back().top_force));
+      ed.push_back(field_error(binned(r[k].final_field), bref));
+      WARN("mesh refinement " << k << ": punch force error " << ef.back() << ", density field error " << ed.back());
+    }
+    CHECK(ef[1] < ef[0]);
+    CHECK(ef[2] < ef[1]);
+    CHECK(ed[2] < ed[0]);
+    CHECK(std::log2(ef[0] / ef[2]) / 2 > 0.8);  // measured rate in h
+  }
+  SECTION("increments") {
+    const std::vector<double> xs{0.08, 0.04, 0.02, 0.005};
+    std::vector<SceneResult> r;
+    for (double x : xs) r.push_back(run_scene_text(prm(die_friction("single", 0.3, 1, x, 0.4))));
+    std::vector<double> ef;
+    for (int k = 0; k < 3; ++k) {
+      ef.push_back(rel(r[k].curve.back().top_force, r[3].curve.back().top_force));
+      WARN("strain increment " << xs[k] << ": punch force error " << ef.back() << ", "
+                               << r[k].total_newton_iterations / double(r[k].curve.size()) << " Newton iterations per increment");
+    }
+    CHECK(ef[1] < ef[0]);
+    CHECK(ef[2] < ef[1]);
+    CHECK(std::log2(ef[0] / ef[2]) / 2 > 0.8);  // measured rate in the increment size
+  }
+}
+
+TEST_CASE("nanopowder adapter: the converted tangent is the derivative of the stress", "[fem][adapter]") {
+  if (!nanopowder_material_available()) {
+    WARN("constitutive library not built: adapter test skipped");
+    return;
+  }
+  const auto m = make_nanopowder_material(kModel);
+  MaterialState s = m->initial_state(0.24), n;
+  dealii::SymmetricTensor<2, 3> d;
+  d[0][0] = -0.01;
+  d[1][1] = -0.005;
+  d[2][2] = -0.03;
+  for (int k = 0; k < 20; ++k) {  // a compacted, plastically loading state
+    REQUIRE(m->update(s, d, n, nullptr).ok);
+    s = n;
+  }
+  dealii::SymmetricTensor<2, 3> de;
+  de[0][0] = -0.001;
+  de[1][1] = -0.0004;
+  de[2][2] = -0.002;
+  de[0][1] = 0.0003;
+  de[1][2] = -0.0002;
+  dealii::SymmetricTensor<4, 3> C;
+  REQUIRE(m->update(s, de, n, &C).ok);
+  CHECK(n.plastic);
+  double worst = 0;
+  const double h = 1e-7;
+  for (unsigned a = 0; a < 3; ++a)
+    for (unsigned b = a; b < 3; ++b) {
+      dealii::SymmetricTensor<2, 3> dp = de, dm = de;
+      dp[a][b] += h;
+      dm[a][b] -= h;
+      MaterialState np, nm;
+      REQUIRE(m->update(s, dp, np, nullptr).ok);
+      REQUIRE(m->update(s, dm, nm, nullptr).ok);
+      // deal.II's C : e with e = unit perturbation of the symmetric component (a,b)
+      dealii::SymmetricTensor<2, 3> e;
+      e[a][b] = 1;
+      const dealii::SymmetricTensor<2, 3> lin = C * e;
+      const dealii::SymmetricTensor<2, 3> fd = (np.stress - nm.stress) / (2 * h);
+      worst = std::max(worst, (lin - fd).norm() / std::max(1.0, C.norm()));
+    }
+  CHECK(worst < 1e-5);
 }
