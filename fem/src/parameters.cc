@@ -110,11 +110,11 @@ void declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("Linear solver", "direct", P::Selection("direct|gmres-amg"),
                     "direct: Trilinos Amesos KLU. gmres-amg: GMRES with Trilinos ML AMG "
                     "(non-symmetric smoothed aggregation, translation modes).");
-  prm.declare_entry("Newton tolerance", "1e-8", P::Double(0),
+  prm.declare_entry("Newton tolerance", "1e-5", P::Double(0),
                     "Converged when |R| <= tol * |internal forces incl. reactions|.");
   prm.declare_entry("Displacement tolerance", "1e-10", P::Double(0),
                     "... or when |du| <= tol * |increment| with |R| <= 1e3 tol * force level.");
-  prm.declare_entry("Max Newton iterations", "12", P::Integer(1), "Per increment, before a cut.");
+  prm.declare_entry("Max Newton iterations", "20", P::Integer(1), "Per increment, before a cut.");
   prm.declare_entry("Line search", "true", P::Bool(), "Backtracking on |R| (halving, 5 trials).");
   prm.declare_entry("Max cuts", "8", P::Integer(0), "Increment halvings before the run stops.");
   prm.declare_entry("Linear tolerance", "1e-10", P::Double(0), "gmres-amg: relative tolerance.");

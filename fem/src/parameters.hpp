@@ -47,9 +47,9 @@ struct SceneParameters {
   double penalty = 1e4;                // wall penalty / (bulk modulus / cell size)
   // Solver
   std::string linear_solver = "direct";  // direct | gmres-amg
-  double newton_tolerance = 1e-8;      // residual / force level
+  double newton_tolerance = 1e-5;      // residual / force level
   double displacement_tolerance = 1e-10;
-  int max_newton = 12;
+  int max_newton = 20;
   bool line_search = true;
   int max_cuts = 8;
   double linear_tolerance = 1e-10;

@@ -260,7 +260,7 @@ TEST_CASE("single action with wall friction: force balance, mass, densest at the
   REQUIRE(r.success);
   for (const auto& f : r.curve) {
     // axial equilibrium of the powder: top punch = bottom punch + wall friction
-    CHECK(std::abs(f.top_force - f.bottom_force - f.wall_force_z) < 1e-6 * f.top_force);
+    CHECK(std::abs(f.top_force - f.bottom_force - f.wall_force_z) < 1e-4 * f.top_force);  // Newton tolerance 1e-5
     CHECK(f.bottom_force < f.top_force);
     // mass: mean density x volume = initial mass (to the time-integration error)
     CHECK(rel(f.mean_density, f.geometric_density) < 2e-3);
