@@ -10,12 +10,14 @@ Errors are relative to the finest run of the same study (the reference rows):
   field   : largest error of the density averaged over 4 x 4 bins of (r/R, z/h) at maximum load
   F_bot   : bottom punch force at maximum load (what the wall friction lets through)
   rho_end : mean density after ejection (springback)
-Run time is the wall time of the command (start-up included), on this machine.
+Run time: wall time of the command (start-up included) and the CPU time of its processes (all
+ranks together), on this machine; the machine is shared, so the CPU time is the steadier number.
 """
 import argparse
 import csv
 import os
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -53,17 +55,20 @@ def run(exe, scene, sets, ranks, work):
     for s in sets:
         cmd += ["--set", s]
     t = time.time()
+    c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     wall = time.time() - t
+    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (c1.ru_utime + c1.ru_stime) - (c0.ru_utime + c0.ru_stime)
     name = re.search(r"set Output name\s*=\s*(\S+)", open(scene).read()).group(1)
     if p.returncode != 0:
         msg = (p.stderr.strip().splitlines() or ["?"])[-1]
-        return {"ok": False, "time": wall, "msg": msg}
+        return {"ok": False, "time": wall, "cpu": cpu, "msg": msg}
     c = read(os.path.join(out, name + ".csv"))
     load = [r for r in c if r["phase"] == "load"]
     field = binned(read(os.path.join(out, name + "_maxload_field.csv")))
     its = sum(int(r["newton_iterations"]) for r in c)
-    return {"ok": True, "time": wall, "rho_max": float(load[-1]["density"]), "F_bot": float(load[-1]["bottom_force"]),
+    return {"ok": True, "time": wall, "cpu": cpu, "rho_max": float(load[-1]["density"]), "F_bot": float(load[-1]["bottom_force"]),
             "rho_end": float(c[-1]["density"]), "field": field, "incs": len(c), "its": its / len(c),
             "cuts": sum(int(r["cuts"]) for r in c), "P": float(load[-1]["punch_pressure"])}
 
@@ -88,8 +93,8 @@ def main():
         ("strain increment", "Loading/Strain increment", ["0.04", "0.03", "0.02", "0.01", "0.005"], []),
         ("Newton tolerance", "Solver/Newton tolerance", ["1e-3", "1e-4", "1e-5", "1e-7"], []),
     ]
-    lines = ["| study | setting | run time [s] | increments | Newton it./incr. | cuts | rho at 5 GPa | err rho_max | err field | err F_bot | err rho_end |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| study | setting | wall [s] | CPU [s] | increments | Newton it./incr. | cuts | rho at 5 GPa | err rho_max | err field | err F_bot | err rho_end |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for title, key, values, extra in studies:
         res = []
         for v in values:
@@ -100,11 +105,11 @@ def main():
         ref = ok[-1][1] if ok else None
         for v, r in res:
             if not r["ok"]:
-                lines.append("| %s | %s = %s | %.1f | failed: %s | | | | | | | |" % (title, key.split("/")[1], v, r["time"], r["msg"][:70]))
+                lines.append("| %s | %s = %s | %.1f | %.1f | failed: %s | | | | | | | |" % (title, key.split("/")[1], v, r["time"], r["cpu"], r["msg"][:70]))
                 continue
             e = ["(reference)"] * 4 if r is ref else ["%.2e" % err(r, ref, k) for k in ("rho_max", "field", "F_bot", "rho_end")]
-            lines.append("| %s | %s = %s | %.1f | %d | %.2f | %d | %.4f | %s | %s | %s | %s |" % (
-                title, key.split("/")[1], v, r["time"], r["incs"], r["its"], r["cuts"], r["rho_max"], *e))
+            lines.append("| %s | %s = %s | %.1f | %.1f | %d | %.2f | %d | %.4f | %s | %s | %s | %s |" % (
+                title, key.split("/")[1], v, r["time"], r["cpu"], r["incs"], r["its"], r["cuts"], r["rho_max"], *e))
     # parallel: the default scene on 1 and 2 ranks, direct and GMRES + AMG
     par = ["", "| ranks | linear solver | run time [s] | speed-up | rho at 5 GPa |", "|---|---|---|---|---|"]
     for solver in ("direct", "gmres-amg"):

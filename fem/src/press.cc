@@ -79,6 +79,7 @@ std::string override_text(const std::string& o) {
 }  // namespace
 
 SceneResult run_scene_file(const std::string& prm_file, const std::string& overrides) {
+  if (!std::ifstream(prm_file)) throw std::runtime_error("scene file '" + prm_file + "' cannot be read");
   dealii::ParameterHandler prm;
   declare_parameters(prm);
   prm.parse_input(prm_file);

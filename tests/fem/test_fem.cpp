@@ -2,7 +2,10 @@
 // integration of the same material, mass and force balance, friction patterns, convergence,
 // increment cutting.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -425,4 +428,56 @@ TEST_CASE("nanopowder adapter: the converted tangent is the derivative of the st
       worst = std::max(worst, (lin - fd).norm() / std::max(1.0, C.norm()));
     }
   CHECK(worst < 1e-5);
+}
+
+TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data/dem", "[fem][dem]") {
+  // data/dem/<process>.csv: averaged DEM curves (columns phase, density, p_z, p_z_sem), made by
+  // `nanopress dem campaign`. Until that data set exists the check has nothing to compare with.
+  if (!nanopowder_material_available()) return;
+  int compared = 0;
+  for (const auto& [process, file] : std::vector<std::pair<std::string, std::string>>{
+           {"0;0", "kx0_ky0.csv"}, {"1;1", "kx1_ky1.csv"}, {"0;0.5", "kx0_ky0.5.csv"}}) {
+    std::ifstream in(std::string(NANOPRESS_SOURCE_DIR) + "/data/dem/" + file);
+    if (!in) continue;
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> head;
+    {
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) head.push_back(c);
+    }
+    auto col = [&](const std::string& n) { return int(std::find(head.begin(), head.end(), n) - head.begin()); };
+    const int ip = col("phase"), ir = col("density"), iz = col("p_z"), is = col("p_z_sem");
+    REQUIRE(ir < int(head.size()));
+    REQUIRE(iz < int(head.size()));
+    REQUIRE(is < int(head.size()));
+    std::vector<std::array<double, 3>> dem;
+    while (std::getline(in, line)) {
+      std::vector<std::string> v;
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
+      if (ip < int(head.size()) && v[ip] != "load") continue;
+      dem.push_back({std::stod(v[ir]), std::stod(v[iz]), std::stod(v[is])});
+    }
+    const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
+        {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+        {"Loading/Process", process}, {"Loading/Strain increment", "0.0005"}, {"Loading/Target pressure", "5"},
+        {"Loading/Unload", "false"}, {"Mesh/Cells radial", "1"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}}));
+    REQUIRE(r.success);
+    int outside = 0, n = 0;
+    for (const auto& d : dem) {
+      size_t k = 1;
+      while (k + 1 < r.curve.size() && r.curve[k].mean_density < d[0]) ++k;
+      if (k + 1 >= r.curve.size() || d[0] < r.curve.front().mean_density) continue;
+      const auto &a = r.curve[k - 1], &b = r.curve[k];
+      const double t = (d[0] - a.mean_density) / (b.mean_density - a.mean_density);
+      const double pz = a.mean_p_dir[2] + t * (b.mean_p_dir[2] - a.mean_p_dir[2]);
+      ++n;
+      if (std::abs(pz - d[1]) > 2 * d[2] + 1e-3) ++outside;
+    }
+    INFO(process << ": " << outside << " of " << n << " DEM points outside 2 SEM");
+    CHECK(outside <= n / 20);  // 95 %
+    ++compared;
+  }
+  if (compared == 0) WARN("data/dem/ has no averaged DEM curves yet: nothing to compare with");
 }
