@@ -117,7 +117,9 @@ void declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("Max Newton iterations", "20", P::Integer(1), "Per increment, before a cut.");
   prm.declare_entry("Line search", "true", P::Bool(), "Backtracking on |R| (halving, 5 trials).");
   prm.declare_entry("Max cuts", "8", P::Integer(0), "Increment halvings before the run stops.");
-  prm.declare_entry("Linear tolerance", "1e-10", P::Double(0), "gmres-amg: relative tolerance.");
+  prm.declare_entry("Linear tolerance", "1e-8", P::Double(0),
+                    "gmres-amg: relative tolerance (a system that GMRES does not solve in 300 "
+                    "iterations is solved with the direct solver, noted in the Newton log).");
   prm.declare_entry("Midpoint configuration", "true", P::Bool(),
                     "Integrate on the configuration at mid-increment, predicted from the "
                     "previous increment (second order in the increment); false: the "

@@ -115,6 +115,21 @@ int run_press_command(int argc, char** argv, const std::string& prm_file,
                 << r.curve.size() << " increments, " << r.total_newton_iterations
                 << " Newton iterations, " << r.total_cuts << " cuts; final mean density "
                 << last.mean_density << '\n';
+      // the end of the load phase and the springback after it
+      const IncrementRecord* peak = nullptr;
+      for (const auto& c : r.curve)
+        if (c.phase == "load") peak = &c;
+      if (peak && peak != &last) {
+        std::cout << "  at maximum load: mean density " << peak->mean_density << " [" << peak->min_density
+                  << ", " << peak->max_density << "]";
+        if (peak->top_force != 0)
+          std::cout << ", top punch " << peak->punch_pressure << " GPa, bottom punch "
+                    << peak->bottom_force / peak->top_force * peak->punch_pressure << " GPa";
+        std::cout << "\n  springback: height " << std::showpos << 100 * (last.height / peak->height - 1)
+                  << " %, radius " << 100 * (last.radius / peak->radius - 1) << " %, volume "
+                  << 100 * (last.volume / peak->volume - 1) << " %" << std::noshowpos
+                  << "; mean density " << peak->mean_density << " -> " << last.mean_density << '\n';
+      }
     }
   } catch (const std::exception& e) {
     if (root) std::cerr << "nanopress press: error: " << e.what() << '\n';

@@ -509,12 +509,15 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
 template <int dim>
 void PressSolver<dim>::solve_linear(Vec& x, const Vec& b) {
   x = 0;
-  if (prm.linear_solver == "direct") {
+  auto direct = [&]() {
     SolverControl sc(1, 0);
     TrilinosWrappers::SolverDirect::AdditionalData data(false, "Amesos_Klu");
     TrilinosWrappers::SolverDirect solver(sc, data);
     solver.solve(K, x, b);
-  } else {
+  };
+  if (prm.linear_solver == "direct") {
+    direct();
+  } else try {
     TrilinosWrappers::PreconditionAMG amg;
     TrilinosWrappers::PreconditionAMG::AdditionalData data;
     data.elliptic = true;
@@ -523,9 +526,16 @@ void PressSolver<dim>::solve_linear(Vec& x, const Vec& b) {
     data.aggregation_threshold = 0.02;
     DoFTools::extract_constant_modes(dof_handler, ComponentMask(dim, true), data.constant_modes);
     amg.initialize(K, data);
-    SolverControl sc(2000, std::max(1e-300, prm.linear_tolerance * b.l2_norm()));
+    SolverControl sc(300, std::max(1e-300, prm.linear_tolerance * b.l2_norm()));
     SolverGMRES<Vec> gmres(sc, SolverGMRES<Vec>::AdditionalData(150, true));
     gmres.solve(K, x, b, amg);
+  } catch (const SolverControl::NoConvergence& e) {
+    // an ill-conditioned tangent (very soft powder against the stiff wall penalty): this one
+    // system with the direct solver instead
+    newton_log << "  GMRES + AMG: no convergence in " << e.last_step << " iterations (residual "
+               << e.last_residual << "), this solve with the direct solver\n";
+    x = 0;
+    direct();
   }
 }
 

@@ -17,12 +17,17 @@ for d in serial parallel; do
 done
 ls parallel/*.1.vtu > /dev/null 2>&1 || ls parallel/*_*.vtu > /dev/null || { echo "no vtu"; exit 1; }
 /usr/bin/python3 - "$name" <<'PY'
-import csv, sys
+import csv, os, sys
 name = sys.argv[1]
 def rows(d):
     with open(f"{d}/{name}.csv") as f:
         return list(csv.DictReader(f))
 s, p = rows("serial"), rows("parallel")
+if os.environ.get("PRESS_MPI_COMPARE", "all") == "phases":
+    # iterative solver: the increment (cut) history may differ; compare the end of each phase
+    def ends(r):
+        return [r[i] for i in range(len(r)) if i + 1 == len(r) or r[i + 1]["phase"] != r[i]["phase"]]
+    s, p = ends(s), ends(p)
 assert len(s) == len(p), f"{len(s)} increments serial, {len(p)} on 2 ranks"
 worst = 0.0
 for a, b in zip(s, p):
@@ -30,5 +35,6 @@ for a, b in zip(s, p):
         x, y = float(a[col]), float(b[col])
         worst = max(worst, abs(x - y) / max(abs(x), 1e-12))
 print(f"{len(s)} increments, largest relative difference serial vs 2 ranks: {worst:.2e}")
-assert worst < 1e-6, "serial and 2-rank runs differ"
+tol = float(os.environ.get("PRESS_MPI_TOL", "1e-6"))
+assert worst < tol, f"serial and 2-rank runs differ by more than {tol}"
 PY
