@@ -37,7 +37,17 @@ cm::MaterialState to_material(const MaterialState& s) {
   m.stress = to_eigen(s.stress);
   m.density = s.density;
   m.density_plast = s.density_plast;
+  m.path_dp = s.internal[0];    // the stress-path direction of the last plastic step
+  m.path_dtau = s.internal[1];  // (sets omega of the next one)
   return m;
+}
+
+void from_material(const cm::MaterialState& m, MaterialState& s) {
+  s.stress = to_deal(m.stress);
+  s.density = m.density;
+  s.density_plast = m.density_plast;
+  s.internal[0] = m.path_dp;
+  s.internal[1] = m.path_dtau;
 }
 
 class NanopowderAdapter final : public Material {
@@ -47,9 +57,7 @@ class NanopowderAdapter final : public Material {
   MaterialState initial_state(double density) const override {
     const cm::MaterialState m = law_.initial_state(density, 0.0);
     MaterialState s;
-    s.stress = to_deal(m.stress);
-    s.density = m.density;
-    s.density_plast = m.density_plast;
+    from_material(m, s);
     return s;
   }
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
@@ -70,9 +78,7 @@ class NanopowderAdapter final : public Material {
       return res;
     }
     updated = old;
-    updated.stress = to_deal(out.stress);
-    updated.density = out.density;
-    updated.density_plast = out.density_plast;
+    from_material(out, updated);
     updated.plastic = r.plastic;
     if (tangent) {
       // Mandel D_IJ = f_I f_J C_ijkl (f = sqrt 2 for shear); deal.II stores C_ijkl itself
