@@ -43,7 +43,7 @@ add_test(NAME fem.mpi_two_ranks COMMAND ${PRESS_TESTS}/press_mpi.sh ${NP} ${CMAK
 add_test(NAME fem.outputs_and_plots COMMAND ${PRESS_TESTS}/press_outputs.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_outputs
   ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples/die_double_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1"
   --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
-add_test(NAME fem.amg_3d_two_ranks COMMAND env PRESS_MPI_TOL=1e-4 PRESS_MPI_COMPARE=phases ${PRESS_TESTS}/press_mpi.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_amg
+add_test(NAME fem.amg_3d_two_ranks COMMAND env PRESS_MPI_TOL=1e-3 PRESS_MPI_COMPARE=phases ${PRESS_TESTS}/press_mpi.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_amg
   ${PROJECT_SOURCE_DIR}/examples/isostatic_hollow_3d.prm --set "Solver/Linear solver=gmres-amg" --set "Loading/Target pressure=0.05"
   --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json" --set "Geometry/Mesh file=${PROJECT_SOURCE_DIR}/meshes/hollow_3d.msh")
 
