@@ -36,6 +36,7 @@ configure_file(cli/version.hpp.in ${CMAKE_BINARY_DIR}/generated/nanopress/versio
 
 add_subdirectory(dem)
 add_subdirectory(constitutive)
+add_subdirectory(fem)   # deal.II pressing solver; deal.II's setup applies to fem targets only
 add_subdirectory(cli)
 
 include(CTest)

@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("nanopress ") + nanopress::version);
   nanopress::cli::add_dem_commands(app);
   nanopress::cli::add_bench_commands(app);
+  nanopress::cli::add_press_commands(app);
   nanopress::cli::add_point_command(app);
   nanopress::cli::add_calibrate_command(app);
   try {
