@@ -10,13 +10,12 @@ packages=(
   hdf5-tools               # h5dump/h5ls for inspecting results
   libopenmpi-dev openmpi-bin   # DEM campaigns across ranks; deal.II's MPI
   zlib1g-dev               # gzip-compressed campaign curves
-  python3-matplotlib python3-numpy  # PNG figures of the reports
+  python3-matplotlib python3-numpy  # PNG figures (calibration, pressing, reports)
   catch2                   # unit tests (Catch2 2.13)
   libcli11-dev             # the nanopress command line
   nlohmann-json3-dev       # JSON settings in run files, model files
   python3                  # benchmark and report scripts (standard library only)
   libdeal.ii-dev           # fem/: deal.II 9.4 (MPI, p4est, Trilinos) for nanopress press
-  python3-matplotlib       # scripts/plot_press.py: PNG plots of the pressing results
 )
 
 if [ "$(id -u)" -ne 0 ]; then
