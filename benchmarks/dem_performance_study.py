@@ -86,7 +86,7 @@ def run_key(process, particles, seed, options):
 def migrate_cache(results):
     """Renames cache entries written under an older key scheme."""
     for name in os.listdir(results):
-        if not name.endswith(".json"):
+        if not name.endswith(".json") or name.startswith("bench_"):
             continue
         path = os.path.join(results, name)
         with open(path) as f:
