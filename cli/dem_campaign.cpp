@@ -219,8 +219,7 @@ void run_campaign(const CampaignOptions& o) {
       if (rank == 0) {
         for (const CampaignTask& t : tasks) {
           const CampaignPaths p = campaign_paths(spec, t);
-          const std::string failed = p.lock.substr(0, p.lock.size() - 5) + ".failed";
-          const char* state = path_exists(p.curve) ? "done" : path_exists(failed) ? "failed" : path_exists(p.lock) ? "locked"
+          const char* state = path_exists(p.curve) ? "done" : path_exists(p.failed) ? "failed" : path_exists(p.lock) ? "locked"
                               : path_exists(p.run_file + ".checkpoint") ? "checkpoint" : "to do";
           std::printf("%-28s %-10s %s\n", t.tag.c_str(), state, p.curve.c_str());
         }
@@ -232,7 +231,7 @@ void run_campaign(const CampaignOptions& o) {
       if (o.retry_failed && rank == 0)
         for (const CampaignTask& t : tasks) {
           const CampaignPaths p = campaign_paths(spec, t);
-          std::remove((p.lock.substr(0, p.lock.size() - 5) + ".failed").c_str());
+          std::remove(p.failed.c_str());
         }
       MPI_Barrier(MPI_COMM_WORLD);
       const auto start = std::chrono::steady_clock::now();
@@ -240,8 +239,7 @@ void run_campaign(const CampaignOptions& o) {
       if (!o.average_only) {
         for (const CampaignTask& t : tasks) {
           const CampaignPaths paths = campaign_paths(spec, t);
-          const std::string failed_marker = paths.lock.substr(0, paths.lock.size() - 5) + ".failed";
-          if (path_exists(paths.curve) || path_exists(failed_marker) || !try_lock(paths.lock)) continue;
+          if (path_exists(paths.curve) || path_exists(paths.failed) || !try_lock(paths.lock)) continue;
           if (path_exists(paths.curve)) {  // finished by another rank between the two checks
             unlock(paths.lock);
             continue;
@@ -256,7 +254,7 @@ void run_campaign(const CampaignOptions& o) {
             ++failures;
             std::fprintf(stderr, "[rank %d] run %s failed: %s\n", rank, t.tag.c_str(), e.what());
             // no other rank retries it in this session; --retry-failed clears the marker
-            write_text_file(failed_marker, std::string(e.what()) + "\n");
+            write_text_file(paths.failed, std::string(e.what()) + "\n");
           }
           unlock(paths.lock);
           const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

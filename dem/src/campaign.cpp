@@ -146,6 +146,7 @@ CampaignPaths campaign_paths(const CampaignSpec& spec, const CampaignTask& task)
   p.run_file = spec.work_directory + "/" + task.tag + ".h5";
   p.work_csv = spec.work_directory + "/" + task.tag + ".csv";
   p.lock = spec.work_directory + "/" + task.tag + ".lock";
+  p.failed = spec.work_directory + "/" + task.tag + ".failed";
   return p;
 }
 

@@ -46,6 +46,7 @@ struct CampaignPaths {
   std::string run_file;    ///< <work>/<tag>.h5 (full run file, not committed)
   std::string work_csv;    ///< <work>/<tag>.csv
   std::string lock;        ///< <work>/<tag>.lock
+  std::string failed;      ///< <work>/<tag>.failed: the reason of a failed run; skipped until --retry-failed
 };
 CampaignPaths campaign_paths(const CampaignSpec& spec, const CampaignTask& task);
 
