@@ -19,4 +19,7 @@ void add_point_command(CLI::App& app);
 /// Registers `nanopress calibrate` (DEM campaign -> material model file).
 void add_calibrate_command(CLI::App& app);
 
+/// Registers `nanopress pipeline` (data set -> calibration -> checks -> scenes -> report).
+void add_pipeline_command(CLI::App& app);
+
 }  // namespace nanopress::cli

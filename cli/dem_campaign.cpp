@@ -138,8 +138,10 @@ void write_data_set(const CampaignSpec& spec, const std::vector<CampaignTask>& t
         const auto& rho = c.at("density");
         double rho_max = 0, secs = 0;
         for (double v : rho) rho_max = std::max(rho_max, v);
-        for (double v : c.at("seconds")) secs += v;
-        total_seconds += secs;
+        // trimmed data sets (tests/data) may carry no timing column
+        if (c.columns.count("seconds")) for (double v : c.at("seconds")) secs += v;
+        else secs = std::nan("");
+        if (std::isfinite(secs)) total_seconds += secs;
         char line[256];
         std::snprintf(line, sizeof line, "| %s | %llu | %zu | %.4f | %.4f | %.2f | %.0f |\n", name.c_str(),
                       static_cast<unsigned long long>(t.seed), c.rows() - 1, rho_max, rho.back(),

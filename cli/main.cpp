@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   nanopress::cli::add_press_commands(app);
   nanopress::cli::add_point_command(app);
   nanopress::cli::add_calibrate_command(app);
+  nanopress::cli::add_pipeline_command(app);
   try {
     std::vector<std::string> args = nanopress::cli::expand_input_files(app, argc, argv);
     std::vector<char*> argp;

@@ -16,6 +16,7 @@ packages=(
   nlohmann-json3-dev       # JSON settings in run files, model files
   python3                  # benchmark and report scripts (standard library only)
   libdeal.ii-dev           # fem/: deal.II 9.4 (MPI, p4est, Trilinos) for nanopress press
+  chromium                 # headless check that the pipeline report renders (tests)
 )
 
 if [ "$(id -u)" -ne 0 ]; then
