@@ -1446,6 +1446,36 @@ def write_doc(path, figdir, table, ctx, procs, info, args, model_path):
         f.write("\n".join(lines))
 
 
+def alternative_rows(base, alternatives, pmax):
+    """Δρ_u and ρ(p_max) of "1;1" and "0;0" in the main data set and in each alternative one (runs made
+    to test a candidate explanation, e.g. the other strong-bond reading), as markdown table rows."""
+    rows = []
+    for label, procs in [base] + alternatives:
+        cells = [label]
+        for key in ((1.0, 1.0), (0.0, 0.0)):
+            p = find(procs, key)
+            if p is None:
+                cells += ["n/a", "n/a"]
+                continue
+            m, e, _ = drho_u(p, pmax)
+            r, er, _ = scalar(p, "pmax", "density", pmax)
+            cells += [f"{m:.2f} ± {e:.2f} ({p.realizations})", f"{r:.4f} ± {er:.4f}"]
+        rows.append("| " + " | ".join(cells) + " |")
+    return rows
+
+
+def write_alternatives(path, base, alternatives, pmax):
+    """Appends the section on candidate explanations tested with runs to the document."""
+    lines = ["", "## Candidate explanations tested with runs", "",
+             "The same campaign protocol with one model reading changed, on '1;1' and '0;0' (realizations in "
+             "brackets); Δρ_u in density points, mean ± SEM over realizations:", "",
+             "| data set | Δρ_u '1;1' | ρ(p_max) '1;1' | Δρ_u '0;0' | ρ(p_max) '0;0' |", "|---|---|---|---|---|",
+             f"| paper | {PAPER['drho_u_11'][0]:g} | – | {PAPER['drho_u_00'][0]:g} | – |"]
+    lines += alternative_rows(base, alternatives, pmax) + [""]
+    with open(path, "a") as f:
+        f.write("\n".join(lines) + "\n")
+
+
 def same_dir(a, b):
     """Whether two data directory names point at the same folder (the model file stores a relative path)."""
     if not a or not b:
@@ -1478,6 +1508,10 @@ def parse_args(argv):
     ap.add_argument("--figures", required=True, help="folder for the PNGs and validation_table.csv")
     ap.add_argument("--doc", help="markdown document to write (figures referenced relative to it)")
     ap.add_argument("--model", help="calibrated model file (nanopress calibrate) for the calibration rows")
+    ap.add_argument("--alternative", action="append", default=[], metavar="DIR=LABEL",
+                    help="a data set run with one reading changed (e.g. data/dem_bond_to_zero='to-zero bonds'); "
+                         "its Δρ_u and ρ(p_max) go beside the main data set's in the document")
+    ap.add_argument("--label", default="this campaign", help="name of the main data set in that comparison")
     ap.add_argument("--title", default="DEM validation against the paper",
                     help="title of the document")
     return ap.parse_args(argv)
@@ -1504,6 +1538,14 @@ def main(argv):
     if args.doc:
         os.makedirs(os.path.dirname(os.path.abspath(args.doc)), exist_ok=True)
         write_doc(args.doc, args.figures, table, ctx, procs, info, argv, args.model)
+        if args.alternative:
+            alternatives = []
+            for item in args.alternative:
+                directory, _, label = item.partition("=")
+                a_info = read_readme(directory)
+                a_top, a_run, _ = campaign_settings(a_info["campaign_file"])
+                alternatives.append((label or directory, discover(directory, protocol(a_run, a_top))))
+            write_alternatives(args.doc, (args.label, procs), alternatives, proto["pmax"])
     for r in table.rows:
         print(f"{r['quantity'][:70]:70s} | {r['paper value']:>14s} | {r['ours']:>22s} | {r['our error']:>6s} | "
               f"{r['verdict']}")
