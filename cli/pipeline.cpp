@@ -45,6 +45,9 @@ struct PipelineSpec {
   // point
   std::vector<std::string> point_processes;  ///< empty: every averaged process of the data set
   std::string point_model = "calibrated";
+  /// The averaged curves sit on a density grid, so the step is not the DEM's: the material is
+  /// integrated to first order in it (docs/material.md), and 0.0005 keeps that error small.
+  double point_strain_step = 0.0005;
   // press
   std::vector<std::string> scenes = {"examples/die_single_action.prm", "examples/die_double_action.prm",
                                      "examples/isostatic_cylinder.prm"};
@@ -86,7 +89,7 @@ PipelineSpec read_pipeline_file(const std::string& path) {
       {"", {"output directory", "stages"}},
       {"dem", {"data directory", "campaign file", "campaign ranks"}},
       {"calibrate", {"bootstrap", "bootstrap seed", "levels"}},
-      {"point", {"processes", "model"}},
+      {"point", {"processes", "model", "strain step"}},
       {"press", {"scenes", "model", "overrides"}},
   };
   const std::set<std::string> stage_names = {"dem", "calibrate", "point", "press", "report"};
@@ -131,6 +134,16 @@ PipelineSpec read_pipeline_file(const std::string& path) {
           throw std::invalid_argument(where + "'processes': " + ex.what());
         }
       }
+    } else if (id == "point/strain step") {
+      std::size_t used = 0;
+      double v = std::nan("");
+      try {
+        v = std::stod(e.value, &used);
+      } catch (const std::exception&) {
+      }
+      if (used != e.value.size() || !(v > 0 && v <= 0.05))
+        throw std::invalid_argument(where + "'strain step' = '" + e.value + "' must be a number in (0, 0.05]");
+      s.point_strain_step = v;
     } else if (id == "point/model" || id == "press/model") {
       (e.section == "point" ? s.point_model : s.press_model) = e.value;
     } else if (id == "press/scenes") {
@@ -305,7 +318,7 @@ class Pipeline {
       // The campaign skips its completed runs itself, so running it is cheap once done.
       std::vector<std::string> argv = {exe_, "dem", "campaign", file};
       if (spec_.campaign_ranks > 1)
-        argv = {"/usr/bin/mpirun", "--allow-run-as-root", "-np", std::to_string(spec_.campaign_ranks), exe_, "dem", "campaign", file};
+        argv = {"/usr/bin/mpirun", "--allow-run-as-root", "--bind-to", "none", "-np", std::to_string(spec_.campaign_ranks), exe_, "dem", "campaign", file};
       if (!o_.dry_run) run_logged(argv, out_ + "/campaign.log", verbosity_);
     }
     const std::string data = data_directory();
@@ -362,18 +375,22 @@ class Pipeline {
     }
     const std::string model = model_path(spec_.point_model);
     ContentHash h;
-    h.add("point").add(code_hash_).add(model_hash(spec_.point_model));
+    h.add("point").add(code_hash_).add(model_hash(spec_.point_model)).add(std::to_string(spec_.point_strain_step));
     for (const std::string& c : curves) h.add_file(c);
     const std::string dir = out_ + "/point";
     std::vector<std::string> outputs;
     for (const std::string& c : curves) outputs.push_back(dir + "/" + fs::path(c).stem().string() + ".csv");
     Stage st{"point", dir, h.hex(), outputs, {}};
-    st.work = [this, curves, model, dir](const std::string&) {
+    st.work = [this, curves, model, dir](const std::string& log) {
       const auto t0 = std::chrono::steady_clock::now();
+      char step[32];
+      std::snprintf(step, sizeof step, "%.17g", spec_.point_strain_step);
       for (std::size_t i = 0; i < curves.size(); ++i) {
         const std::string tag = fs::path(curves[i]).stem().string();
-        run_logged({exe_, "point", "--model", model, "--compare", curves[i], "--compare-out", dir + "/" + tag}, dir + "/" + tag + ".txt",
-                   Verbosity::quiet);
+        // each comparison's output is its own table (<tag>.txt, read by the report); log.txt lists them
+        run_logged({exe_, "point", "--model", model, "--compare", curves[i], "--compare-out", dir + "/" + tag, "--strain-step", step},
+                   dir + "/" + tag + ".txt", Verbosity::quiet);
+        std::ofstream(log, std::ios::app) << tag << ": " << dir << "/" << tag << ".txt\n";
         const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         say("    point " + std::to_string(i + 1) + "/" + std::to_string(curves.size()) + " " + tag + " (about " +
             minutes_text(spent / double(i + 1) * double(curves.size() - i - 1)) + " left in this stage)");
@@ -390,7 +407,8 @@ class Pipeline {
       if (!fs::exists(scene)) throw std::invalid_argument(spec_.source + ": [press] scene file '" + scene_name + "' not found");
       const std::string stem = fs::path(scene).stem().string();
       const std::string dir = out_ + "/press/" + stem;
-      std::vector<std::string> sets = {"Material/Model file=" + model, "Scene/Output directory=" + dir, "Scene/Output name=" + stem};
+      // the scene's own Model entry could name the elastic check material: this stage presses the powder
+      std::vector<std::string> sets = {"Material/Model=nanopowder", "Material/Model file=" + model, "Scene/Output directory=" + dir, "Scene/Output name=" + stem};
       const std::string mesh = scene_mesh_file(scene);
       if (!mesh.empty()) sets.push_back("Geometry/Mesh file=" + mesh);
       sets.insert(sets.end(), spec_.press_overrides.begin(), spec_.press_overrides.end());

@@ -7,8 +7,10 @@ add_executable(test_dem
   test_structure.cpp
   test_compaction.cpp
   test_campaign.cpp
+  test_fuzz_regressions.cpp
 )
 target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2)
+target_compile_definitions(test_dem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 include(Catch)
 catch_discover_tests(test_dem)
 
@@ -60,6 +62,7 @@ add_executable(test_constitutive
   constitutive/test_stress.cpp
   constitutive/test_calibration_formulas.cpp
   constitutive/test_calibration.cpp
+  constitutive/test_fuzz_regressions.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -84,3 +87,5 @@ add_test(NAME cli.calibrate_bad_levels COMMAND ${FAIL} "--levels: 1.5" ${NP} cal
 add_test(NAME cli.pipeline COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/pipeline ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.pipeline PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 add_test(NAME cli.pipeline_missing_data COMMAND ${FAIL} "DEM data set '/nonexistent' has no averaged curves" ${NP} pipeline ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_missing_data.prm)
+# docs/input_reference.md is generated from the binary's own help: fail when it is out of date
+add_test(NAME docs.input_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_input_reference.py $<TARGET_FILE:nanopress> --check ${PROJECT_SOURCE_DIR}/docs/input_reference.md)
