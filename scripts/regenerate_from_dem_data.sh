@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# usage: scripts/regenerate_from_dem_data.sh [nanopress binary]
+# Regenerates everything the repository derives from the committed DEM data set (data/dem/):
+# the calibrated model (data/models/calibrated.json) with docs/calibration.md and its figures,
+# the p_a table of the paper's model file (data/models/paper.json, from our "1;1" curve), and
+# docs/dem_validation.md with its figures (including the to-zero bond data set, if present).
+# Run from the repository root after a campaign has completed (about 5 minutes on 2 cores).
+set -euo pipefail
+np=${1:-build/cli/nanopress}
+py=/usr/bin/python3
+[ -f data/dem/README.md ] || { echo "data/dem has no averaged data set yet (nanopress dem campaign)"; exit 1; }
+
+"$np" calibrate --data data/dem --out data/models/calibrated.json --report docs/calibration.md \
+    --figures docs/calibration_figures --bootstrap 200 \
+    --paper-model data/models/paper.json --paper-model-out data/models/paper.json.new
+mv data/models/paper.json.new data/models/paper.json
+"$py" scripts/calibration_figures.py docs/calibration_figures
+
+alternatives=()
+[ -f data/dem_bond_to_zero/README.md ] && alternatives=(--alternative "data/dem_bond_to_zero=to-zero bond unloading (examples/campaign_bond_to_zero.prm)")
+"$py" scripts/dem_validation.py --data data/dem --figures docs/dem_validation_figures --doc docs/dem_validation.md \
+    --model data/models/calibrated.json --label "this campaign (hertz-slope bond unloading)" "${alternatives[@]}"
+echo "regenerated: data/models/calibrated.json, data/models/paper.json, docs/calibration.md, docs/dem_validation.md (+ figures)"
