@@ -41,7 +41,9 @@ struct PipelineSpec {
   // calibrate
   int bootstrap = 100;
   int bootstrap_seed = 1;
-  std::string levels;
+  /// The paper's seven iso-lines with the top one at 0.626 instead of 0.627: the committed data
+  /// set's "1;1" ends at rho_plast = 0.6267, and p_a must cover every level.
+  std::string levels = "0.55, 0.58, 0.60, 0.61, 0.617, 0.622, 0.626";
   // point
   std::vector<std::string> point_processes;  ///< empty: every averaged process of the data set
   std::string point_model = "calibrated";

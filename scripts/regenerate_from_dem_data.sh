@@ -8,10 +8,13 @@
 set -euo pipefail
 np=${1:-build/cli/nanopress}
 py=/usr/bin/python3
+# The paper's seven iso-lines, the top one lowered from 0.627 to 0.626: our "1;1" reaches
+# rho_plast = 0.6267 at 5 GPa (docs/calibration.md), and p_a must cover every level.
+levels="0.55 0.58 0.60 0.61 0.617 0.622 0.626"
 [ -f data/dem/README.md ] || { echo "data/dem has no averaged data set yet (nanopress dem campaign)"; exit 1; }
 
 "$np" calibrate --data data/dem --out data/models/calibrated.json --report docs/calibration.md \
-    --figures docs/calibration_figures --bootstrap 200 \
+    --figures docs/calibration_figures --bootstrap 200 --levels $levels \
     --paper-model data/models/paper.json --paper-model-out data/models/paper.json.new
 mv data/models/paper.json.new data/models/paper.json
 "$py" scripts/calibration_figures.py docs/calibration_figures
