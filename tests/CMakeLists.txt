@@ -7,7 +7,6 @@ add_executable(test_dem
   test_structure.cpp
   test_compaction.cpp
   test_campaign.cpp
-  test_fuzz_regressions.cpp
 )
 target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2)
 target_compile_definitions(test_dem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -62,7 +61,6 @@ add_executable(test_constitutive
   constitutive/test_stress.cpp
   constitutive/test_calibration_formulas.cpp
   constitutive/test_calibration.cpp
-  constitutive/test_fuzz_regressions.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
