@@ -1,6 +1,7 @@
 // `nanopress dem campaign FILE`: processes x realizations of `dem run`, shared between MPI ranks
 // (and machines, through lock files in the work directory), then averaged into the data set.
 #include <mpi.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -107,8 +108,20 @@ void run_task(const CampaignSpec& spec, const CampaignTask& t, const std::vector
   write_text_file(paths.curve, read_text_file(paths.work_csv));
 }
 
-void write_data_set(const CampaignSpec& spec, const std::vector<CampaignTask>& tasks, const std::string& file_text,
-                    double wall_seconds) {
+std::string sessions_path(const CampaignSpec& spec) { return spec.output_directory + "/sessions.csv"; }
+
+void append_session(const CampaignSpec& spec, int ranks, int runs, double wall_seconds) {
+  const std::string path = sessions_path(spec);
+  std::string text = path_exists(path) ? read_text_file(path) : "finished_utc,host,ranks,threads_per_run,runs_completed,wall_seconds\n";
+  char host[256] = "unknown";
+  gethostname(host, sizeof host - 1);
+  char line[512];
+  std::snprintf(line, sizeof line, "%s,%s,%d,%d,%d,%.0f\n", now_text().c_str(), host, ranks, spec.threads_per_run, runs,
+                wall_seconds);
+  write_text_file(path, text + line);
+}
+
+void write_data_set(const CampaignSpec& spec, const std::vector<CampaignTask>& tasks, const std::string& file_text) {
   AverageSettings avg;
   avg.density_spacing = spec.density_spacing;
   avg.pressure_spacing = spec.pressure_spacing;
@@ -197,7 +210,20 @@ void write_data_set(const CampaignSpec& spec, const std::vector<CampaignTask>& t
          << "Total run time of all runs: " << std::lround(total_seconds) << " s of run time (sum over runs";
   if (spec.threads_per_run > 0) readme << ", " << spec.threads_per_run << " thread(s) each";
   readme << ")";
-  if (wall_seconds > 0) readme << "; wall time of the last campaign session: " << std::lround(wall_seconds) << " s";
+  if (path_exists(sessions_path(spec))) {
+    std::istringstream lines(read_text_file(sessions_path(spec)));
+    std::string line;
+    std::getline(lines, line);  // header; wall_seconds is the last column
+    double wall = 0;
+    int count = 0;
+    while (std::getline(lines, line))
+      if (!line.empty()) {
+        wall += std::stod(line.substr(line.rfind(',') + 1));
+        ++count;
+      }
+    readme << "; wall time " << std::lround(wall) << " s over " << count
+           << " campaign session(s) (`sessions.csv`: date, host, ranks, runs completed, wall time of each)";
+  }
   readme << ".\n\n## Averages at p_max and after unloading\n\n"
          << "| process | realizations | rho(p_max) | rho unloaded | drho_u [density points] |\n|---|---|---|---|---|\n"
          << table.str() << "\n## Runs\n\n" << per_run.str() << "\n## Campaign file\n\n```\n" << file_text << "```\n";
@@ -215,6 +241,15 @@ void run_campaign(const CampaignOptions& o) {
   try {
     const CampaignSpec spec = read_campaign_file(o.file);
     const std::vector<std::string> extra = run_arguments(spec);
+    {  // the values of 'subsection dem run' too, once, before any run starts (or is marked failed)
+      std::vector<std::string> probe = {"--process", spec.processes.front()};
+      probe.insert(probe.end(), extra.begin(), extra.end());
+      try {
+        check_dem_run_arguments(probe);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(o.file + ": subsection dem run: " + e.what());
+      }
+    }
     const std::vector<CampaignTask> tasks = campaign_tasks(spec);
     const std::string file_text = read_text_file(o.file);
     if (o.dry_run) {
@@ -270,12 +305,16 @@ void run_campaign(const CampaignOptions& o) {
           std::fflush(stdout);
         }
       }
-      MPI_Barrier(MPI_COMM_WORLD);
+      int done_everywhere = 0;
+      MPI_Reduce(&done_here, &done_everywhere, 1, MPI_INT, MPI_SUM, 0, MPI_COMM_WORLD);
       if (rank == 0) {
         const int done = count_done(spec, tasks);
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        // every session that ran something leaves a line, so the data set says how long it took
+        // in all, across sittings and machines
+        if (done_everywhere > 0) append_session(spec, size, done_everywhere, wall);
         if (done == int(tasks.size())) {
-          write_data_set(spec, tasks, file_text, o.average_only ? 0.0 : wall);
+          write_data_set(spec, tasks, file_text);
           std::printf("campaign complete: %zu runs; averaged curves, dem.h5 and README.md in %s/\n", tasks.size(),
                       spec.output_directory.c_str());
         } else {
