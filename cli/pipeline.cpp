@@ -53,7 +53,11 @@ struct PipelineSpec {
   // press
   std::vector<std::string> scenes = {"examples/die_single_action.prm", "examples/die_double_action.prm",
                                      "examples/isostatic_cylinder.prm"};
-  std::string press_model = "calibrated";
+  /// The paper's coefficients with the p_a table of our "1;1" curve (data/models/paper.json):
+  /// the model calibrated on data/dem presses the homogeneous and isostatic scenes but its
+  /// return mapping fails at the die wall with friction (docs/calibration.md), so the default
+  /// scenes use the paper's yield surface until that is fixed; `model = calibrated` tries it.
+  std::string press_model = "paper";
   std::vector<std::string> press_overrides;
 };
 
@@ -202,7 +206,10 @@ std::vector<std::string> averaged_curves(const std::string& data) {
   std::vector<std::string> out;
   if (!fs::is_directory(data)) return out;
   for (const auto& e : fs::directory_iterator(data))
-    if (e.is_regular_file() && e.path().extension() == ".csv") out.push_back(e.path().string());
+    // <tag>.csv with tag kx<..>_ky<..>; other CSV files (sessions.csv) are not curves
+    if (e.is_regular_file() && e.path().extension() == ".csv" && e.path().stem().string().rfind("kx", 0) == 0 &&
+        e.path().stem().string().find("_ky") != std::string::npos)
+      out.push_back(e.path().string());
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -336,7 +343,9 @@ class Pipeline {
       summary["data_directory"] = data;
       for (const std::string& c : curves) summary["averaged_curves"].push_back(fs::path(c).filename().string());
       if (fs::exists(data + "/README.md")) summary["data_readme"] = data + "/README.md";
-      run_logged({python, resource_path("scripts/dem_validation.py"), "--data", data, "--figures", out_ + "/dem"}, log, verbosity_);
+      // its table goes to the log and the report, not the terminal
+      run_logged({python, resource_path("scripts/dem_validation.py"), "--data", data, "--figures", out_ + "/dem"}, log,
+                 verbosity_ == Verbosity::verbose ? Verbosity::verbose : Verbosity::quiet);
       write_file_atomically(out_ + "/dem/summary.json", summary.dump(2) + "\n");
     };
     return st;
@@ -386,7 +395,7 @@ class Pipeline {
     st.work = [this, curves, model, dir](const std::string& log) {
       const auto t0 = std::chrono::steady_clock::now();
       char step[32];
-      std::snprintf(step, sizeof step, "%.17g", spec_.point_strain_step);
+      std::snprintf(step, sizeof step, "%.12g", spec_.point_strain_step);
       for (std::size_t i = 0; i < curves.size(); ++i) {
         const std::string tag = fs::path(curves[i]).stem().string();
         // each comparison's output is its own table (<tag>.txt, read by the report); log.txt lists them
