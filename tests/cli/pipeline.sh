@@ -10,6 +10,9 @@ exe=$1; dir=$2; src=$3
 python=/usr/bin/python3
 rm -rf "$dir" && mkdir -p "$dir" && cd "$dir" || exit 1
 fail() { echo "FAIL: $*"; exit 1; }
+# top punch pressure at maximum load, from a press log, equal to $2 within 1 %
+reached() { awk -v t="$2" '/at maximum load/ { for (i = 1; i <= NF; ++i) if ($i == "punch" && $(i - 1) == "top") { v = $(i + 1) } }
+  END { exit !(v != "" && (v - t) < 0.01 * t && (t - v) < 0.01 * t) }' "$1"; }
 
 # the averaged curves of the small data set (the committed runs only)
 cp -r "$src/tests/data/calibration_small" data || exit 1
@@ -58,7 +61,7 @@ for st in dem calibrate point press/die_single_action report; do
   [ -f "out/${st}/stage.hash" ] || fail "no stage.hash for $st"
 done
 # the die stage reached its target and its log sits beside its results
-grep -q "top punch 0.3" out/press/die_single_action/log.txt || fail "die scene did not reach 0.3 GPa"
+reached out/press/die_single_action/log.txt 0.3 || fail "die scene did not reach 0.3 GPa"
 
 $python "$src/scripts/check_report_browser.py" out/report/index.html > browser.log 2>&1
 rc=$?
@@ -77,7 +80,7 @@ write_pipeline a.prm 0.25
 "$exe" pipeline a.prm > third.log 2>&1 || { cat third.log; fail "third run"; }
 for st in dem calibrate point; do grep -q "\] $st: inputs unchanged, skipped" third.log || { cat third.log; fail "$st reran after a press change"; }; done
 for st in press/die_single_action report; do grep -q "\] $st: running" third.log || { cat third.log; fail "$st did not rerun"; }; done
-grep -q "top punch 0.25" out/press/die_single_action/log.txt || fail "press stage kept the old result"
+reached out/press/die_single_action/log.txt 0.25 || fail "press stage kept the old result"
 
 # a killed stage is not taken for a finished one: without stage.hash it reruns
 rm out/point/stage.hash

@@ -10,7 +10,7 @@
 namespace nanopress::constitutive::testing {
 
 inline const ModelParameters& paper_model() {
-  static const ModelParameters m = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json");
+  static const ModelParameters m = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/paper_model_fixture.json");
   return m;
 }
 

@@ -26,7 +26,7 @@ std::string error_of(const nlohmann::json& j) {
 }  // namespace
 
 TEST_CASE("the shipped paper model carries the paper's coefficients", "[model]") {
-  const ModelParameters& m = testing::paper_model();
+  const ModelParameters m = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json");
   CHECK(m.elastic.k1_GPa == 10.987);
   CHECK(m.elastic.k2_GPa == 0.638);
   CHECK(m.elastic.k3 == 5.744);
@@ -34,7 +34,8 @@ TEST_CASE("the shipped paper model carries the paper's coefficients", "[model]")
   CHECK(m.yield.tau2.at(0.6) == Approx(0.51 - 0.42 * 0.6));
   CHECK(m.flow.omega1 == 0.9);
   CHECK(m.flow.omega2 == 1.0);
-  CHECK(m.source.find("PROVISIONAL") != std::string::npos);
+  // the p_a table is ours, not the paper's, and the file says so
+  CHECK(m.source.find("NOT from the paper") != std::string::npos);
 }
 
 TEST_CASE("p_a is interpolated through the table points, monotone, and extrapolated increasing", "[model]") {
