@@ -11,6 +11,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(NANOPRESS_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
 option(NANOPRESS_WERROR "Treat warnings as errors" OFF)
+option(NANOPRESS_SANITIZE "Build every target with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/ci_sanitize.sh)" OFF)
+option(NANOPRESS_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; scripts/fuzz.sh)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(NANOPRESS_WERROR)
@@ -18,6 +20,11 @@ if(NANOPRESS_WERROR)
 endif()
 if(NANOPRESS_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-march=native)
+endif()
+if(NANOPRESS_SANITIZE)
+  # runtime behaviour (halt, leaks) is set by ASAN_OPTIONS / UBSAN_OPTIONS, see scripts/ci_sanitize.sh
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 # No -ffast-math: the relaxation and the bond thresholds need IEEE semantics so that
 # results do not depend on how the compiler reassociates sums.
@@ -38,6 +45,9 @@ add_subdirectory(dem)
 add_subdirectory(constitutive)
 add_subdirectory(fem)   # deal.II pressing solver; deal.II's setup applies to fem targets only
 add_subdirectory(cli)
+if(NANOPRESS_FUZZ)
+  add_subdirectory(fuzz)   # libFuzzer targets, clang only (fuzz/CMakeLists.txt)
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

@@ -68,7 +68,12 @@ def run(exe, scene, sets, ranks, work):
     load = [r for r in c if r["phase"] == "load"]
     field = binned(read(os.path.join(out, name + "_maxload_field.csv")))
     its = sum(int(r["newton_iterations"]) for r in c)
-    return {"ok": True, "time": wall, "cpu": cpu, "rho_max": float(load[-1]["density"]), "F_bot": float(load[-1]["bottom_force"]),
+    # density at exactly the target pressure (the last increment lands within the target tolerance)
+    P1, P0 = float(load[-1]["punch_pressure"]), float(load[-2]["punch_pressure"])
+    d1, d0 = float(load[-1]["density"]), float(load[-2]["density"])
+    target = float(re.search(r"set Target pressure\s*=\s*(\S+)", open(scene).read()).group(1))
+    rho_at = d0 + (d1 - d0) * (target - P0) / (P1 - P0) if P1 != P0 else d1
+    return {"ok": True, "time": wall, "cpu": cpu, "rho_max": rho_at, "F_bot": float(load[-1]["bottom_force"]),
             "rho_end": float(c[-1]["density"]), "field": field, "incs": len(c), "its": its / len(c),
             "cuts": sum(int(r["cuts"]) for r in c), "P": float(load[-1]["punch_pressure"])}
 
@@ -90,7 +95,11 @@ def main():
     studies = [
         ("mesh (Q2)", "Mesh/Refinement", ["0", "1", "2"] + ([] if a.quick else ["3"]), []),
         ("mesh (Q1)", "Mesh/Refinement", ["1", "2", "3"], ["Mesh/Degree=1"]),
-        ("strain increment", "Loading/Strain increment", ["0.04", "0.03", "0.02", "0.01", "0.005"], []),
+        ("strain increment", "Loading/Strain increment", ["0.04", "0.02", "0.01", "0.005", "0.0025", "0.00125"], []),
+        # the paper's literal flow direction (docs/material.md, "Flow direction"): several roots
+        # at soft states, so the increments do not converge and cost cuts
+        ("strain increment, implicit flow direction", "Loading/Strain increment", ["0.02", "0.01", "0.005", "0.0025"],
+         ["Material/Flow direction=implicit"]),
         ("Newton tolerance", "Solver/Newton tolerance", ["1e-3", "1e-4", "1e-5", "1e-7"], []),
     ]
     lines = ["| study | setting | wall [s] | CPU [s] | increments | Newton it./incr. | cuts | rho at 5 GPa | err rho_max | err field | err F_bot | err rho_end |",

@@ -17,13 +17,13 @@ void add_bench_commands(CLI::App& app) {
   auto b = std::make_shared<dem::BenchmarkSettings>();
   auto threads = std::make_shared<int>(1);
   auto process = std::make_shared<std::string>("0:0");
-  dem->add_option("--particles", b->particles, "number of particles")->capture_default_str();
+  dem->add_option("--particles", b->particles, "number of particles")->capture_default_str()->check(non_negative_integer());
   dem->add_option("--solid-fraction", b->solid_fraction, "density of the timed packing")->capture_default_str();
   dem->add_option("--threads", *threads, "OpenMP threads")->capture_default_str();
   dem->add_option("--law", b->law, "paper | hertz-mindlin")->capture_default_str();
   dem->add_option("--steps", b->steps, "timed strain steps")->capture_default_str();
   dem->add_option("--iterations", b->iterations, "timed FIRE iterations")->capture_default_str();
-  dem->add_option("--seed", b->seed, "seed of the packing")->capture_default_str();
+  dem->add_option("--seed", b->seed, "seed of the packing")->capture_default_str()->check(non_negative_integer());
   dem->add_option("--process", *process, "strain path of the timed steps")->capture_default_str();
   dem->add_option("--packing", b->packing_file,
                   "cache the prepared packing in this HDF5 file and reuse it when its settings match");

@@ -18,11 +18,12 @@ void add_bench_material_command(CLI::App& bench) {
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, "model file")->capture_default_str();
-  cmd->add_option("--updates", o->updates, "timed updates per kind")->capture_default_str();
+  cmd->add_option("--updates", o->updates, "timed updates per kind")->capture_default_str()->check(CLI::Range(1L, 1000000000000L));
   cmd->add_flag("--stress-tests", o->stress_tests, "also run the fuzz, tangent and convergence tests at full size");
-  cmd->add_option("--fuzz", o->fuzz, "random increments of the fuzz test")->capture_default_str();
-  cmd->add_option("--tangent-samples", o->tangent_samples, "random states of the tangent check")->capture_default_str();
-  cmd->add_option("--seed", o->seed, "seed")->capture_default_str();
+  cmd->add_option("--fuzz", o->fuzz, "random increments of the fuzz test")->capture_default_str()->check(CLI::Range(1L, 1000000000000L));
+  cmd->add_option("--tangent-samples", o->tangent_samples, "random states of the tangent check")->capture_default_str()
+      ->check(CLI::Range(1L, 1000000000000L));
+  cmd->add_option("--seed", o->seed, "seed")->capture_default_str()->check(non_negative_integer());
   cmd->callback([o]() {
     using namespace nanopress::constitutive;
     const NanopowderMaterial mat(read_model_file(o->model));

@@ -8,6 +8,7 @@
 #include "commands.hpp"
 #include "nanopress/constitutive/calibration_output.hpp"
 #include "nanopress/constitutive/model_parameters.hpp"
+#include "nanopress/dem/curve_table.hpp"
 
 namespace nanopress::cli {
 
@@ -27,10 +28,7 @@ struct CalibrateOptions {
 
 void write_text(const std::string& path, const std::string& text) {
   if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path());
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write '" + path + "'");
-  out << text;
-  if (!out.flush()) throw std::runtime_error("error while writing '" + path + "'");
+  dem::write_text_file(path, text);  // temporary name, then rename: never a half-written model file
 }
 
 /// The paper's model file with its p_a table from our "1:1" curve, rho_plast by Eq. (13) with
@@ -120,24 +118,24 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "bootstrap random seed")->capture_default_str();
   cmd->add_option("--report", o->report, "write the markdown report here (e.g. docs/calibration.md)");
   cmd->add_option("--figures", o->figures, "folder for the figure tables (<dir>/tables/*.csv) and PNGs (scripts/calibration_figures.py)");
-  cmd->add_option("--pmax", o->settings.average.p_max_GPa, "p_max of the campaign [GPa]")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--pmax", o->settings.average.p_max_GPa, "p_max of the campaign [GPa]")->check(positive_number())->capture_default_str();
   cmd->add_option("--density-spacing", o->settings.average.density_spacing, "loading averaging grid")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(positive_number())->capture_default_str();
   cmd->add_option("--pressure-spacing", o->settings.average.pressure_spacing, "unloading averaging grid [GPa]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(positive_number())->capture_default_str();
   cmd->add_option("--rho-inf-pmin", o->settings.rho_inf_p_min_GPa, "rows with p_z above this enter the rho_inf fit [GPa]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(positive_number())->capture_default_str();
   cmd->add_option("--slope-window", o->settings.slope_window, "half-width in density of the local slope fits")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(positive_number())->capture_default_str();
   cmd->add_option("--k-fit-rho-min", o->settings.k_fit_rho_min, "probe rows with density below this stay out of Eq. (12)")
-      ->capture_default_str();
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(positive_number())->capture_default_str();
   cmd->add_option("--omega-min-angle", o->settings.omega_min_angle_deg,
-                  "intersections where n and t are closer than this [degrees] stay out of Eq. (22)")->capture_default_str();
+                  "intersections where n and t are closer than this [degrees] stay out of Eq. (22)")->check(CLI::Range(0.0, 90.0))->capture_default_str();
   cmd->add_option("--validation-step", o->validation_step, "strain step of the material runs along the DEM processes")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(positive_number())->capture_default_str();
   cmd->add_option("--paper-model", o->paper_model, "the paper's model file to refresh (with --paper-model-out)")
       ->capture_default_str();
   cmd->add_option("--paper-model-out", o->paper_model_out,

@@ -241,6 +241,15 @@ void run_campaign(const CampaignOptions& o) {
   try {
     const CampaignSpec spec = read_campaign_file(o.file);
     const std::vector<std::string> extra = run_arguments(spec);
+    {  // the values of 'subsection dem run' too, once, before any run starts (or is marked failed)
+      std::vector<std::string> probe = {"--process", spec.processes.front()};
+      probe.insert(probe.end(), extra.begin(), extra.end());
+      try {
+        check_dem_run_arguments(probe);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(o.file + ": subsection dem run: " + e.what());
+      }
+    }
     const std::vector<CampaignTask> tasks = campaign_tasks(spec);
     const std::string file_text = read_text_file(o.file);
     if (o.dry_run) {

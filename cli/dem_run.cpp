@@ -1,6 +1,7 @@
 // `nanopress dem run`: one realization of a compaction process, load to p_max and unload.
 #include <omp.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -27,6 +28,7 @@ struct DemRunOptions {
   bool no_adhesion = false, no_tangential = false, no_twisting = false, no_rolling = false, no_bonds = false;
   std::string output = "run.h5";
   std::string csv;
+  std::string input_file;
   bool resume = false;
   bool quiet = false;
   int threads = 0;
@@ -76,13 +78,34 @@ void apply_law_options(DemRunOptions& o) {
   else throw std::invalid_argument("--fire-preconditioner '" + o.preconditioner + "' unknown: allowed none, jacobi");
 }
 
-void run_dem(DemRunOptions& o) {
+/// Every check of the options that needs no work: process, laws, ranges of every setting.
+void validate_options(DemRunOptions& o) {
   o.settings.process = Process::parse(o.process);
   apply_law_options(o);
   if (o.threads < 0) throw std::invalid_argument("--threads must be >= 0 (0: OpenMP default)");
-  if (o.threads > 0) omp_set_num_threads(o.threads);
   if (!(o.checkpoint_interval > 0)) throw std::invalid_argument("--checkpoint-interval must be > 0 s");
-  CompactionRun run(o.settings);  // validates every setting before any work
+  if (!(o.progress_interval > 0)) throw std::invalid_argument("--progress-interval must be > 0 s");
+  o.settings.validate();
+}
+
+/// The folder of an output file must exist and be writable before hours of work start.
+void require_writable_folder(const char* option, const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    throw std::invalid_argument(std::string(option) + " '" + path + "': folder '" + dir + "' does not exist");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw std::invalid_argument(std::string(option) + " '" + path + "': folder '" + dir + "' is not writable");
+}
+
+void run_dem(DemRunOptions& o) {
+  validate_options(o);  // every setting before any work
+  if (o.output.empty()) throw std::invalid_argument("--output must name a file");
+  require_writable_folder("--output", o.output);
+  if (!o.csv.empty()) require_writable_folder("--csv", o.csv);
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  CompactionRun run(o.settings);
   const std::string checkpoint = o.output + ".checkpoint";
 
   auto say = [&](const std::string& s) {
@@ -168,6 +191,8 @@ void run_dem(DemRunOptions& o) {
   say(line);
 }
 
+std::shared_ptr<DemRunOptions> add_run_options(CLI::App* run);
+
 }  // namespace
 
 void add_dem_commands(CLI::App& app) {
@@ -175,19 +200,44 @@ void add_dem_commands(CLI::App& app) {
   dem->require_subcommand(1);
   add_dem_campaign_command(dem);
   CLI::App* run = dem->add_subcommand("run", "one realization: build the initial cluster, load to p_max, unload");
+  auto o = add_run_options(run);
+  run->callback([o]() { run_dem(*o); });
+}
+
+void check_dem_run_arguments(const std::vector<std::string>& options) {
+  CLI::App app;
+  CLI::App* run = app.add_subcommand("run");
+  auto o = add_run_options(run);
+  std::vector<std::string> args = {"nanopress", "run"};
+  args.insert(args.end(), options.begin(), options.end());
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  try {
+    app.parse(int(argv.size()), argv.data());
+  } catch (const CLI::ParseError& e) {
+    throw std::invalid_argument(e.what());
+  }
+  validate_options(*o);
+}
+
+namespace {
+
+std::shared_ptr<DemRunOptions> add_run_options(CLI::App* run) {
   auto o = std::make_shared<DemRunOptions>();
   CompactionSettings& s = o->settings;
   Material& m = s.material;
   RelaxationSettings& r = s.relaxation;
   // an option given twice (input file, then command line) takes the last value
   run->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-  std::string input_file;  // handled by expand_input_files before parsing; listed for --help
-  run->add_option("--input", input_file, "read options from a TOML file (keys = long option names)");
+  // handled by expand_input_files before parsing; listed for --help (bound to the options, not
+  // to a local that would dangle once this function returns)
+  run->add_option("--input", o->input_file, "read options from a TOML file (keys = long option names)");
 
   run->add_option("--process", o->process, "strain path kx:ky (d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz)")
       ->capture_default_str();
-  run->add_option("--particles", s.particles, "number of particles N")->capture_default_str();
-  run->add_option("--seed", s.seed, "seed of the initial structure")->capture_default_str();
+  // (unsigned: without the check "-5" would wrap around to 2^64 - 5)
+  run->add_option("--particles", s.particles, "number of particles N")->capture_default_str()->check(non_negative_integer());
+  run->add_option("--seed", s.seed, "seed of the initial structure")->capture_default_str()->check(non_negative_integer());
   run->add_option("--pmax", s.p_max, "load until p_z reaches this [GPa]")->capture_default_str();
   run->add_option("--density0", s.initial_density, "initial solid fraction rho0")->capture_default_str();
   run->add_option("--strain-step", s.strain_step, "|d eps_zz| per step")->capture_default_str();
@@ -239,7 +289,9 @@ void add_dem_commands(CLI::App& app) {
   run->add_option("--skin", s.skin, "Verlet skin [nm]")->capture_default_str();
   run->add_option("--aggregation-step", s.aggregation_step, "random-walk step of the aggregation [d_g]")->capture_default_str();
 
-  run->callback([o]() { run_dem(*o); });
+  return o;
 }
+
+}  // namespace
 
 }  // namespace nanopress::cli

@@ -1,5 +1,6 @@
 #include "input_file.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -38,8 +39,17 @@ std::vector<std::string> options_from_file(CLI::App& sub, const std::string& pat
         throw std::invalid_argument("input file '" + path + "': key '" + key + "' is a switch: use true or false");
       continue;
     }
-    out.push_back("--" + key);
-    for (const std::string& v : item.inputs) out.push_back(v);
+    // One "--key=value" token per value: a value is never read as an option of its own (an
+    // array element "--resume" or a string "-x.h5" stays a value), and an array given to a
+    // key that takes one value is an error rather than extra command-line words.
+    if (item.inputs.empty())
+      throw std::invalid_argument("input file '" + path + "': key '" + key + "' needs a value");
+    const int most = opt->get_items_expected_max();
+    if (most >= 0 && item.inputs.size() > std::size_t(std::max(most, 1)))
+      throw std::invalid_argument("input file '" + path + "': key '" + key + "' takes " +
+                                  (most <= 1 ? std::string("one value") : "at most " + std::to_string(most) + " values") +
+                                  ", the file gives " + std::to_string(item.inputs.size()));
+    for (const std::string& v : item.inputs) out.push_back("--" + key + "=" + v);
   }
   return out;
 }

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "nanopress/constitutive/curve_compare.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
+#include "nanopress/dem/curve_table.hpp"
 
 namespace nanopress::cli {
 
@@ -19,6 +20,7 @@ using namespace nanopress::constitutive;
 
 struct PointOptions {
   std::string model = "data/models/paper.json";
+  std::string flow_direction = "implicit";
   std::string process = "1:1";
   double stress_ratio = NAN;
   bool isostatic = false;
@@ -26,6 +28,7 @@ struct PointOptions {
   PointSettings settings;
   bool no_unload = false;
   std::string csv, compare, compare_out;
+  std::string input_file;
   bool quiet = false;
 };
 
@@ -49,7 +52,10 @@ fig.tight_layout(); fig.savefig(sys.argv[2], dpi=120)
 
 void run(PointOptions& o, CLI::App* cmd) {
   const ModelParameters params = read_model_file(o.model);
-  const NanopowderMaterial mat(params);
+  UpdateOptions update_options;
+  update_options.flow_direction =
+      o.flow_direction == "secant" ? FlowDirection::secant : FlowDirection::implicit;
+  const NanopowderMaterial mat(params, update_options);
   PointSettings s = o.settings;
   CurveTable dem;
   if (!o.compare.empty()) {
@@ -117,10 +123,7 @@ void run(PointOptions& o, CLI::App* cmd) {
   std::printf("  unloaded density: DEM %.4f, model %.4f\n", c.unloaded_density_dem, c.unloaded_density_model);
   const std::string prefix = o.compare_out.empty() ? (o.csv.empty() ? "point_compare" : o.csv + ".compare") : o.compare_out;
   write_comparison_csv(prefix + ".csv", dem, rows);
-  {
-    std::ofstream py(prefix + "_plot.py");
-    py << plot_script;
-  }
+  dem::write_text_file(prefix + "_plot.py", plot_script);
   const std::string probe = "/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1";
   if (std::system(probe.c_str()) == 0) {
     const std::string cmdline = "/usr/bin/python3 '" + prefix + "_plot.py' '" + prefix + ".csv' '" + prefix + ".png'";
@@ -138,9 +141,15 @@ void add_point_command(CLI::App& app) {
   auto o = std::make_shared<PointOptions>();
   PointSettings& s = o->settings;
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-  std::string input_file;  // handled by expand_input_files before parsing; listed for --help
-  cmd->add_option("--input", input_file, "read options from a TOML file (keys = long option names)");
+  // handled by expand_input_files before parsing; listed for --help (bound to the options, not
+  // to a local that would dangle once this function returns)
+  cmd->add_option("--input", o->input_file, "read options from a TOML file (keys = long option names)");
   cmd->add_option("--model", o->model, "model file (JSON, docs/material.md)")->capture_default_str();
+  cmd->add_option("--flow-direction", o->flow_direction,
+                  "stress-path direction that sets t and omega: implicit (the step's own stress "
+                  "increment, the paper's) or secant (the state's p, tau; docs/material.md)")
+      ->check(CLI::IsMember({"implicit", "secant"}))
+      ->capture_default_str();
   cmd->add_option("--process", o->process, "strain path kx:ky (d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz)")
       ->capture_default_str();
   cmd->add_option("--stress-ratio", o->stress_ratio, "stress control: p_x = p_y = ratio p_z, p_z in equal steps");

@@ -7,11 +7,14 @@ add_executable(test_dem
   test_structure.cpp
   test_compaction.cpp
   test_campaign.cpp
+  test_fuzz_regressions.cpp
 )
 target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2)
 target_compile_definitions(test_dem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 include(Catch)
-catch_discover_tests(test_dem)
+# OpenMP threads spin while they wait (GOMP's default); two such test processes side by side
+# under ctest -j2 on 2 cores slowed each other down 30-fold. Passive waiting costs nothing here.
+catch_discover_tests(test_dem PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # Command-line behaviour: bad input is refused with a message naming the problem.
 set(NP $<TARGET_FILE:nanopress>)
@@ -23,6 +26,14 @@ add_test(NAME cli.too_few_particles COMMAND ${FAIL} "particles = 1 is out of ran
 add_test(NAME cli.missing_input COMMAND ${FAIL} "cannot be read" ${NP} dem run --input /nonexistent/x.toml)
 add_test(NAME cli.not_a_number COMMAND ${FAIL} "particles" ${NP} dem run --particles abc)
 add_test(NAME cli.unknown_key COMMAND ${FAIL} "unknown key 'partcles'" ${NP} dem run --input ${CMAKE_CURRENT_SOURCE_DIR}/cli/misspelt.toml)
+# found by fuzz/fuzz_input_file: an array for a one-value key was spliced in as command-line words
+add_test(NAME cli.input_array_for_scalar COMMAND ${FAIL} "key 'output' takes one value, the file gives 2" ${NP} dem run --input ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_input_file/array_for_scalar.toml)
+add_test(NAME cli.output_folder_missing COMMAND ${FAIL} "--output '/nonexistent/run.h5': folder '/nonexistent' does not exist" ${NP} dem run --particles 100 --output /nonexistent/run.h5)
+add_test(NAME cli.negative_particles COMMAND ${FAIL} "--particles: '-5' must be an integer >= 0" ${NP} dem run --particles -5)
+add_test(NAME cli.campaign_bad_run_value COMMAND ${FAIL} "bad_run_value.prm: subsection dem run: Could not convert: --particles = abc" ${NP} dem campaign ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_run_value.prm --dry-run)
+add_test(NAME cli.campaign_duplicate_process COMMAND ${FAIL} "'0:0' is listed twice" ${NP} dem campaign ${CMAKE_CURRENT_SOURCE_DIR}/cli/duplicate_process.prm --dry-run)
+add_test(NAME cli.point_zero_max_steps COMMAND ${FAIL} "max-steps must be >= 1" ${NP} point --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --max-steps 0)
+add_test(NAME cli.point_model_overflow COMMAND ${FAIL} "crash-900965d5ebe78e3d502c9dbfcbf0ea831234ef9f: not valid JSON" ${NP} point --model ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_model_file/crash-900965d5ebe78e3d502c9dbfcbf0ea831234ef9f)
 add_test(NAME cli.bad_law COMMAND ${FAIL} "allowed paper, hertz-mindlin" ${NP} dem run --law lj)
 add_test(NAME cli.resume_wrong_settings COMMAND ${FAIL} "other settings" ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_mismatch.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/resume_mismatch)
 add_test(NAME cli.tiny_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/tiny_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/tiny_run)
@@ -61,6 +72,8 @@ add_executable(test_constitutive
   constitutive/test_stress.cpp
   constitutive/test_calibration_formulas.cpp
   constitutive/test_calibration.cpp
+  constitutive/test_fuzz_regressions.cpp
+  constitutive/test_robustness.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

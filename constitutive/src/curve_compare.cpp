@@ -1,4 +1,5 @@
 #include "nanopress/constitutive/curve_compare.hpp"
+#include "atomic_write.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -169,8 +170,7 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
 }
 
 void write_comparison_csv(const std::string& path, const CurveTable& dem, const std::vector<PointRow>& model) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  std::ostringstream out;
   out << "source,phase,density,p_x,p_y,p_z,p,tau\n";
   const auto& v = dem.values;
   for (std::size_t i = 0; i < dem.rows(); ++i)
@@ -179,6 +179,7 @@ void write_comparison_csv(const std::string& path, const CurveTable& dem, const 
   for (const PointRow& r : model)
     out << "model," << (r.phase == 0 ? "load" : "unload") << ',' << r.density << ',' << r.p_x << ',' << r.p_y << ','
         << r.p_z << ',' << r.p << ',' << r.tau << '\n';
+  detail::write_file_atomically(path, out.str());
 }
 
 }  // namespace nanopress::constitutive

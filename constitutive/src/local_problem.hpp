@@ -8,10 +8,12 @@
 //   R2 = f(p, tau; rho_plast)                     (consistency, squared form of Eq. 14)
 // m = (1 - omega) n + omega t: n the unit normal of the iso-level in (p, tau) at the end of
 // the step, t and omega from the stress-path direction (p - p_n, tau - tau_n) of this very
-// step (implicit, as Eq. 21 measures it), or, as the fallback where that fixed point on the
-// path angle has no root (the path turns within the step), from the direction of the previous
-// plastic step kept as history (docs/material.md, "The tau_p hazard"). rho_plast = rho_plast_n + rho_new e^p, e^p =
+// step (implicit, as Eq. 21 measures it; material.cpp finds that fixed point by Newton on
+// (p, tau, lambda) and, where the Newton stalls, by a root search on the path angle), or, as
+// the fallback where it has no root (the path turns within the step), from the direction of
+// the previous plastic step kept as history (docs/material.md, "The tau_p hazard"). rho_plast = rho_plast_n + rho_new e^p, e^p =
 // max(p_tr - p, 0)/K: Eq. (13)'s split, the one the p_a table was derived with.
+#include <algorithm>
 #include <cmath>
 
 #include "dual.hpp"
@@ -43,39 +45,53 @@ struct Context {
   double well_posed_beta = 0.1;
   double dilatant_blend = 0.02;
   bool implicit_direction = true;  ///< t from this step's stress path; false: the last step's
-  // unit t at the two edges of the calibrated cone
-  double t_lo_p = 1, t_lo_t = 0, t_hi_p = 1, t_hi_t = 0, s_lo = 0, s_hi = 0;
+  bool secant_direction = false;   ///< t, tau_p from the secant (p, tau) of the state (overrides)
+  // The calibrated cone s_lo <= dtau/dp <= s_hi (where omega of Eq. 22 is inside its clamp) and
+  // the slope range [t_s_lo, t_s_hi] = [min(s_lo, 0), max(s_hi, 0)] that t may take: t follows
+  // the stress path inside it and is held at its ends outside. The range always contains the
+  // slope 0 of uniform compression, so on the hydrostatic axis t = (1, 0) for every model
+  // (a model with omega1 > omega_max has s_lo > 0: holding t at the cone edge there gave the
+  // isotropic path a deviatoric flow that tau = 0 cannot satisfy, docs/material.md).
+  double s_lo = 0, s_hi = 0, t_s_lo = 0, t_s_hi = 0;
+  double t_lo_p = 1, t_lo_t = 0, t_hi_p = 1, t_hi_t = 0;  ///< unit t at the slopes t_s_lo, t_s_hi
 
   void set_flow(const FlowParameters& f) {
     flow = f;
     s_lo = (f.omega1 - f.omega_max) / f.omega2;  // slope where omega reaches its upper clamp
     s_hi = (f.omega1 - f.omega_min) / f.omega2;  // ... its lower clamp
-    t_lo_p = 1 / std::sqrt(1 + s_lo * s_lo);
-    t_lo_t = s_lo * t_lo_p;
-    t_hi_p = 1 / std::sqrt(1 + s_hi * s_hi);
-    t_hi_t = s_hi * t_hi_p;
+    t_s_lo = std::min(s_lo, 0.0);
+    t_s_hi = std::max(s_hi, 0.0);
+    t_lo_p = 1 / std::sqrt(1 + t_s_lo * t_s_lo);
+    t_lo_t = t_s_lo * t_lo_p;
+    t_hi_p = 1 / std::sqrt(1 + t_s_hi * t_s_hi);
+    t_hi_t = t_s_hi * t_hi_p;
   }
 };
 
 /// omega and unit t from the stress-path increment (dp, dtau) of the step.
-/// Inside the cone s_lo <= dtau/dp <= s_hi (dp > 0) this is Eq. (22) with tau_p = dtau/dp;
-/// above it omega = omega_min (associated), below it (down to dp = 0) omega = omega_max with t
-/// held at the cone edge; paths that recede in p (dp < 0) are associated except a linear ramp
-/// in angle over the 45 degrees next to straight down, which makes omega continuous around
-/// the whole circle. t always has t_p > 0: the stress-path part of the flow always compacts.
+/// For dp > 0: omega = omega1 - omega2 tau_p clamped (Eq. 22, tau_p = dtau/dp) and
+/// t = (1, tau_p)/|.| with its slope clamped to [t_s_lo, t_s_hi] (= [s_lo, s_hi], the cone
+/// where omega is inside its clamp, widened to contain 0). Above the cone omega = omega_min
+/// (associated), below it (down to dp = 0) omega = omega_max. Paths that recede in p (dp < 0)
+/// are associated except a linear ramp in angle over the 45 degrees next to straight down,
+/// which makes omega continuous around the whole circle. t always has t_p > 0: the
+/// stress-path part of the flow always compacts.
 template <class T>
 void flow_weight(const Context& c, const T& dp, const T& dt, T& omega, T& tp, T& tt) {
   const double p = value_of(dp), q = value_of(dt);
   const FlowParameters& f = c.flow;
-  if (p > 0 && q >= c.s_lo * p && q <= c.s_hi * p) {
+  if (p > 0 && q >= c.t_s_lo * p && q <= c.t_s_hi * p) {
+    // t follows the path; omega from Eq. (22), clamped (the clamp only outside [s_lo, s_hi])
     const T slope = dt / dp;
-    omega = f.omega1 - f.omega2 * slope;
+    if (q < c.s_lo * p) omega = T(f.omega_max);
+    else if (q > c.s_hi * p) omega = T(f.omega_min);
+    else omega = f.omega1 - f.omega2 * slope;
     const T inv = 1.0 / sqrt(1.0 + slope * slope);
     tp = inv;
     tt = slope * inv;
     return;
   }
-  if ((p >= 0 && q > c.s_hi * p) || (p < 0 && q > 0)) {
+  if ((p >= 0 && q > c.t_s_hi * p) || (p < 0 && q > 0)) {
     omega = f.omega_min;
     tp = c.t_hi_p;
     tt = c.t_hi_t;
@@ -131,7 +147,8 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   const T gn = sqrt(gp * gp + gt * gt);
   const T np = gp / gn, nt = gt / gn;
   T tp, tt;
-  if (c.implicit_direction) flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt);
+  if (c.secant_direction) flow_weight(c, p, tau, o.omega, tp, tt);
+  else if (c.implicit_direction) flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt);
   else flow_weight(c, T(h.dir_p), T(h.dir_tau), o.omega, tp, tt);
   // Dilatant side (n_p <= 0, left of the top of the iso-level, never visited by the DEM
   // processes): associated flow. The blend over 0 < n_p < n_blend keeps omega continuous.

@@ -68,14 +68,32 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Eigen::M
 
 UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6& de, MaterialState& updated,
                                         Matrix6* tangent) const {
-  if (!de.allFinite()) {
+  auto refuse = [](const char* why) {
     UpdateResult r;
     r.success = false;
-    r.reason = "non-finite strain increment";
+    r.reason = why;
     return r;
-  }
+  };
+  if (!de.allFinite()) return refuse("non-finite strain increment");
+  // A state no update can have produced (fuzz finding R1, docs/reliability.md): refused, so that
+  // a success always means finite, admissible results.
+  if (!old.stress.allFinite() || !std::isfinite(old.path_dp) || !std::isfinite(old.path_dtau))
+    return refuse("inadmissible state: non-finite stress or path direction");
+  if (!(old.density > 0.0 && old.density < 2.0) || !(old.density_plast > 0.0 && old.density_plast < 2.0))
+    return refuse("inadmissible state: rho or rho_plast outside (0, 2)");
+  // A result that is not finite is a failure, never a success (the caller cuts its increment).
+  auto finite_result = [&](const UpdateResult& r) {
+    const bool ok = updated.stress.allFinite() && std::isfinite(updated.density) &&
+                    std::isfinite(updated.density_plast) && std::isfinite(updated.path_dp) &&
+                    std::isfinite(updated.path_dtau) && (!tangent || tangent->allFinite());
+    if (ok) return r;
+    UpdateResult bad = r;
+    bad.success = false;
+    bad.reason = "non-finite result";
+    return bad;
+  };
   UpdateResult r = single_step(old, de, updated, tangent);
-  if (r.success) return r;
+  if (r.success) return finite_result(r);
   int iterations = r.iterations;
   // Sub-stepping: the same increment in n equal parts, n = 2, 4, ...
   for (int n = 2; n <= options_.max_substeps; n *= 2) {
@@ -105,7 +123,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
     total.iterations = iterations;
     if (ok) {
       updated = s;
-      return total;
+      return finite_result(total);
     }
     r.reason = total.reason;
   }
@@ -192,8 +210,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   detail::LocalOut<D3> o;
   const double tol = options_.tolerance;
   auto eval3 = [&](const double* xv) {
-    return detail::residual<D3>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1), D3::variable(xv[2], 2),
-                                D3(t.p), D3(t.tau), D3(K), D3(G2), D3(rho_new));
+    detail::LocalOut<D3> r = detail::residual<D3>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
+                                                  D3::variable(xv[2], 2), D3(t.p), D3(t.tau), D3(K), D3(G2),
+                                                  D3(rho_new));
+    // Isotropic trial: tau is not an unknown (no deviator direction), R1 is replaced by tau = 0
+    // in the Newton system, so it must not enter the convergence test and the merit either (it
+    // did: with a flow direction that has a deviatoric part the return could never converge).
+    if (t.isotropic) r.R[1] = D3(0.0);
+    return r;
   };
   auto merit = [](const detail::LocalOut<D3>& r) {
     return r.R[0].v * r.R[0].v + r.R[1].v * r.R[1].v + r.R[2].v * r.R[2].v;
@@ -202,10 +226,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     return std::isfinite(r.R[0].v) && std::isfinite(r.R[1].v) && std::isfinite(r.R[2].v) && r.rho_plast.v > 0.0 &&
            r.rho_plast.v < 2.0;
   };
-  auto newton = [&]() {
-    x[0] = t.p;
-    x[1] = t.isotropic ? 0.0 : t.tau;
-    x[2] = 0.0;
+  auto start_from_trial = [&](double* xs) {
+    xs[0] = t.p;
+    xs[1] = t.isotropic ? 0.0 : t.tau;
+    xs[2] = 0.0;
+  };
+  // Newton with a backtracking line search from xs; on success x and o hold the solution.
+  auto newton = [&](const double* xs) {
+    std::copy(xs, xs + 3, x);
     o = eval3(x);
     double phi = merit(o);
     for (int it = 0; it < options_.max_iterations; ++it) {
@@ -244,11 +272,164 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     }
     return false;
   };
-  bool converged = newton();
-  if (!converged) {
+  double x_start[3];
+  start_from_trial(x_start);
+  // is xs a solution of the implicit return (t, omega from its own path)?
+  auto implicit_converged = [&](const double* xs) {
+    c.implicit_direction = true;
+    const detail::LocalOut<D3> r = eval3(xs);
+    return std::fabs(r.R[0].v) < tol && std::fabs(r.R[1].v) < tol && std::fabs(r.R[2].v) < tol && xs[2] >= -1e-14;
+  };
+  const bool secant_rule = options_.flow_direction == FlowDirection::secant;
+  c.secant_direction = secant_rule;
+  bool converged = newton(x_start);
+  // The implicit rule can have several roots: at soft states (p << K) whose path lies near the
+  // upper edge s_hi of the cone there are up to three (docs/material.md, "Robustness"), and
+  // the Newton from the trial lands on one or another depending on the increment, so that the
+  // response jumps between neighbouring increments. Where the return with the values above the
+  // cone (omega = omega_min, t at the upper edge; the associated return for the default clamp)
+  // is itself a root (its own path lies above the cone), it is the one taken: it exists on a
+  // whole neighbourhood of increments and is the same for all of them.
+  if (!secant_rule && !t.isotropic && !(converged && o.omega.v <= params_.flow.omega_min)) {
+    const double x_keep[3] = {x[0], x[1], x[2]};
+    const detail::LocalOut<D3> o_keep = o;
     c.implicit_direction = false;
-    res.lagged_direction = true;
-    converged = newton();
+    h.dir_p = 0.0;  // straight up in (p, tau): above the cone
+    h.dir_tau = 1.0;
+    const bool above = newton(x_start) && implicit_converged(x);
+    h.dir_p = old.path_dp;
+    h.dir_tau = old.path_dtau;
+    c.implicit_direction = true;
+    if (above) {
+      o = eval3(x);
+      converged = true;
+    } else if (converged) {
+      std::copy(x_keep, x_keep + 3, x);
+      o = o_keep;
+    }
+  }
+  if (!converged && !secant_rule) {
+    // The Newton on (p, tau, lambda) can stall although the implicit return has a solution: t
+    // and omega depend on the angle of the step's own stress path, whose sensitivity to
+    // (p, tau) is 1/|delta sigma| (large where the material is soft, p << K, and the step
+    // moves the stress little), and omega has kinks at its clamps. Its failure used to switch
+    // the flow to the last step's direction: a jump of the response between neighbouring
+    // strain increments that a finite-element Newton cannot converge across. The implicit
+    // return is found instead as a root in the angle: g(theta) = (angle of the path of the
+    // return with t, omega held at theta) - theta, each a plain non-associated return. The
+    // search walks outwards from the last step's direction (steps doubling from 0.5 degrees;
+    // the first bracket is the root nearest to that direction) and refines the bracket by
+    // regula falsi (Illinois) until the implicit residual itself is below the tolerance.
+    constexpr double pi = 3.14159265358979323846;
+    auto wrap = [&](double a) {
+      while (a > pi) a -= 2 * pi;
+      while (a <= -pi) a += 2 * pi;
+      return a;
+    };
+    // the return with t, omega held at theta, warm-started from xw (then from the trial);
+    // writes the solution to xw and g(theta)
+    auto held_return = [&](double theta, double* xw, double& g) {
+      c.implicit_direction = false;
+      h.dir_p = std::cos(theta);
+      h.dir_tau = std::sin(theta);
+      bool ok = newton(xw);
+      if (!ok) {
+        double xt[3];
+        start_from_trial(xt);
+        ok = newton(xt);
+      }
+      if (!ok) return false;
+      std::copy(x, x + 3, xw);
+      const double dp = x[0] - h.p_n, dt = (t.isotropic ? 0.0 : x[1]) - h.tau_n;
+      if (dp == 0.0 && dt == 0.0) return false;
+      g = wrap(std::atan2(dt, dp) - theta);
+      return true;
+    };
+    double x_found[3];
+    auto refine = [&](double a, double ga, const double* xa_in, double b, double gb, const double* xb_in) {
+      double xa[3], xb[3], xm[3];
+      std::copy(xa_in, xa_in + 3, xa);
+      std::copy(xb_in, xb_in + 3, xb);
+      int side = 0;
+      for (int it = 0; it < 80 && std::fabs(b - a) > 1e-15; ++it) {
+        double m = (a * gb - b * ga) / (gb - ga);
+        if (!(std::fabs(m - a) > 0.0 && std::fabs(m - b) > 0.0)) m = 0.5 * (a + b);
+        const double* near = std::fabs(m - a) < std::fabs(m - b) ? xa : xb;
+        std::copy(near, near + 3, xm);
+        double gm;
+        if (!held_return(m, xm, gm)) return false;
+        if (implicit_converged(xm)) {
+          std::copy(xm, xm + 3, x_found);
+          return true;
+        }
+        if ((gm > 0) == (ga > 0)) {
+          a = m, ga = gm;
+          std::copy(xm, xm + 3, xa);
+          if (side == -1) gb *= 0.5;
+          side = -1;
+        } else {
+          b = m, gb = gm;
+          std::copy(xm, xm + 3, xb);
+          if (side == 1) ga *= 0.5;
+          side = 1;
+        }
+      }
+      // the bracket has collapsed: polish with the implicit Newton itself
+      c.implicit_direction = true;
+      if (!newton(xm)) return false;
+      std::copy(x, x + 3, x_found);
+      return true;
+    };
+    const double theta0 = std::atan2(old.path_dtau, old.path_dp);
+    double x0[3], g0 = 0.0, x_lagged[3];
+    start_from_trial(x0);
+    const bool ok0 = held_return(theta0, x0, g0);
+    bool found = false;
+    if (ok0) {
+      std::copy(x0, x0 + 3, x_lagged);
+      if (implicit_converged(x0)) {
+        found = true;
+        std::copy(x0, x0 + 3, x_found);
+      }
+    }
+    constexpr int n_offsets = 10;
+    const double offsets_deg[n_offsets] = {0.5, 1, 2, 4, 8, 16, 32, 64, 128, 180};
+    double th_prev[2] = {theta0, theta0}, g_prev[2] = {g0, g0}, x_prev[2][3];
+    bool ok_prev[2] = {ok0, ok0};
+    for (int sd = 0; sd < 2; ++sd) std::copy(x0, x0 + 3, x_prev[sd]);
+    for (int k = 0; k < n_offsets && !found; ++k) {
+      for (int sd = 0; sd < 2 && !found; ++sd) {
+        const double th = theta0 + (sd == 0 ? 1.0 : -1.0) * offsets_deg[k] * pi / 180.0;
+        double xk[3], gk = 0.0;
+        if (ok_prev[sd]) std::copy(x_prev[sd], x_prev[sd] + 3, xk);
+        else start_from_trial(xk);
+        const bool okk = held_return(th, xk, gk);
+        // a sign change through 0 (not a wrap-around through +-pi) brackets a root
+        if (okk && ok_prev[sd] && (gk > 0) != (g_prev[sd] > 0) && std::fabs(gk) + std::fabs(g_prev[sd]) < pi)
+          found = refine(th_prev[sd], g_prev[sd], x_prev[sd], th, gk, xk);
+        th_prev[sd] = th;
+        g_prev[sd] = gk;
+        ok_prev[sd] = okk;
+        if (okk) std::copy(xk, xk + 3, x_prev[sd]);
+      }
+    }
+    h.dir_p = old.path_dp;
+    h.dir_tau = old.path_dtau;
+    if (found) {
+      c.implicit_direction = true;
+      res.angle_search = true;
+      std::copy(x_found, x_found + 3, x);
+      o = eval3(x);
+      converged = true;
+    } else if (ok0) {
+      // no implicit root (the path turns within the step): the return with the last step's
+      // direction, flagged
+      c.implicit_direction = false;
+      res.lagged_direction = true;
+      std::copy(x_lagged, x_lagged + 3, x);
+      o = eval3(x);
+      converged = true;
+    }
   }
   if (!converged) {
     res.success = false;

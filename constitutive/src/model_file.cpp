@@ -109,7 +109,7 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e400
     throw std::invalid_argument(name + ": not valid JSON: " + e.what());
   }
   ModelParameters m;
@@ -117,10 +117,16 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   r.only_keys(j, "", {"format", "version", "elastic", "yield", "flow", "tension", "provenance"});
   if (j.contains("format") && j.at("format") != "nanopress-model")
     r.fail("format", "must be \"nanopress-model\"");
+  if (j.contains("version") && j.at("version") != 1)
+    r.fail("version", "= " + j.at("version").dump() + " is not supported (allowed: 1)");
 
   const json& e = r.need(j, "", "elastic");
   r.only_keys(e, "elastic", {"law", "k1_GPa", "k2_GPa", "k3", "nu"});
-  const std::string law = e.value("law", std::string("K_rho_eq15"));
+  std::string law = "K_rho_eq15";
+  if (e.contains("law")) {
+    if (!e.at("law").is_string()) r.fail("elastic.law", "must be a string (allowed: K_rho_eq15, nu_rho)");
+    law = e.at("law").get<std::string>();
+  }
   if (law == "K_rho_eq15") m.elastic.law = ElasticLaw::k_rho_eq15;
   else if (law == "nu_rho") m.elastic.law = ElasticLaw::nu_rho;
   else r.fail("elastic.law", "= \"" + law + "\" is unknown (allowed: K_rho_eq15, nu_rho)");

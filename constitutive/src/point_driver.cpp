@@ -1,6 +1,8 @@
 #include "nanopress/constitutive/point_driver.hpp"
+#include "atomic_write.hpp"
 
 #include <cmath>
+#include <sstream>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -105,6 +107,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   if (!(st.strain_step > 0 && st.strain_step < 0.2)) throw std::invalid_argument("strain-step must lie in (0, 0.2)");
   if (!(st.density0 > 0 && st.density0 < 1)) throw std::invalid_argument("density0 must lie in (0, 1)");
   if (st.stress_steps < 1) throw std::invalid_argument("stress-steps must be >= 1");
+  if (st.max_steps < 1) throw std::invalid_argument("max-steps must be >= 1");
   std::vector<PointRow> rows;
   MaterialState s = mat.initial_state(st.density0), next;
   Eigen::Vector3d eps = Eigen::Vector3d::Zero();
@@ -176,8 +179,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
 }
 
 void write_point_csv(const std::string& path, const std::vector<PointRow>& rows) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  std::ostringstream out;
   out << "step,phase,eps_xx,eps_yy,eps_zz,density,p_x,p_y,p_z,p,tau,density_plast,plastic,omega,iterations\n";
   char buf[512];
   for (const PointRow& r : rows) {
@@ -186,7 +188,7 @@ void write_point_csv(const std::string& path, const std::vector<PointRow>& rows)
                   r.p_z, r.p, r.tau, r.density_plast, r.plastic, r.omega, r.iterations);
     out << buf;
   }
-  if (!out.flush()) throw std::runtime_error("error while writing '" + path + "'");
+  detail::write_file_atomically(path, out.str());
 }
 
 }  // namespace nanopress::constitutive

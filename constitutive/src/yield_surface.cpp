@@ -40,6 +40,10 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
 
 void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
   const std::size_t n = x_.size();
+  if (std::isnan(r)) {  // no interval holds NaN (the search below would run off the table)
+    ln_p_a = dln_p_a = r;
+    return;
+  }
   if (r <= x_[0]) {
     ln_p_a = y_[0] + d_[0] * (r - x_[0]);
     dln_p_a = d_[0];

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -64,8 +65,10 @@ void make_directories(const std::string& path) {
   }
 }
 
-CampaignSpec read_campaign_file(const std::string& path) {
-  const ParameterFile f = read_parameter_file(path);
+CampaignSpec read_campaign_file(const std::string& path) { return campaign_from_parameters(read_parameter_file(path)); }
+
+CampaignSpec campaign_from_parameters(const ParameterFile& f) {
+  const std::string& path = f.path;
   CampaignSpec s;
   s.source = path;
   bool have_processes = false;
@@ -95,6 +98,19 @@ CampaignSpec read_campaign_file(const std::string& path) {
         }
       }
       if (s.processes.empty()) throw std::invalid_argument(f.where(e) + "'processes' lists no process");
+      // Each process must have runs of its own: the file names (and the averaged curve's name)
+      // carry kx, ky to 6 significant digits, so two entries equal to that precision would
+      // share curves, locks and checkpoints, and one would count as done because of the other.
+      std::map<std::string, std::string> by_tag;  // file tag -> the process as written
+      for (const std::string& q : s.processes) {
+        const std::string tag = Process::parse(q).file_tag();
+        const auto [it, fresh] = by_tag.emplace(tag, q);
+        if (fresh) continue;
+        if (it->second == q) throw std::invalid_argument(f.where(e) + "'processes': '" + q + "' is listed twice");
+        throw std::invalid_argument(f.where(e) + "'processes': '" + it->second + "' and '" + q +
+                                    "' name the same runs ('" + tag +
+                                    "_seed<k>': file names keep kx, ky to 6 significant digits); list the process once");
+      }
       have_processes = true;
     } else if (e.key == "realizations") {
       s.realizations = int(parse_long(f, e, 1, 1000));

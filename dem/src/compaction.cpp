@@ -19,7 +19,8 @@ void require(bool ok, const char* key, T value, const char* range) {
 }  // namespace
 
 void CompactionSettings::validate() const {
-  require(particles >= 2, "particles", particles, ">= 2");
+  nanopress::dem::validate(material);  // first: the ranges below (skin) are in units of d_g
+  require(particles >= 2 && particles <= 10000000, "particles", particles, "[2, 10^7]");
   require(initial_density > 0 && initial_density < 0.35, "initial_density", initial_density, "(0, 0.35)");
   require(p_max > 0 && std::isfinite(p_max), "pmax", p_max, "> 0 GPa");
   require(strain_step > 0 && strain_step <= 0.05, "strain_step", strain_step, "(0, 0.05]");
@@ -36,7 +37,6 @@ void CompactionSettings::validate() const {
   require(r.alpha_start > 0 && r.alpha_start < 1, "fire_alpha_start", r.alpha_start, "(0, 1)");
   require(r.n_delay >= 0, "fire_n_delay", r.n_delay, ">= 0");
   require(r.rotational_inertia > 0, "rotational_inertia", r.rotational_inertia, "> 0");
-  nanopress::dem::validate(material);
 }
 
 CompactionRun::CompactionRun(const CompactionSettings& s) : settings_(s) {

@@ -39,9 +39,9 @@ bool starts_with_word(const std::string& s, const std::string& word) {
 
 std::string ParameterFile::where(const ParameterEntry& e) const { return path + ":" + std::to_string(e.line) + ": "; }
 
-ParameterFile read_parameter_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument("parameter file '" + path + "' cannot be read");
+namespace {
+
+ParameterFile parse_parameter_stream(std::istream& in, const std::string& path) {
   ParameterFile file;
   file.path = path;
   std::vector<std::string> sections;
@@ -90,6 +90,19 @@ ParameterFile read_parameter_file(const std::string& path) {
     fail("subsection '" + sections.back() + "' is not closed with 'end'");
   }
   return file;
+}
+
+}  // namespace
+
+ParameterFile read_parameter_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument("parameter file '" + path + "' cannot be read");
+  return parse_parameter_stream(in, path);
+}
+
+ParameterFile parse_parameter_text(const std::string& text, const std::string& name) {
+  std::istringstream in(text);
+  return parse_parameter_stream(in, name);
 }
 
 }  // namespace nanopress::dem

@@ -52,7 +52,8 @@ void from_material(const cm::MaterialState& m, MaterialState& s) {
 
 class NanopowderAdapter final : public Material {
  public:
-  explicit NanopowderAdapter(const std::string& file) : law_(cm::read_model_file(file)) {}
+  NanopowderAdapter(const std::string& file, cm::UpdateOptions options)
+      : law_(cm::read_model_file(file), options) {}
   std::string name() const override { return "nanopowder"; }
   MaterialState initial_state(double density) const override {
     const cm::MaterialState m = law_.initial_state(density, 0.0);
@@ -95,8 +96,13 @@ class NanopowderAdapter final : public Material {
 
 }  // namespace
 
-std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file) {
-  return std::make_unique<NanopowderAdapter>(model_file);
+std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file,
+                                                   const std::string& flow_direction) {
+  cm::UpdateOptions options;
+  if (flow_direction == "implicit") options.flow_direction = cm::FlowDirection::implicit;
+  else if (flow_direction == "secant") options.flow_direction = cm::FlowDirection::secant;
+  else throw std::invalid_argument("Flow direction '" + flow_direction + "': allowed implicit, secant");
+  return std::make_unique<NanopowderAdapter>(model_file, options);
 }
 bool nanopowder_material_available() { return true; }
 

@@ -35,6 +35,13 @@ void declare_parameters(ParameterHandler& prm) {
                     "file (constitutive library).");
   prm.declare_entry("Model file", "data/models/paper.json", P::Anything(),
                     "Model file of the nanopowder law (relative to the working directory).");
+  prm.declare_entry("Flow direction", "secant", P::Selection("secant|implicit"),
+                    "nanopowder: the stress-path direction that sets t and omega = omega1 - "
+                    "omega2 tau_p of a plastic step (docs/material.md, 'Flow direction'). "
+                    "secant: the state's (p, tau), tau_p = tau/p: unique and smooth in the "
+                    "increment, so the solution converges under increment refinement. implicit: "
+                    "the step's own stress increment (the paper's literal definition; several "
+                    "roots at soft states, hence cuts and no increment convergence).");
   prm.declare_entry("Initial density", "0.24", P::Double(0, 1), "Relative density of the fill.");
   prm.declare_entry("Bulk modulus", "3.0", P::Double(0), "elastic, cap: K [GPa].");
   prm.declare_entry("Shear modulus", "2.0", P::Double(0), "elastic, cap: G [GPa].");
@@ -143,6 +150,7 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   prm.enter_subsection("Material");
   s.model = prm.get("Model");
   s.model_file = prm.get("Model file");
+  s.flow_direction = prm.get("Flow direction");
   s.initial_density = prm.get_double("Initial density");
   s.bulk_modulus = prm.get_double("Bulk modulus");
   s.shear_modulus = prm.get_double("Shear modulus");

@@ -2,6 +2,7 @@
 // (the shipped paper model driven along the DEM processes): the coefficients must come back,
 // inside the bootstrap intervals; the result must not depend on file order; bad input must
 // be refused with a message naming what is missing.
+#include <unistd.h>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -83,7 +84,10 @@ void write_csv(const Table& t, const std::string& path) {
 /// stresses and probe); the file list is returned sorted.
 std::vector<std::string> make_synthetic(double noise, const std::string& name) {
   {
-    const fs::path dir = fs::temp_directory_path() / "nanopress_test_calibration" / name / "runs";
+    // one folder per process: ctest -j runs the test cases of this executable side by side,
+    // and two of them rewriting the same files raced (a reader saw a half-written table)
+    const fs::path dir = fs::temp_directory_path() /
+                         ("nanopress_test_calibration_" + std::to_string(::getpid())) / name / "runs";
     fs::remove_all(dir);
     fs::create_directories(dir);
     std::mt19937_64 rng(7);

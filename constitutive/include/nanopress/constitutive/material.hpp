@@ -35,6 +35,7 @@ struct UpdateResult {
   bool extrapolated = false;        ///< rho_plast left the model's valid range (stated extrapolation)
   bool tangent_approximate = false; ///< substepped: the tangent is that of the last substep
   bool lagged_direction = false;    ///< the fallback flow direction (last step's stress path) was used
+  bool angle_search = false;        ///< the implicit return was found by the root search on the path angle
   int iterations = 0;               ///< Newton iterations, all substeps
   int substeps = 1;
   double lambda = 0.0;              ///< plastic multiplier (norm of (e^p, gamma^p) per unit direction)
@@ -43,7 +44,22 @@ struct UpdateResult {
   const char* reason = "";          ///< why it failed (static string)
 };
 
+/// The stress-path direction that sets t and omega = omega1 - omega2 tau_p of a plastic step
+/// (Eqs. 18-22; docs/material.md, "Flow direction").
+enum class FlowDirection {
+  /// the step's own stress increment (the paper's definition, fully implicit). At soft states
+  /// (p << K) the return can have several roots and the response jumps between neighbouring
+  /// increments: a finite-element solution does not converge under increment refinement.
+  implicit,
+  /// the secant direction (p, tau) of the state itself, tau_p = tau / p: the proportional-path
+  /// value. A function of the state, so the return is a plain non-associated one: unique,
+  /// smooth in the increment. Equal to `implicit` where the stress path is straight through the
+  /// origin (the DEM processes above ~1 GPa, to 10-20 % in tau_p).
+  secant,
+};
+
 struct UpdateOptions {
+  FlowDirection flow_direction = FlowDirection::implicit;
   int max_iterations = 40;
   int max_substeps = 64;        ///< substeps are tried as 2, 4, ... up to this
   double tolerance = 1e-11;     ///< on the scaled local residuals and on f

@@ -30,6 +30,8 @@ struct CampaignSpec {
 
 /// Reads a campaign file; throws std::invalid_argument naming the file, line, key and allowed range.
 CampaignSpec read_campaign_file(const std::string& path);
+/// The same from a parameter file already read (e.g. parse_parameter_text); f.path names it.
+CampaignSpec campaign_from_parameters(const ParameterFile& f);
 
 struct CampaignTask {
   std::string process;  ///< "kx:ky"

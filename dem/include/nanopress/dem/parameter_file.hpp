@@ -25,5 +25,7 @@ struct ParameterFile {
 /// Reads and checks the syntax (balanced subsections, no stray lines, no key set twice in the
 /// same section). Throws std::invalid_argument naming the file and line.
 ParameterFile read_parameter_file(const std::string& path);
+/// The same from text in memory (fuzzing, tests); `name` stands for the file in messages.
+ParameterFile parse_parameter_text(const std::string& text, const std::string& name);
 
 }  // namespace nanopress::dem

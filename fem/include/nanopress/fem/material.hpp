@@ -68,7 +68,9 @@ class VolumetricCap final : public Material {
 };
 
 /// The nanopowder law of constitutive/ (built when that library is present).
-std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file);
+/// flow_direction: "implicit" or "secant" (constitutive::FlowDirection).
+std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file,
+                                                   const std::string& flow_direction = "implicit");
 bool nanopowder_material_available();
 
 }  // namespace nanopress::fem

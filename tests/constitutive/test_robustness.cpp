@@ -1,0 +1,249 @@
+// Robustness of the return mapping where it used to fail (docs/material.md, "Robustness:
+// small increments, odd models"): a valid but odd calibrated model on the isotropic path, the
+// soft low-density states of the die scene where the implicit Newton stalls, and the die path
+// "0:0" at decreasing strain steps.
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "nanopress/constitutive/point_driver.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+
+namespace {
+
+const ModelParameters& fixture(const std::string& name) {
+  static std::vector<std::pair<std::string, ModelParameters>> cache;
+  for (const auto& [n, m] : cache)
+    if (n == name) return m;
+  cache.emplace_back(name, read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/" + name));
+  return cache.back().second;
+}
+
+/// density where p_z first reaches `pz` on loading (linear between the rows)
+double density_at_pz(const std::vector<PointRow>& rows, double pz) {
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    if (rows[i].phase == 0 && rows[i].p_z >= pz && rows[i - 1].p_z < pz) {
+      const double f = (pz - rows[i - 1].p_z) / (rows[i].p_z - rows[i - 1].p_z);
+      return rows[i - 1].density + f * (rows[i].density - rows[i - 1].density);
+    }
+  return NAN;
+}
+
+/// the path "kx:ky" from rho0 = 0.24 to p_z = 5 GPa and back, at strain steps 0.02 ... 0.0025:
+/// every run must finish; returns the density at p_z = 5 GPa of each
+std::vector<double> step_study(const NanopowderMaterial& mat, const std::string& process, bool tau_zero) {
+  std::vector<double> rho;
+  for (double h : {0.02, 0.01, 0.005, 0.0025}) {
+    PointSettings s;
+    s.process = PointProcess::parse(process);
+    s.strain_step = h;
+    s.density0 = 0.24;
+    std::vector<PointRow> rows;
+    INFO("process " << process << ", strain step " << h);
+    REQUIRE_NOTHROW(rows = run_point(mat, s));
+    REQUIRE(rows.back().phase == 1);  // loaded to 5 GPa and unloaded
+    if (tau_zero)
+      for (const PointRow& r : rows) REQUIRE(r.tau <= 1e-14 * std::max(1.0, std::fabs(r.p)));  // round-off of -p I
+    rho.push_back(density_at_pz(rows, 5.0));
+    REQUIRE(std::isfinite(rho.back()));
+  }
+  return rho;
+}
+
+/// successive differences of a first-order sequence halve with the step
+void check_first_order(const std::vector<double>& v) {
+  const double d1 = v[1] - v[0], d2 = v[2] - v[1], d3 = v[3] - v[2];
+  INFO("rho(p_z = 5 GPa) at steps 0.02 ... 0.0025: " << v[0] << " " << v[1] << " " << v[2] << " " << v[3]);
+  CHECK(d1 / d2 > 1.6);
+  CHECK(d1 / d2 < 2.6);
+  CHECK(d2 / d3 > 1.6);
+  CHECK(d2 / d3 < 2.6);
+}
+
+MaterialState state_from(const double stress[6], double density, double density_plast, double dir_p, double dir_tau) {
+  Vector6 s;
+  for (int i = 0; i < 6; ++i) s[i] = stress[i];
+  MaterialState m;
+  m.stress = from_mandel(s);
+  m.density = density;
+  m.density_plast = density_plast;
+  m.path_dp = dir_p;
+  m.path_dtau = dir_tau;
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("a calibrated model with omega1 above its clamp integrates the isotropic path 1:1", "[robustness]") {
+  // From `nanopress calibrate --data tests/data/calibration_small` (thinned p_a table):
+  // omega1 = 1.25 > 1, so omega = 1 for tau_p < 0.129, the isotropic path included. Its
+  // flow direction t was held at the cone edge tau_p = 0.129 there: a deviatoric flow on the
+  // hydrostatic axis that tau = 0 cannot satisfy ("return mapping did not converge" at step 1).
+  const NanopowderMaterial mat(fixture("model_odd_calibrated.json"));
+  check_first_order(step_study(mat, "1:1", true));
+  for (const char* process : {"0:0", "0:0.5", "0.5:1"}) {
+    PointSettings s;
+    s.process = PointProcess::parse(process);
+    s.strain_step = 0.005;
+    INFO("process " << process);
+    CHECK_NOTHROW(run_point(mat, s));
+  }
+}
+
+TEST_CASE("odd model: near the hydrostatic axis tau follows the deviatoric strain, the tangent is exact", "[robustness]") {
+  const NanopowderMaterial mat(fixture("model_odd_calibrated.json"));
+  MaterialState s = mat.initial_state(0.45), n;
+  const Vector6 iso = testing::diagonal_increment(1, 1, 1, -1e-3);
+  for (int k = 0; k < 100; ++k) {
+    REQUIRE(mat.update(s, iso, n, nullptr).success);
+    s = n;
+  }
+  REQUIRE(tau_norm(s.stress) == 0.0);
+  double tau_prev = 0.0, e_prev = 0.0;
+  for (double e : {1e-12, 1e-9, 1e-6, 1e-4}) {
+    Vector6 de = iso;
+    de[2] += e;
+    de[0] -= e;
+    Matrix6 D;
+    const UpdateResult r = mat.update(s, de, n, &D);
+    INFO("deviatoric part " << e << ": " << r.reason);
+    REQUIRE(r.success);  // was "return crossed the hydrostatic axis"
+    CHECK(r.plastic);
+    CHECK_FALSE(r.lagged_direction);
+    const double tau = tau_norm(n.stress);
+    CHECK(tau > 0.0);
+    if (tau_prev > 0.0) CHECK(tau / tau_prev == Approx(e / e_prev).epsilon(0.02));  // tau ~ r tau_tr
+    tau_prev = tau;
+    e_prev = e;
+    if (e >= 1e-6) {
+      const Matrix6 F = testing::fd_tangent(mat, s, de, 1e-9);
+      CHECK((D - F).norm() / D.norm() < 1e-5);
+    }
+  }
+  // on the axis itself
+  Matrix6 D;
+  REQUIRE(mat.update(s, iso, n, &D).success);
+  CHECK(tau_norm(n.stress) == 0.0);
+  CHECK((D - testing::fd_tangent(mat, s, iso, 1e-9)).norm() / D.norm() < 1e-5);
+}
+
+TEST_CASE("soft states of the die scene: the implicit return is found where its Newton stalls", "[robustness]") {
+  // Two quadrature-point states of examples/die_single_action.prm near the top outer edge
+  // (rho_plast ~ 0.31, tau ~ 1.1 p, p ~ 1e-3 GPa << K ~ 4.6 GPa) with strain increments of
+  // its Newton iterations. The Newton on (p, tau, lambda) stalls there (its line search finds
+  // no descent: the path-angle sensitivity 1/|delta sigma| is huge); it used to fall back to
+  // the last step's direction, whose response differs from the implicit one, so that the FE
+  // Newton saw the material jump between neighbouring increments.
+  const ModelParameters& m = fixture("model_soft_low_density.json");
+  const NanopowderMaterial mat(m);
+  struct Case {
+    double stress[6], density, density_plast, dir_p, dir_tau, de[6];
+  };
+  const Case cases[] = {
+      {{-0.00052288007762302496, -0.00044268855449453563, -0.0015884416421236241, 0, 3.01615688416207e-05, 0},
+       0.30860682432761893, 0.30887248724823785, 0.76466501400198816, 0.64442797608525604,
+       {-0.00064190075438030946, 1.9620651904285523e-05, -0.0088442212017171597, 0, 0.00023681501413987032, 0}},
+      {{-0.00061323212489914594, -0.00061025835388142441, -0.0021996175735221088, 0, 3.1555426430672591e-05, 0},
+       0.31732616416237353, 0.31762702240431878, 0.70993029741094349, 0.70427194521577341,
+       {-1.0396297500182687e-07, -2.024723605326587e-08, -0.00022799701986341828, 0, 4.485884455594334e-06, 0}},
+  };
+  for (const Case& cs : cases) {
+    const MaterialState s = state_from(cs.stress, cs.density, cs.density_plast, cs.dir_p, cs.dir_tau);
+    Vector6 de;
+    for (int i = 0; i < 6; ++i) de[i] = cs.de[i];
+    MaterialState n;
+    Matrix6 D;
+    const UpdateResult r = mat.update(s, de, n, &D);
+    REQUIRE(r.success);
+    REQUIRE(r.plastic);
+    CHECK_FALSE(r.lagged_direction);
+    CHECK(r.substeps == 1);
+    CHECK(std::fabs(mat.yield_function(n)) < 1e-9);
+    // the implicit rule holds: omega is Eq. (22) of the returned step's own path slope
+    const double slope = (tau_norm(n.stress) - tau_norm(s.stress)) / (pressure(n.stress) - pressure(s.stress));
+    const double omega = std::clamp(m.flow.omega1 - m.flow.omega2 * slope, m.flow.omega_min, m.flow.omega_max);
+    INFO("path slope " << slope << ", omega " << r.omega);
+    CHECK(r.omega == Approx(omega).margin(1e-8));
+    // and the tangent is the consistent one of that return
+    const Matrix6 F = testing::fd_tangent(mat, s, de, 1e-6 * de.norm());
+    CHECK((D - F).norm() / D.norm() < 1e-6);
+  }
+}
+
+TEST_CASE("soft states of the die scene: neighbouring increments give neighbouring returns", "[robustness]") {
+  // A state of the same region whose implicit return has three roots (path angles about 39.8,
+  // 42.0 and the associated 42.3 degrees). The Newton from the trial took the associated one
+  // for this increment but the 39.8-degree one when eps_xx changed by 1e-5 |de|: a jump 13 times
+  // the tangent's prediction. The associated (above-cone) root is now taken wherever it is one.
+  const NanopowderMaterial mat(fixture("model_soft_low_density.json"));
+  const double stress[6] = {-0.0005101852864901527, -0.00050923932458173636, -0.0019235591616655703, 0,
+                            -4.7296998374338675e-05, 0};
+  const MaterialState s = state_from(stress, 0.31388122216138625, 0.31398946454287097, 0.76991115075546224,
+                                     0.6381510949159297);
+  Vector6 de;
+  de << 5.4802559917080122e-07, 5.558442054564418e-07, -0.00011504706747878185, 0, -3.9748815578941125e-06, 0;
+  MaterialState n, m;
+  Matrix6 D;
+  const UpdateResult r = mat.update(s, de, n, &D);
+  REQUIRE(r.success);
+  REQUIRE(r.plastic);
+  for (int j = 0; j < 6; ++j)
+    for (double rel : {-1e-5, -3e-6, -1e-6, 1e-6, 3e-6, 1e-5}) {
+      Vector6 e = Vector6::Zero();
+      e[j] = rel * de.norm();
+      REQUIRE(mat.update(s, Vector6(de + e), m, nullptr).success);
+      const Vector6 ds = to_mandel(m.stress) - to_mandel(n.stress), pred = D * e;
+      INFO("component " << j << ", perturbation " << rel << " |de|");
+      CHECK((ds - pred).norm() <= 1e-3 * pred.norm() + 1e-16);
+    }
+}
+
+TEST_CASE("the die path 0:0 at strain steps 0.02 ... 0.0025 succeeds and converges at first order", "[robustness]") {
+  const NanopowderMaterial paper(testing::paper_model());
+  check_first_order(step_study(paper, "0:0", false));
+  // the soft low-density model of the die scene's hard states as well
+  const NanopowderMaterial soft(fixture("model_soft_low_density.json"));
+  check_first_order(step_study(soft, "0:0", false));
+}
+
+TEST_CASE("random small increments from soft low-density states: no failure, exact tangent", "[robustness]") {
+  const NanopowderMaterial mat(fixture("model_soft_low_density.json"));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int updates = 0, plastic = 0, checked = 0, bad = 0;
+  for (int k = 0; k < 60; ++k) {
+    MaterialState s = testing::loaded_state(mat, rng, std::exp(std::log(3e-4) + u(rng) * std::log(10.0)));
+    for (int j = 0; j < 20; ++j) {
+      Vector6 de;
+      for (int i = 0; i < 6; ++i) de[i] = g(rng);
+      de /= de.norm();
+      de.head<3>().array() -= 0.5;  // mostly compressive
+      de *= std::exp(std::log(1e-6) + u(rng) * std::log(1e3)) / de.norm();
+      MaterialState n;
+      Matrix6 D;
+      const UpdateResult r = mat.update(s, de, n, &D);
+      ++updates;
+      REQUIRE(r.success);
+      plastic += r.plastic;
+      if (r.plastic) CHECK(std::fabs(mat.yield_function(n)) < 1e-9);
+      if (r.plastic && r.substeps == 1 && j % 4 == 0) {
+        bool changed = false;
+        const Matrix6 F = testing::fd_tangent(mat, s, de, 1e-6 * de.norm(), &changed);
+        if (!changed) {
+          ++checked;
+          if ((D - F).norm() / D.norm() > 1e-4) ++bad;
+        }
+      }
+      if (u(rng) < 0.5) s = n;
+    }
+  }
+  INFO(updates << " updates, " << plastic << " plastic, tangent checked at " << checked);
+  CHECK(plastic > updates / 2);
+  CHECK(checked > 100);
+  CHECK(bad == 0);
+}
