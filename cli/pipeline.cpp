@@ -53,11 +53,11 @@ struct PipelineSpec {
   // press
   std::vector<std::string> scenes = {"examples/die_single_action.prm", "examples/die_double_action.prm",
                                      "examples/isostatic_cylinder.prm"};
-  /// The paper's coefficients with the p_a table of our "1;1" curve (data/models/paper.json):
-  /// the model calibrated on data/dem presses the homogeneous and isostatic scenes but its
-  /// return mapping fails at the die wall with friction (docs/calibration.md), so the default
-  /// scenes use the paper's yield surface until that is fixed; `model = calibrated` tries it.
-  std::string press_model = "paper";
+  /// The model of this run's calibration: with the scenes' default secant flow direction
+  /// (docs/material.md, "Flow direction") it presses the friction scenes too (with the paper's
+  /// implicit one its return mapping failed at the die wall). `model = paper` presses with the
+  /// paper's coefficients and our p_a table instead.
+  std::string press_model = "calibrated";
   std::vector<std::string> press_overrides;
 };
 
