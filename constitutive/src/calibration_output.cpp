@@ -213,10 +213,13 @@ std::string model_with_apex_table(const std::string& model_text, const std::vect
   j["yield"]["rho_plast_range"] = {rho_plast.front(), rho_plast.back()};
   json& p = j["provenance"];
   const std::string old = p.contains("source") && p["source"].is_string() ? p["source"].get<std::string>() : "";
-  p["source"] = "K(rho), tau1, tau2, omega1, omega2: Boltachev et al., Eqs. (12), (14), (22). p_a table: NOT from the "
-                "paper: `nanopress calibrate --paper-model-out` from the 1:1 loading curve of " + data_directory +
-                ", rho_plast by Eq. (13) with the paper's K(rho), smoothed and made monotone (docs/calibration.md)";
-  p["notes"] = "p_a table refreshed from " + data_directory + "; earlier source: " + old;
+  const std::string source =
+      "K(rho), tau1, tau2, omega1, omega2: Boltachev et al., Eqs. (12), (14), (22). p_a table: NOT from the "
+      "paper: `nanopress calibrate --paper-model-out` from the 1:1 loading curve of " + data_directory +
+      ", rho_plast by Eq. (13) with the paper's K(rho), smoothed and made monotone (docs/calibration.md)";
+  p["source"] = source;
+  // a refresh from the same kind of source keeps the notes as they are (they would nest)
+  if (old != source) p["notes"] = "p_a table refreshed from " + data_directory + "; earlier source: " + old;
   p["p_a_data_directory"] = data_directory;
   p["p_a_campaign_version"] = campaign_version;
   return j.dump(2) + "\n";

@@ -147,6 +147,30 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     o << "| " << q.process << " | " << lvl(q.level) << " | " << num(q.p) << " | " << num(q.tau) << " | "
       << row.interval(q.process + " @" + lvl(q.level) + " tau") << " | " << num(q.residual_level) << " | "
       << num(q.residual_law) << " |\n";
+  {
+    // Points at p >= p_a cannot lie on Eq. (14) (its apex is the iso-level's largest p): how many,
+    // and by how much, so the reader can set them against the DEM's own scatter in p.
+    int beyond = 0, sheared = 0;
+    double worst = 0.0;
+    std::string worst_at;
+    for (const LevelPoint& q : r.points) {
+      if (q.process == "1:1" || !(q.p_a > 0)) continue;
+      ++sheared;
+      const double excess = q.p / q.p_a - 1.0;
+      if (excess < 0) continue;
+      ++beyond;
+      if (excess > worst) worst = excess, worst_at = q.process + " at " + lvl(q.level);
+    }
+    o << "\nPoints beyond the apex: " << beyond << " of " << sheared
+      << " sheared points reach their level at p >= p_a (left out of the fit, residual = their τ)";
+    if (beyond > 0)
+      o << ", by at most " << num(100.0 * worst, "%.2g") << " % in p (" << worst_at
+        << "). Eq. (14) puts the largest p of an iso-level on the p axis; a sheared path that reaches the level at "
+           "a larger p means the iso-level is flat near its apex to within that excess. Set it against the "
+           "DEM's own scatter in p at equal density (docs/dem_validation.md: the loading curves of the 14 "
+           "processes differ by up to 3 % in density at low p_z), not against the τ intervals above";
+    o << ".\n";
+  }
   o << "\n![yield surface](" << fig << "/fig7_yield_surface.png)\n\n";
 
   o << "## 4. Flow rule (Eqs. 16–22)\n\n"
