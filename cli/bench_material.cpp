@@ -12,12 +12,16 @@ void add_bench_material_command(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand("material", "stress updates per second; --stress-tests adds the full stress tests");
   struct Options {
     std::string model = "data/models/paper.json";
+    std::string flow_direction = "implicit";
     long updates = 1000000, fuzz = 1000000, tangent_samples = 2000;
     bool stress_tests = false;
     std::uint64_t seed = 1;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, "model file")->capture_default_str();
+  cmd->add_option("--flow-direction", o->flow_direction, "implicit (the paper's) or secant (docs/material.md)")
+      ->check(CLI::IsMember({"implicit", "secant"}))
+      ->capture_default_str();
   cmd->add_option("--updates", o->updates, "timed updates per kind")->capture_default_str()->check(CLI::Range(1L, 1000000000000L));
   cmd->add_flag("--stress-tests", o->stress_tests, "also run the fuzz, tangent and convergence tests at full size");
   cmd->add_option("--fuzz", o->fuzz, "random increments of the fuzz test")->capture_default_str()->check(CLI::Range(1L, 1000000000000L));
@@ -26,12 +30,14 @@ void add_bench_material_command(CLI::App& bench) {
   cmd->add_option("--seed", o->seed, "seed")->capture_default_str()->check(non_negative_integer());
   cmd->callback([o]() {
     using namespace nanopress::constitutive;
-    const NanopowderMaterial mat(read_model_file(o->model));
+    UpdateOptions options;
+    options.flow_direction = o->flow_direction == "secant" ? FlowDirection::secant : FlowDirection::implicit;
+    const NanopowderMaterial mat(read_model_file(o->model), options);
     const MaterialBenchmark b = run_material_benchmark(mat, o->updates, o->seed);
-    std::printf("model: %s\nthreads: 1\nupdates_per_kind: %ld\nelastic_updates_per_second: %.4g\n"
+    std::printf("model: %s\nflow_direction: %s\nthreads: 1\nupdates_per_kind: %ld\nelastic_updates_per_second: %.4g\n"
                 "elastic_updates_with_tangent_per_second: %.4g\nplastic_updates_per_second: %.4g\n"
                 "plastic_updates_with_tangent_per_second: %.4g\nmean_newton_iterations_plastic: %.2f\n",
-                o->model.c_str(), b.updates, b.elastic_per_second, b.elastic_tangent_per_second, b.plastic_per_second,
+                o->model.c_str(), o->flow_direction.c_str(), b.updates, b.elastic_per_second, b.elastic_tangent_per_second, b.plastic_per_second,
                 b.plastic_tangent_per_second, b.mean_plastic_iterations);
     if (!o->stress_tests) return;
     FuzzSettings fs;

@@ -86,3 +86,54 @@ TEST_CASE("cyclic loading: repeated unload-reload cycles stay on or inside the s
     }
   }
 }
+
+namespace {
+NanopowderMaterial secant_material() {
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::secant;
+  return NanopowderMaterial(testing::paper_model(), o);
+}
+}  // namespace
+
+TEST_CASE("secant flow direction: exact tangent everywhere, fuzz clean, first order", "[tangent][fuzz][secant]") {
+  // t and omega are functions of the state, so the response is smooth in the increment: no
+  // sample may be skipped as a branch change (the implicit rule skips some), and the tangent
+  // holds to the finite-difference accuracy at every one.
+  const NanopowderMaterial mat = secant_material();
+  const TangentCheck c = check_tangent(mat, 300, 1, 1e-4);
+  INFO("checked " << c.checked << ", skipped " << c.skipped_branch_change << ", max relative error "
+                  << c.max_relative_error);
+  CHECK(c.failed == 0);
+  CHECK(c.skipped_branch_change == 0);
+  CHECK(c.max_relative_error < 1e-6);
+  FuzzSettings fs;
+  fs.increments = 10000;
+  fs.states = 60;
+  const FuzzReport r = run_fuzz(mat, fs);
+  CHECK(r.failed == 0);
+  CHECK(r.non_finite == 0);
+  CHECK(r.yield_violations == 0);
+  CHECK(r.negative_lambda == 0);
+  CHECK(r.rho_plast_decrease_in_compression == 0);
+  CHECK(r.lagged_direction == 0);
+  const ConvergenceReport k = convergence_study(mat, 256, 8192);
+  CHECK(k.order > 0.85);
+  CHECK(k.order < 1.3);
+}
+
+TEST_CASE("secant and implicit flow directions agree on uniform compression", "[secant]") {
+  // tau = 0: the secant direction (p, 0) is the implicit one (dp, 0), t = (1, 0) for both
+  const NanopowderMaterial a(testing::paper_model()), b = secant_material();
+  MaterialState sa = a.initial_state(0.3), sb = b.initial_state(0.3), na, nb;
+  for (int k = 0; k < 250; ++k) {  // to rho = 0.3 exp(0.75) = 0.64
+    const Vector6 de = testing::diagonal_increment(1, 1, 1, -0.001);
+    const UpdateResult ra = a.update(sa, de, na, nullptr), rb = b.update(sb, de, nb, nullptr);
+    INFO("step " << k << ": " << ra.reason << " / " << rb.reason);
+    REQUIRE(ra.success);
+    REQUIRE(rb.success);
+    sa = na, sb = nb;
+  }
+  CHECK(sb.density == Approx(sa.density).epsilon(1e-12));
+  CHECK(pressure(sb.stress) == Approx(pressure(sa.stress)).epsilon(1e-9));
+  CHECK(pressure(sa.stress) > 1.0);
+}
