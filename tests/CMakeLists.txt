@@ -54,10 +54,10 @@ set(PRESS_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 add_test(NAME fem.print_parameters COMMAND sh -c "$<TARGET_FILE:nanopress> press --print-parameters | grep -q 'set Coefficient'")
 add_test(NAME fem.missing_scene COMMAND ${FAIL} "cannot" ${NP} press /nonexistent/scene.prm)
 add_test(NAME fem.mpi_two_ranks COMMAND ${PRESS_TESTS}/press_mpi.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_mpi
-  ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1"
+  ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1" --set "Loading/Strain increment=0.02"
   --set "Friction/Coefficient=0.3" --set "Loading/Eject=false" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
 add_test(NAME fem.outputs_and_plots COMMAND ${PRESS_TESTS}/press_outputs.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_outputs
-  ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples/die_double_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1"
+  ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples/die_double_action.prm --set "Loading/Target pressure=1" --set "Mesh/Refinement=1" --set "Loading/Strain increment=0.02"
   --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
 add_test(NAME fem.amg_3d_two_ranks COMMAND env PRESS_MPI_TOL=1e-3 PRESS_MPI_COMPARE=phases ${PRESS_TESTS}/press_mpi.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_amg
   ${PROJECT_SOURCE_DIR}/examples/isostatic_hollow_3d.prm --set "Solver/Linear solver=gmres-amg" --set "Loading/Target pressure=0.05"

@@ -44,7 +44,7 @@ subsection point
 end
 subsection press
   set scenes    = examples/die_single_action.prm
-  set overrides = Mesh/Refinement=0; Loading/Target pressure=$2; Loading/Eject=false
+  set overrides = Mesh/Refinement=0; Loading/Target pressure=$2; Loading/Eject=false; Loading/Strain increment=0.02
 end
 PRM
 }
