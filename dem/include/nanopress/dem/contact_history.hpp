@@ -19,11 +19,12 @@ struct ContactHistory {
   void reset() { *this = ContactHistory{}; }
 };
 
-/// Force and moments of one pair on its first particle i; particle j gets -force, torque_common - moment.
+/// Force and torque of one pair as the gather reads them for particle j (the second member);
+/// particle i gets +force and, when the law has moments, its own torque (ForceField keeps it
+/// apart, so a law without moments stores and reads 48 bytes per entry).
 struct PairForce {
-  double force[3];          ///< on i from j [nN]
-  double torque_common[3];  ///< torque of the tangential force, equal on i and j [nN nm]
-  double moment[3];         ///< twisting + rolling moment on i (-moment on j) [nN nm]
+  double force[3];     ///< on i from j [nN]; j gets -force
+  double torque_j[3];  ///< on j: torque of the tangential force (equal on i and j) - moment on i [nN nm]
 };
 
 }  // namespace nanopress::dem

@@ -19,6 +19,8 @@ inline double hamaker_raw(const Material& m, double r) {
 
 /// Precomputed attraction with the paper's cap f_a(r <= d_g) = f_a(d_g) and a smooth cutoff:
 /// a C1 switch S(t) = 1 - 3t^2 + 2t^3 over [r_cut - width, r_cut] keeps the force continuous.
+/// The constant (pi^2/3) n d0^3 epsilon d_g^6 of Eq. (3) is multiplied out once, in the order
+/// hamaker_raw uses, so raw(r) equals hamaker_raw(m, r) bit for bit.
 class Attraction {
  public:
   Attraction() = default;
@@ -28,25 +30,44 @@ class Attraction {
         cutoff_(m.adhesion_cutoff),
         switch_on_(std::max(m.diameter, m.adhesion_cutoff - m.adhesion_switch_width)),
         f_max_(hamaker_raw(m, m.diameter)),
-        material_(m) {}
+        alpha_d0_(m.alpha_d0),
+        d2_(m.diameter * m.diameter),
+        c_((M_PI * M_PI / 3.0) * m.hamaker_nd03 * m.epsilon * (d2_ * d2_ * d2_)) {}
 
   bool enabled() const { return enabled_; }
   double cutoff() const { return enabled_ ? cutoff_ : diameter_; }
   double max_force() const { return enabled_ ? f_max_ : 0.0; }
 
+  /// Eq. (3) without cap or cutoff; equals hamaker_raw.
+  double raw(double r) const {
+    const double s = r + alpha_d0_;
+    const double gap = s * s - d2_;
+    return c_ / (s * s * s * gap * gap);
+  }
+
   double operator()(double r) const {
     if (!enabled_ || r >= cutoff_) return 0.0;
     if (r <= diameter_) return f_max_;
-    const double f = hamaker_raw(material_, r);
+    const double f = raw(r);
     if (r <= switch_on_) return f;
     const double t = (r - switch_on_) / (cutoff_ - switch_on_);
     return f * (1.0 - t * t * (3.0 - 2.0 * t));
   }
 
+  /// Same value as operator() for an enabled attraction, written without branches so that a
+  /// loop over many distances vectorises (the raw law is evaluated and discarded where capped).
+  double select(double r) const {
+    const double f = raw(r);
+    const double t = (r - switch_on_) / (cutoff_ - switch_on_);
+    const double switched = r <= switch_on_ ? f : f * (1.0 - t * t * (3.0 - 2.0 * t));
+    const double capped = r <= diameter_ ? f_max_ : switched;
+    return r >= cutoff_ ? 0.0 : capped;
+  }
+
  private:
   bool enabled_ = false;
   double diameter_ = 10.0, cutoff_ = 10.0, switch_on_ = 10.0, f_max_ = 0.0;
-  Material material_;
+  double alpha_d0_ = 0.1, d2_ = 100.0, c_ = 0.0;
 };
 
 /// Coefficients of the elastic law (4) in the form f_e = E d^2 [A x^{3/2} + B (-(x + ln(1-x)))],
@@ -71,8 +92,7 @@ struct ElasticCoefficients {
 
 /// -(x + ln(1 - x)) = sum_{k>=2} x^k / k, the bulk term of Eq. (4). For x <= 0.05 (overlaps up
 /// to 0.5 nm) eleven terms are exact to 1e-15 relative and cheaper than log1p; beyond, log1p.
-inline double bulk_term(double x) {
-  if (x > 0.05) return -(x + std::log1p(-x));
+inline double bulk_series(double x) {
   double s = 1.0 / 12.0;
   s = 1.0 / 11.0 + x * s;
   s = 1.0 / 10.0 + x * s;
@@ -86,10 +106,19 @@ inline double bulk_term(double x) {
   s = 1.0 / 2.0 + x * s;
   return x * x * s;
 }
+inline constexpr double bulk_series_limit = 0.05;  ///< bulk_term uses the series up to here
+inline double bulk_term(double x) {
+  if (x > bulk_series_limit) return -(x + std::log1p(-x));
+  return bulk_series(x);
+}
 
 /// Eq. (4) from x = h/d_g > 0 and its square root (which the caller shares with the contact radius).
 inline double elastic_force_x(const ElasticCoefficients& c, double x, double sqrt_x) {
   return c.Ed2 * (c.A * x * sqrt_x + c.B * bulk_term(x));
+}
+/// Same, with the bulk term given (the kernel evaluates its series in a vectorised pre-pass).
+inline double elastic_force_xb(const ElasticCoefficients& c, double x, double sqrt_x, double bulk) {
+  return c.Ed2 * (c.A * x * sqrt_x + c.B * bulk);
 }
 
 /// Elastic repulsion, Eq. (4) [nN]; zero for h <= 0.

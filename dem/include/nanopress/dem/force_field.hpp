@@ -58,6 +58,9 @@ class ForceField {
   laws::Attraction attraction_;
   laws::BondParameters bond_;
   std::vector<PairForce> pair_forces_;
+  /// Torque on i per entry (torque of the tangential force + moment); only when the law has
+  /// twisting or rolling moments, otherwise it equals PairForce::torque_j.
+  std::vector<std::array<double, 3>> torque_i_;
 };
 
 }  // namespace nanopress::dem

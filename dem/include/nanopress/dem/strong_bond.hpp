@@ -27,17 +27,17 @@ struct BondParameters {
 
 /// Elastic normal force f_e [nN, repulsion positive] of a touching pair at centre distance r < d_g,
 /// updating the memory. The caller ends the contact (and the bond) when r >= d_g.
-/// As below, with x = (d_g - r)/d_g > 0 and sqrt(x) given by the caller (the kernel shares them
-/// with the contact radius).
-inline double normal_elastic_force(const BondParameters& b, double r, NormalMemory& mem, double x, double sqrt_x) {
+/// This form takes f_x = law (4) at the current overlap, which is the answer unless a bond is
+/// being stretched (the kernel evaluates (4) for a whole block of pairs at once).
+inline double normal_elastic_force_fx(const BondParameters& b, double r, NormalMemory& mem, double f_x) {
   if (!mem.bonded) {
     mem.r_min = std::min(mem.r_min, r);
     if (b.bonds && mem.r_min <= b.diameter - b.bond_compression) mem.bonded = true;
-    return elastic_force_x(b.elastic, x, sqrt_x);
+    return f_x;
   }
   if (r <= mem.r_min) {  // further compression of a bond follows law (4)
     if (b.unloading != BondUnloading::reversible) mem.r_min = r;
-    return elastic_force_x(b.elastic, x, sqrt_x);
+    return f_x;
   }
   double stretch = r - mem.r_min;
   if (stretch > b.bond_compression) {  // partial destruction: r - r_min stays at its maximum dr_ch
@@ -48,6 +48,11 @@ inline double normal_elastic_force(const BondParameters& b, double r, NormalMemo
   const double f_min = elastic_force(b.elastic, h_min);
   if (b.unloading != BondUnloading::hertz_slope) return f_min * (1.0 - stretch / b.bond_compression);
   return f_min - elastic_stiffness(b.elastic, h_min) * stretch;
+}
+
+/// As below, with x = (d_g - r)/d_g > 0 and sqrt(x) given by the caller.
+inline double normal_elastic_force(const BondParameters& b, double r, NormalMemory& mem, double x, double sqrt_x) {
+  return normal_elastic_force_fx(b, r, mem, elastic_force_x(b.elastic, x, sqrt_x));
 }
 
 inline double normal_elastic_force(const BondParameters& b, double r, NormalMemory& mem) {
