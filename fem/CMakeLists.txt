@@ -2,6 +2,7 @@
 find_package(deal.II 9.4 REQUIRED HINTS ${DEAL_II_DIR} /usr/share/cmake/deal.II)
 
 add_library(nanopress_fem STATIC
+  src/checkpoint.cc
   src/materials.cc
   src/parameters.cc
   src/solver.cc

@@ -100,3 +100,6 @@ set_tests_properties(cli.pipeline PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 add_test(NAME cli.pipeline_missing_data COMMAND ${FAIL} "DEM data set '/nonexistent' has no averaged curves" ${NP} pipeline ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_missing_data.prm)
 # docs/input_reference.md is generated from the binary's own help: fail when it is out of date
 add_test(NAME docs.input_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_input_reference.py $<TARGET_FILE:nanopress> --check ${PROJECT_SOURCE_DIR}/docs/input_reference.md)
+# FE checkpoint and resume: a press job killed with SIGKILL and resumed equals an uninterrupted run (1 and 2 ranks)
+add_test(NAME cli.press_kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_kill_resume
+  ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Mesh/Refinement=0" --set "Loading/Strain increment=0.02" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")

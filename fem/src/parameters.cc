@@ -134,6 +134,23 @@ void declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("Log", "true", P::Bool(), "Write the Newton log <name>_newton.log.");
   prm.declare_entry("Verbosity", "1", P::Integer(0, 3), "0 quiet, 1 increments, 2 Newton iterations.");
   prm.leave_subsection();
+
+  prm.enter_subsection("Checkpoint");
+  prm.declare_entry("Interval", "120", P::Double(0),
+                    "Wall seconds between checkpoints (0: none by time). A checkpoint is written "
+                    "at the end of an accepted increment when due, to <Output directory>/<Output "
+                    "name>.checkpoint/ (one file per MPI rank and metadata.txt), and holds all "
+                    "that the run needs to continue bit for bit: `nanopress press scene.prm "
+                    "--resume` (same scene, same number of ranks). Also written when the run "
+                    "stops with too many cuts (the last converged state). Removed when the run "
+                    "completes. Interval = 0 and Every increments = 0: no checkpoints at all. "
+                    "The entries of this subsection and Solver/Max cuts, Max Newton iterations "
+                    "and Verbosity may differ between a run and its resume; any other change "
+                    "(or another model or mesh file) makes the checkpoint refuse to resume.");
+  prm.declare_entry("Every increments", "0", P::Integer(0),
+                    "Also write a checkpoint every n accepted increments (0: not by count; "
+                    "for tests).");
+  prm.leave_subsection();
 }
 
 SceneParameters get_parameters(ParameterHandler& prm) {
@@ -204,6 +221,10 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.midpoint = prm.get_bool("Midpoint configuration");
   s.log = prm.get_bool("Log");
   s.verbosity = prm.get_integer("Verbosity");
+  prm.leave_subsection();
+  prm.enter_subsection("Checkpoint");
+  s.checkpoint_interval = prm.get_double("Interval");
+  s.checkpoint_every = prm.get_integer("Every increments");
   prm.leave_subsection();
   return s;
 }

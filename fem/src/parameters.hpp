@@ -2,6 +2,7 @@
 // Scene parameters (deal.II ParameterHandler). Private to fem/.
 #include <deal.II/base/parameter_handler.h>
 
+#include <cstdint>
 #include <string>
 
 namespace nanopress::fem {
@@ -57,6 +58,15 @@ struct SceneParameters {
   bool midpoint = true;                // mid-increment configuration (predicted)
   bool log = true;
   int verbosity = 1;
+  // Checkpoint
+  double checkpoint_interval = 120;    // wall seconds between checkpoints (0: not by time)
+  int checkpoint_every = 0;            // also every n increments (0: not by count)
+  // Set by the command, not read from the scene file
+  bool resume = false;                 // --resume: continue from the scene's checkpoint
+  std::uint64_t scene_hash = 0;        // identity of the scene in its checkpoints (press.cc)
+
+  bool checkpoints_on() const { return checkpoint_interval > 0 || checkpoint_every > 0; }
+  std::string checkpoint_folder() const { return output_directory + "/" + output_name + ".checkpoint"; }
 };
 
 void declare_parameters(dealii::ParameterHandler& prm);

@@ -10,9 +10,11 @@
 #include <memory>
 #include <iomanip>
 #include <iostream>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
+#include "checkpoint.hpp"
 #include "nanopress/fem/press.hpp"
 #include "parameters.hpp"
 #include "solver.hpp"
@@ -81,10 +83,77 @@ void write_csv(const SceneResult& r, const SceneParameters& p) {
   }
 }
 
-SceneResult run_and_write(dealii::ParameterHandler& prm) {
-  const SceneParameters p = get_parameters(prm);
+/// The identity of a scene in its checkpoints: every parameter value after the --set overrides
+/// (deal.II's own listing, so that comments and layout of the file do not count) except the
+/// entries that may change between a run and its resume (below), and the content of the files
+/// that the scene reads (model, mesh).
+std::uint64_t scene_hash(const dealii::ParameterHandler& prm, const SceneParameters& p) {
+  // how often to checkpoint, how hard to try before stopping, how much to print: a run stopped
+  // by too many cuts can be resumed with a larger Max cuts
+  static const std::set<std::pair<std::string, std::string>> resumable = {
+      {"Checkpoint", "Interval"}, {"Checkpoint", "Every increments"}, {"Solver", "Max cuts"},
+      {"Solver", "Max Newton iterations"}, {"Solver", "Verbosity"}};
+  std::ostringstream listing;
+  prm.print_parameters(listing, dealii::ParameterHandler::ShortPRM);
+  std::istringstream in(listing.str());
+  std::string identity, section;
+  for (std::string line; std::getline(in, line);) {
+    const auto b = line.find_first_not_of(" \t");
+    if (b == std::string::npos) continue;
+    line = line.substr(b);
+    if (line.rfind("subsection ", 0) == 0) section = line.substr(11);  // the scene's sections are flat
+    else if (line == "end") section.clear();
+    else if (line.rfind("set ", 0) == 0) {
+      const auto eq = line.find('=');
+      std::string key = line.substr(4, eq == std::string::npos ? std::string::npos : eq - 4);
+      key.erase(key.find_last_not_of(" \t") + 1);
+      if (resumable.count({section, key})) continue;
+    }
+    identity += line + '\n';
+  }
+  std::uint64_t h = fnv1a(identity);
+  auto add_file = [&](const std::string& what, const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::ostringstream content;
+    content << f.rdbuf();
+    h = fnv1a(what + '\n' + content.str(), h);
+  };
+  if (p.model == "nanopowder") add_file("model file", p.model_file);
+  if (p.shape == "file") add_file("mesh file", p.mesh_file);
+  return h;
+}
+
+SceneResult run_and_write(dealii::ParameterHandler& prm, bool resume) {
+  SceneParameters p = get_parameters(prm);
+  p.resume = resume;
+  p.scene_hash = scene_hash(prm, p);
   SceneResult r = run_scene(p, MPI_COMM_WORLD);
-  if (p.write_csv && dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0) write_csv(r, p);
+  const bool root = dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0;
+  bool ok = true;
+  std::string message;
+  if (p.write_csv && root) try {
+      write_csv(r, p);
+    } catch (const std::exception& e) {
+      ok = false;
+      message = e.what();
+    }
+  throw_if_any_failed(ok, message, MPI_COMM_WORLD);  // the ranks stay together
+  if (!r.success) {  // too many cuts: say where the increments done and the state are
+    std::ostringstream m;
+    m << r.message << ". ";
+    if (p.write_csv)
+      m << "The " << r.curve.size() << " converged increment(s) are in '" << p.output_directory << "/"
+        << p.output_name << ".csv'";
+    else
+      m << "(Write csv = false: no CSV)";
+    if (!r.checkpoint.empty())
+      m << "; the last converged state is saved in '" << r.checkpoint
+        << "': continue with --resume (Solver/Max cuts and Max Newton iterations may be raised for it)";
+    throw std::runtime_error(m.str());
+  }
+  // only now that every output is written may the checkpoint go: a kill before this resumes
+  if (p.checkpoints_on() || p.resume)
+    CheckpointStore(p.checkpoint_folder(), p.scene_hash, MPI_COMM_WORLD).remove();
   return r;
 }
 
@@ -105,24 +174,24 @@ std::string override_text(const std::string& o) {
 
 }  // namespace
 
-SceneResult run_scene_file(const std::string& prm_file, const std::string& overrides) {
+SceneResult run_scene_file(const std::string& prm_file, const std::string& overrides, bool resume) {
   if (!std::ifstream(prm_file)) throw std::runtime_error("scene file '" + prm_file + "' cannot be read");
   dealii::ParameterHandler prm;
   declare_parameters(prm);
   prm.parse_input(prm_file);
   if (!overrides.empty()) prm.parse_input_from_string(overrides);
-  return run_and_write(prm);
+  return run_and_write(prm, resume);
 }
 
-SceneResult run_scene_text(const std::string& prm_text) {
+SceneResult run_scene_text(const std::string& prm_text, bool resume) {
   dealii::ParameterHandler prm;
   declare_parameters(prm);
   prm.parse_input_from_string(prm_text);
-  return run_and_write(prm);
+  return run_and_write(prm, resume);
 }
 
 int run_press_command(int argc, char** argv, const std::string& prm_file,
-                      const std::vector<std::string>& overrides, bool print_params) {
+                      const std::vector<std::string>& overrides, bool print_params, bool resume) {
   if (print_params) {
     print_parameters(std::cout);
     return 0;
@@ -135,7 +204,7 @@ int run_press_command(int argc, char** argv, const std::string& prm_file,
   try {
     std::string text;
     for (const auto& o : overrides) text += override_text(o);
-    const SceneResult r = run_scene_file(prm_file, text);
+    const SceneResult r = run_scene_file(prm_file, text, resume);
     if (root) {
       const auto& last = r.curve.back();
       std::cout << "nanopress press: done in " << std::setprecision(4) << r.run_time << " s, "

@@ -40,6 +40,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "checkpoint.hpp"
 #include "nanopress/fem/material.hpp"
 #include "solver.hpp"
 
@@ -47,6 +48,23 @@ namespace nanopress::fem {
 
 using namespace dealii;
 using Vec = TrilinosWrappers::MPI::Vector;
+
+// What a checkpoint holds of the result and of a material point (checkpoint.hpp: Archive).
+// In this namespace, not the anonymous one, so that the Archive finds them for these types.
+static void io(Archive& a, IncrementRecord& r) {
+  a & r.step & r.phase & r.load & r.top_displacement & r.bottom_displacement & r.top_force &
+      r.bottom_force & r.wall_force_z & r.wall_force_r & r.punch_pressure & r.applied_pressure &
+      r.mean_density & r.geometric_density & r.min_density & r.max_density & r.volume & r.height &
+      r.radius & r.mean_p & r.mean_tau & r.mean_p_dir & r.mean_eps & r.plastic_fraction &
+      r.newton_iterations & r.cuts & r.wall_time;
+}
+static void io(Archive& a, FieldSample& f) { a & f.x & f.density & f.density_plast & f.p & f.tau & f.weight; }
+static void io(Archive& a, WallSample& w) { a & w.step & w.z & w.pressure & w.shear; }
+static void io(Archive& a, MaterialState& m) {
+  for (unsigned i = 0; i < 3; ++i)
+    for (unsigned j = i; j < 3; ++j) a & m.stress[i][j];
+  a & m.density & m.density_plast & m.plastic & m.internal;
+}
 
 namespace {
 
@@ -69,6 +87,65 @@ struct IncrementLoad {
   double wall_gap = 0;             // die: wall opening (total, absolute)
   double pressure = 0;             // isostatic: total applied pressure at the end of the increment
   Tensor<1, 3> strain;             // homogeneous: diagonal strain increment
+};
+
+void io(Archive& a, IncrementLoad& l) {
+  a & l.top & l.bottom & l.top_active & l.wall_gap & l.pressure;
+  for (unsigned d = 0; d < 3; ++d) a & l.strain[d];
+}
+
+// The loop state of the load programs: every variable that one accepted increment hands to
+// the next (increment sizes, cut counters, the running phase). It lives in the solver, not in
+// local variables of run_die() etc., so that a checkpoint saves it and a resumed run re-enters
+// the loop of the running phase with exactly these values: the continuation is bit for bit.
+struct DieProgram {
+  enum Phase : int { kLoad, kUnload, kEject, kDone };
+  Phase phase = kLoad;
+  IncrementLoad load;  // top_active and wall_gap persist from one increment to the next
+  int cuts = 0;        // successive cuts of the increment being tried
+  double last_d = 0;   // last accepted increment of this phase (0: none, no prediction)
+  // load: increment factor (halved by a cut, grows back), resizing onto the target, last pressure
+  double factor = 1, resize = 1, p_prev = 0;
+  // unload: top force at the end of loading, secant stiffness, top force, next punch increment
+  double F_max = 0, k = 0, F = 0, d = 0;
+  int n_done = 0;
+  // eject: wall opening per increment, tries so far
+  double dg = 0;
+  int n = 0;
+};
+void io(Archive& a, DieProgram& s) {
+  a & s.phase & s.load & s.cuts & s.last_d & s.factor & s.resize & s.p_prev & s.F_max & s.k & s.F &
+      s.d & s.n_done & s.dg & s.n;
+}
+
+struct IsostaticProgram {
+  enum Phase : int { kLoad, kUnload, kDone };
+  Phase phase = kLoad;
+  IncrementLoad load;  // its pressure: the applied pressure of the increment
+  int cuts = 0;
+  double p_acc = 0;                  // applied pressure reached
+  double dp = 0, last_dp = 0;        // load: pressure increment, last accepted one
+  double p_max = 0, frac = 0;        // unload: pressure at the end of loading, step / p_max
+};
+void io(Archive& a, IsostaticProgram& s) {
+  a & s.phase & s.load & s.cuts & s.p_acc & s.dp & s.last_dp & s.p_max & s.frac;
+}
+
+struct HomogeneousProgram {
+  int phase = 0;  // 0 load, 1 unload, then done
+  IncrementLoad load;
+  int cuts = 0;
+  double f = 1;            // increment factor (halved by a cut)
+  Tensor<1, 3> eps_cum;    // cumulative strain
+};
+void io(Archive& a, HomogeneousProgram& s) {
+  a & s.phase & s.load & s.cuts & s.f;
+  for (unsigned d = 0; d < 3; ++d) a & s.eps_cum[d];
+}
+
+/// More than `Max cuts` successive cuts: the run stops, with the last converged state saved.
+struct TooManyCuts : std::runtime_error {
+  using std::runtime_error::runtime_error;
 };
 
 struct AssemblyInfo {
@@ -116,6 +193,12 @@ class PressSolver {
   void run_homogeneous();
   bool do_increment(const IncrementLoad& load, double prediction_scale, AssemblyInfo& info,
                     int& iterations);
+  void count_cut(int& cuts, const char* phase);
+  // checkpoints
+  void io_state(Archive& a);
+  void increment_done();
+  void write_checkpoint();
+  int restore_checkpoint();
   // kinematics: the 3D displacement gradient (with the hoop term in r-z)
   Tensor<2, 3> shape_grad3(const FEValues<dim>& fv, unsigned i, unsigned q, double r) const;
   Tensor<2, 3> grad3(const Tensor<1, dim>& v, const Tensor<2, dim>& g, double r) const;
@@ -149,6 +232,12 @@ class PressSolver {
   std::vector<std::pair<double, std::string>> pvd;
   std::ofstream newton_log;
   std::chrono::steady_clock::time_point t_start;
+  // the running load program (only that of the scene's type is used)
+  DieProgram die;
+  IsostaticProgram iso;
+  HomogeneousProgram homog;
+  CheckpointStore checkpoints;
+  std::chrono::steady_clock::time_point last_checkpoint;
 };
 
 template <int dim>
@@ -161,7 +250,12 @@ PressSolver<dim>::PressSolver(const SceneParameters& p, const Material& m, MPI_C
       fe(FE_Q<dim>(p.degree), dim),
       dof_handler(tria),
       quadrature(p.degree + 1),
-      face_quadrature(p.degree + 1) {}
+      face_quadrature(p.degree + 1),
+      checkpoints(p.checkpoint_folder(), p.scene_hash, c) {
+  // isostatic: the first pressure increment is a small fraction of the target, then the
+  // increments are sized by the volumetric strain
+  iso.dp = std::min(p.target_pressure, 1e-3 * p.target_pressure);
+}
 
 template <int dim>
 Tensor<2, 3> PressSolver<dim>::shape_grad3(const FEValues<dim>& fv, unsigned i, unsigned q,
@@ -907,15 +1001,24 @@ bool PressSolver<dim>::do_increment(const IncrementLoad& load, double prediction
   return ok;
 }
 
+template <int dim>
+void PressSolver<dim>::count_cut(int& cuts, const char* phase) {
+  ++cuts;
+  ++result.total_cuts;
+  if (cuts > prm.max_cuts)
+    throw TooManyCuts(std::string(phase) + ": too many cuts at step " + std::to_string(step + 1));
+}
+
 // ---------------------------------------------------------------- die pressing
+// The loops below keep their state in `die` (DieProgram) and end every accepted increment with
+// increment_done() (a checkpoint when due), after the state for the next increment is set and,
+// at the end of a phase, the next phase is started: a checkpoint always continues cleanly.
 template <int dim>
 void PressSolver<dim>::run_die() {
+  DieProgram& s = die;
   const double area = kPi * R0 * R0;
   const bool dbl = prm.action == "double";
-  IncrementLoad load;
-  double factor = 1.0, last_d = 0;
-  int cuts = 0;
-  double p_prev = 0;
+  const double x = prm.strain_increment;
   auto log_inc = [&](const IncrementRecord& r) {
     pcout << std::setw(4) << r.step << " " << std::setw(6) << r.phase << " travel "
           << std::setprecision(5) << (r.top_displacement + r.bottom_displacement) / H0
@@ -926,226 +1029,246 @@ void PressSolver<dim>::run_die() {
   };
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
     ++step;
-    IncrementRecord r = measure(phase, top_travel + bottom_travel, info, load, it, cuts);
+    IncrementRecord r = measure(phase, top_travel + bottom_travel, info, s.load, it, s.cuts);
     result.curve.push_back(r);
     result.total_newton_iterations += it;
     log_inc(r);
     if (prm.vtu_every > 0 && step % prm.vtu_every == 0) write_output(phase);
     return r;
   };
-  auto fail = [&](const std::string& what) {
-    result.success = false;
-    result.message = what;
-    throw std::runtime_error(what);
+  // ends the running phase (its outputs) and starts the next one that the scene has
+  auto next_phase = [&]() {
+    if (s.phase == DieProgram::kLoad) {
+      result.max_load_field = sample_field();
+      write_output("load");
+      s.F_max = result.curve.back().top_force;
+      s.phase = DieProgram::kUnload;
+      if (prm.unload) {
+        s.k = 0;  // unloading stiffness dF/dd (secant)
+        s.F = s.F_max;
+        s.d = -0.02 * x * current_height();  // first probe: small
+        s.n_done = 0;
+        s.last_d = 0;
+        return;
+      }
+    }
+    if (s.phase == DieProgram::kUnload) {
+      write_output("unload");
+      s.phase = DieProgram::kEject;
+      if (prm.unload && prm.eject) {
+        s.load.top_active = false;
+        s.load.top = 0;
+        s.load.bottom = 0;
+        s.dg = prm.eject_increment * R0;
+        s.last_d = 0;
+        s.n = 0;
+        return;
+      }
+    }
+    s.phase = DieProgram::kDone;
   };
   // --- load: punch travel increments sized by the strain of the current height
-  const double x = prm.strain_increment;
   const bool by_pressure = prm.control == "pressure";
   const double target_travel = prm.target_displacement * H0;
-  bool done = false;
-  double resize = 1.0;  // secant resizing of the last increment onto the target
-  while (!done) {
+  while (s.phase == DieProgram::kLoad) {
     const double h = current_height();
-    double d = x * factor * resize * h / (1 + 0.5 * x * factor * resize);  // strain x on mid-height
+    // strain x on mid-height; s.resize: secant resizing of the last increment onto the target
+    double d = x * s.factor * s.resize * h / (1 + 0.5 * x * s.factor * s.resize);
     if (!by_pressure) d = std::min(d, target_travel - (top_travel + bottom_travel));
-    load.top = dbl ? d / 2 : d;
-    load.bottom = dbl ? d / 2 : 0;
+    s.load.top = dbl ? d / 2 : d;
+    s.load.bottom = dbl ? d / 2 : 0;
     AssemblyInfo info;
     int it = 0;
-    const double scale = last_d != 0 ? d / last_d : 0;
-    if (!do_increment(load, scale, info, it)) {
-      factor *= 0.5;
-      ++cuts;
-      ++result.total_cuts;
-      if (cuts > prm.max_cuts) fail("die load: too many cuts at step " + std::to_string(step + 1));
+    const double scale = s.last_d != 0 ? d / s.last_d : 0;
+    if (!do_increment(s.load, scale, info, it)) {
+      s.factor *= 0.5;
+      count_cut(s.cuts, "die load");
       continue;
     }
     const double P = info.top_force / area;
     if (by_pressure && P > prm.target_pressure * (1 + prm.target_tolerance)) {
       // overshoot: resize this increment by secant interpolation and redo it
-      const double frac = (prm.target_pressure - p_prev) / (P - p_prev);
-      resize *= std::clamp(frac, 0.05, 0.95);
+      const double frac = (prm.target_pressure - s.p_prev) / (P - s.p_prev);
+      s.resize *= std::clamp(frac, 0.05, 0.95);
       continue;
     }
-    top_travel += load.top;
-    bottom_travel += load.bottom;
+    top_travel += s.load.top;
+    bottom_travel += s.load.bottom;
     accept_increment();
-    last_d = d;
+    s.last_d = d;
     record("load", info, it);
-    p_prev = P;
-    cuts = 0;
-    factor = std::min(1.0, factor * 2);
+    s.p_prev = P;
+    s.cuts = 0;
+    s.factor = std::min(1.0, s.factor * 2);
+    bool done = false;
     if (by_pressure) {
       done = P >= prm.target_pressure * (1 - prm.target_tolerance);
-      if (!done && resize < 1.0) resize = std::min(1.0, resize * 2);
+      if (!done && s.resize < 1.0) s.resize = std::min(1.0, s.resize * 2);
       // next increment would overshoot a lot: resize by a linear estimate
       if (!done && result.curve.size() >= 2) {
         const auto& a = result.curve[result.curve.size() - 2];
         const double slope = (P - a.punch_pressure) / std::max(1e-300, d);
-        const double dnext = x * factor * h;
+        const double dnext = x * s.factor * h;
         if (slope > 0 && P + slope * dnext > prm.target_pressure * (1 + prm.target_tolerance))
-          resize = std::clamp((prm.target_pressure - P) / (slope * dnext), 0.05, 1.0);
+          s.resize = std::clamp((prm.target_pressure - P) / (slope * dnext), 0.05, 1.0);
       }
     } else {
       done = top_travel + bottom_travel >= target_travel * (1 - 1e-12);
     }
+    if (done) next_phase();
+    increment_done();
   }
-  result.max_load_field = sample_field();
-  write_output("load");
-  const double F_max = result.curve.back().top_force;
   // --- unload: punches retract until the top punch force vanishes
-  if (prm.unload) {
-    double k = 0;  // unloading stiffness dF/dd (secant)
-    double F = F_max;
-    double d = -0.02 * x * current_height();  // first probe: small
-    int n_done = 0;
-    last_d = 0;
-    while (true) {
-      load.top = dbl ? d / 2 : d;
-      load.bottom = dbl ? d / 2 : 0;
-      AssemblyInfo info;
-      int it = 0;
-      const double scale = last_d != 0 ? d / last_d : 0;
-      if (!do_increment(load, scale, info, it)) {
-        d *= 0.5;
-        ++cuts;
-        ++result.total_cuts;
-        if (cuts > prm.max_cuts) fail("die unload: too many cuts");
-        continue;
-      }
-      const double Fn = info.top_force;
-      if (Fn < -prm.target_tolerance * F_max) {  // punch would pull: interpolate back
-        const double frac = F / std::max(1e-300, F - Fn);
-        d *= std::clamp(frac, 0.05, 0.95);
-        continue;
-      }
-      top_travel += load.top;
-      bottom_travel += load.bottom;
-      accept_increment();
-      last_d = d;
-      k = (Fn - F) / d;
-      F = Fn;
-      ++n_done;
-      record("unload", info, it);
-      cuts = 0;
-      if (F <= prm.target_tolerance * F_max) break;
-      const int left = std::max(1, prm.unload_increments - n_done);
-      const double dF = F / left;
-      d = k > 0 ? -dF / k : d;
+  while (s.phase == DieProgram::kUnload) {
+    s.load.top = dbl ? s.d / 2 : s.d;
+    s.load.bottom = dbl ? s.d / 2 : 0;
+    AssemblyInfo info;
+    int it = 0;
+    const double scale = s.last_d != 0 ? s.d / s.last_d : 0;
+    if (!do_increment(s.load, scale, info, it)) {
+      s.d *= 0.5;
+      count_cut(s.cuts, "die unload");
+      continue;
     }
+    const double Fn = info.top_force;
+    if (Fn < -prm.target_tolerance * s.F_max) {  // punch would pull: interpolate back
+      const double frac = s.F / std::max(1e-300, s.F - Fn);
+      s.d *= std::clamp(frac, 0.05, 0.95);
+      continue;
+    }
+    top_travel += s.load.top;
+    bottom_travel += s.load.bottom;
+    accept_increment();
+    s.last_d = s.d;
+    s.k = (Fn - s.F) / s.d;
+    s.F = Fn;
+    ++s.n_done;
+    record("unload", info, it);
+    s.cuts = 0;
+    if (s.F <= prm.target_tolerance * s.F_max) {
+      next_phase();
+    } else {
+      const int left = std::max(1, prm.unload_increments - s.n_done);
+      const double dF = s.F / left;
+      s.d = s.k > 0 ? -dF / s.k : s.d;
+    }
+    increment_done();
   }
-  write_output("unload");
-  // --- ejection: release the top punch, open the die wall until the part is free
-  if (prm.unload && prm.eject) {
-    load.top_active = false;
-    load.top = 0;
-    load.bottom = 0;
-    double dg = prm.eject_increment * R0;
-    last_d = 0;
-    for (int n = 0; n < 2000; ++n) {
-      load.wall_gap += dg;
-      AssemblyInfo info;
-      int it = 0;
-      const double scale = last_d != 0 ? 1.0 : 0;
-      if (!do_increment(load, scale, info, it)) {
-        load.wall_gap -= dg;
-        dg *= 0.5;
-        ++cuts;
-        ++result.total_cuts;
-        if (cuts > prm.max_cuts) fail("die ejection: too many cuts");
-        continue;
-      }
-      accept_increment();
-      last_d = dg;
-      IncrementRecord r = record("eject", info, it);
-      cuts = 0;
-      if (r.wall_force_r <= 1e-12 * std::max(1.0, F_max)) break;
+  // --- ejection: top punch released, the die wall opens until the part is free
+  while (s.phase == DieProgram::kEject) {
+    if (s.n >= 2000) {  // tries, cut ones included
+      next_phase();
+      break;
     }
+    ++s.n;
+    s.load.wall_gap += s.dg;
+    AssemblyInfo info;
+    int it = 0;
+    const double scale = s.last_d != 0 ? 1.0 : 0;
+    if (!do_increment(s.load, scale, info, it)) {
+      s.load.wall_gap -= s.dg;
+      s.dg *= 0.5;
+      count_cut(s.cuts, "die ejection");
+      continue;
+    }
+    accept_increment();
+    s.last_d = s.dg;
+    const IncrementRecord r = record("eject", info, it);
+    s.cuts = 0;
+    if (r.wall_force_r <= 1e-12 * std::max(1.0, s.F_max)) next_phase();
+    increment_done();
   }
   write_output("final");
 }
 
 // ---------------------------------------------------------------- isostatic pressing
+// Loop state in `iso` (IsostaticProgram), as for the die.
 template <int dim>
 void PressSolver<dim>::run_isostatic() {
-  IncrementLoad load;
-  int cuts = 0;
+  IsostaticProgram& s = iso;
   const double target = prm.target_pressure;
-  // first guess: a small fraction of the target; then sized by the volumetric strain
-  double dp = std::min(target, 1e-3 * target);
-  double last_dp = 0;
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
     ++step;
-    IncrementRecord r = measure(phase, load.pressure, info, load, it, cuts);
+    IncrementRecord r = measure(phase, s.load.pressure, info, s.load, it, s.cuts);
     result.curve.push_back(r);
     result.total_newton_iterations += it;
     pcout << std::setw(4) << r.step << " " << std::setw(6) << phase << " p " << std::setprecision(5)
-          << load.pressure << " rho " << r.mean_density << " [" << r.min_density << ", "
+          << s.load.pressure << " rho " << r.mean_density << " [" << r.min_density << ", "
           << r.max_density << "] V/V0 " << r.volume / V0 << " it " << it << '\n';
     if (prm.vtu_every > 0 && step % prm.vtu_every == 0) write_output(phase);
     return r;
   };
-  double p_acc = 0;
-  while (p_acc < target * (1 - 1e-12)) {
-    dp = std::min(dp, target - p_acc);
-    load.pressure = p_acc + dp;
+  auto loaded = [&]() { return s.p_acc >= target * (1 - 1e-12); };
+  auto unloaded = [&]() { return s.p_acc <= 1e-14 * s.p_max; };
+  auto next_phase = [&]() {
+    if (s.phase == IsostaticProgram::kLoad) {
+      result.max_load_field = sample_field();
+      write_output("load");
+      s.phase = IsostaticProgram::kDone;
+      if (prm.unload) {
+        s.phase = IsostaticProgram::kUnload;
+        s.p_max = s.p_acc;
+        s.frac = 1.0 / prm.unload_increments;
+        s.last_dp = 0;
+        if (unloaded()) s.phase = IsostaticProgram::kDone;
+      }
+    } else {
+      s.phase = IsostaticProgram::kDone;
+    }
+  };
+  if (s.phase == IsostaticProgram::kLoad && loaded()) next_phase();  // a target of 0
+  while (s.phase == IsostaticProgram::kLoad) {
+    s.dp = std::min(s.dp, target - s.p_acc);
+    s.load.pressure = s.p_acc + s.dp;
     AssemblyInfo info;
     int it = 0;
-    if (!do_increment(load, last_dp != 0 ? dp / last_dp : 0, info, it)) {
-      dp *= 0.5;
-      ++cuts;
-      ++result.total_cuts;
-      if (cuts > prm.max_cuts) throw std::runtime_error("isostatic load: too many cuts");
+    if (!do_increment(s.load, s.last_dp != 0 ? s.dp / s.last_dp : 0, info, it)) {
+      s.dp *= 0.5;
+      count_cut(s.cuts, "isostatic load");
       continue;
     }
     // volumetric strain of the increment (trace of the strain increment, volume average)
     const double dev = std::abs(volumetric_increment());
     if (dev > 2 * prm.strain_increment) {  // far too large a step: redo it smaller
-      dp *= std::max(0.05, prm.strain_increment / dev);
+      s.dp *= std::max(0.05, prm.strain_increment / dev);
       continue;
     }
     accept_increment();
-    p_acc = load.pressure;
-    last_dp = dp;
+    s.p_acc = s.load.pressure;
+    s.last_dp = s.dp;
     record("load", info, it);
-    cuts = 0;
+    s.cuts = 0;
     // next pressure increment: volumetric strain increment ~ strain increment
-    if (dev > 0) dp *= std::clamp(prm.strain_increment / dev, 0.5, 2.0);
+    if (dev > 0) s.dp *= std::clamp(prm.strain_increment / dev, 0.5, 2.0);
+    if (loaded()) next_phase();
+    increment_done();
   }
-  result.max_load_field = sample_field();
-  write_output("load");
-  if (prm.unload) {
-    const double pmax = p_acc;
-    int n = 0;
-    double frac = 1.0 / prm.unload_increments;
-    last_dp = 0;
-    while (p_acc > 1e-14 * pmax) {
-      const double dpu = std::min(p_acc, frac * pmax);
-      load.pressure = p_acc - dpu;
-      AssemblyInfo info;
-      int it = 0;
-      if (!do_increment(load, 0, info, it)) {
-        frac *= 0.5;
-        ++cuts;
-        ++result.total_cuts;
-        if (cuts > prm.max_cuts) throw std::runtime_error("isostatic unload: too many cuts");
-        continue;
-      }
-      accept_increment();
-      p_acc = load.pressure;
-      record("unload", info, it);
-      cuts = 0;
-      ++n;
+  while (s.phase == IsostaticProgram::kUnload) {
+    const double dpu = std::min(s.p_acc, s.frac * s.p_max);
+    s.load.pressure = s.p_acc - dpu;
+    AssemblyInfo info;
+    int it = 0;
+    if (!do_increment(s.load, 0, info, it)) {
+      s.frac *= 0.5;
+      count_cut(s.cuts, "isostatic unload");
+      continue;
     }
+    accept_increment();
+    s.p_acc = s.load.pressure;
+    record("unload", info, it);
+    s.cuts = 0;
+    if (unloaded()) next_phase();
+    increment_done();
   }
   write_output("final");
 }
 
 // ---------------------------------------------------------------- homogeneous block
+// Loop state in `homog` (HomogeneousProgram), as for the die.
 template <int dim>
 void PressSolver<dim>::run_homogeneous() {
+  HomogeneousProgram& s = homog;
   const auto [kx, ky] = parse_process(prm.process);
-  IncrementLoad load;
   const double x = prm.strain_increment;
   Tensor<1, 3> e_load;
   e_load[0] = -kx * x;
@@ -1153,55 +1276,163 @@ void PressSolver<dim>::run_homogeneous() {
   e_load[2] = -x;
   if (axi && std::abs(kx - ky) > 1e-14)
     throw std::runtime_error("homogeneous axisymmetric scene: kx must equal ky");
-  Tensor<1, 3> eps_cum;
-  int cuts = 0;
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
     ++step;
-    IncrementRecord r = measure(phase, eps_cum[2], info, load, it, cuts);
-    for (unsigned d = 0; d < 3; ++d) r.mean_eps[d] = eps_cum[d];
+    IncrementRecord r = measure(phase, s.eps_cum[2], info, s.load, it, s.cuts);
+    for (unsigned d = 0; d < 3; ++d) r.mean_eps[d] = s.eps_cum[d];
     result.curve.push_back(r);
     result.total_newton_iterations += it;
     if (prm.verbosity > 1)
-      pcout << std::setw(4) << r.step << " " << phase << " eps_zz " << eps_cum[2] << " p_z "
+      pcout << std::setw(4) << r.step << " " << phase << " eps_zz " << s.eps_cum[2] << " p_z "
             << r.mean_p_dir[2] << " rho " << r.mean_density << " it " << it << '\n';
   };
   // like the point driver: load until p_z >= p_max, then the opposite increments until p_z <= 0
-  for (int phase = 0; phase < (prm.unload ? 2 : 1); ++phase) {
-    double f = 1.0;
-    while (true) {
-      load.strain = (phase == 0 ? f : -f) * e_load;
-      AssemblyInfo info;
-      int it = 0;
-      if (!do_increment(load, 0, info, it)) {
-        f *= 0.5;
-        ++cuts;
-        ++result.total_cuts;
-        if (cuts > prm.max_cuts) throw std::runtime_error("homogeneous: too many cuts");
-        continue;
-      }
-      accept_increment();
-      eps_cum += load.strain;
-      record(phase == 0 ? "load" : "unload", info, it);
-      cuts = 0;
-      f = 1.0;
-      const double pz = result.curve.back().mean_p_dir[2];
-      if (phase == 0 && pz >= prm.target_pressure) break;
-      if (phase == 1 && pz <= 0) break;
-      if (std::abs(eps_cum[2]) > 5) throw std::runtime_error("homogeneous: no p_max before eps_zz = -5");
+  const int n_phases = prm.unload ? 2 : 1;
+  while (s.phase < n_phases) {
+    s.load.strain = (s.phase == 0 ? s.f : -s.f) * e_load;
+    AssemblyInfo info;
+    int it = 0;
+    if (!do_increment(s.load, 0, info, it)) {
+      s.f *= 0.5;
+      count_cut(s.cuts, "homogeneous");
+      continue;
     }
-    if (phase == 0) result.max_load_field = sample_field();
+    accept_increment();
+    s.eps_cum += s.load.strain;
+    record(s.phase == 0 ? "load" : "unload", info, it);
+    s.cuts = 0;
+    s.f = 1.0;
+    const double pz = result.curve.back().mean_p_dir[2];
+    const bool phase_done = (s.phase == 0 && pz >= prm.target_pressure) || (s.phase == 1 && pz <= 0);
+    if (!phase_done && std::abs(s.eps_cum[2]) > 5)
+      throw std::runtime_error("homogeneous: no p_max before eps_zz = -5");
+    if (phase_done) {
+      if (s.phase == 0) result.max_load_field = sample_field();
+      ++s.phase;
+    }
+    increment_done();
   }
   write_output("final");
+}
+
+// ---------------------------------------------------------------- checkpoints
+// Everything a run needs to continue bit for bit, of this rank: the scene state between
+// increments, the load program's loop state, the displacements, every quadrature point's state,
+// the result so far and the list of field files. Saving and loading use this one function.
+// Not saved: what setup_system() rebuilds identically from the scene (mesh, dofs, sparsity,
+// initial volume and mass), and what every increment recomputes before use (constraints, the
+// matrix, du, the trial states `new_state` and `last` of the quadrature points).
+template <int dim>
+void PressSolver<dim>::io_state(Archive& a) {
+  a & step & top_travel & bottom_travel & have_prev & max_force_level & stiffness_scale;
+  // wall time so far: a resumed run's wall_time column goes on from it (the time it was down
+  // is not counted)
+  const auto now = std::chrono::steady_clock::now();
+  double elapsed = std::chrono::duration<double>(now - t_start).count();
+  a & elapsed;
+  if (a.loading())
+    t_start = now - std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>(elapsed));
+  a & die & iso & homog;
+  // the displacements: this rank's owned entries
+  for (Vec* v : {&u_total, &du_prev}) {
+    std::uint64_t n = v->locally_owned_size();
+    a & n;
+    if (a.loading() && n != v->locally_owned_size())
+      throw std::runtime_error("the checkpoint does not fit this mesh (" + std::to_string(n) +
+                               " owned dofs, this run has " + std::to_string(v->locally_owned_size()) + ")");
+    for (auto& value : *v) a & value;
+  }
+  // quadrature-point history, in the order of this rank's owned cells
+  std::uint64_t n_points = 0;
+  for (const auto& cell : tria.active_cell_iterators())
+    if (cell->is_locally_owned()) n_points += history.get_data(cell).size();
+  std::uint64_t stored = n_points;
+  a & stored;
+  if (a.loading() && stored != n_points)
+    throw std::runtime_error("the checkpoint does not fit this mesh (" + std::to_string(stored) +
+                             " quadrature points, this run has " + std::to_string(n_points) + ")");
+  for (const auto& cell : tria.active_cell_iterators())
+    if (cell->is_locally_owned())
+      for (auto& d : history.get_data(cell)) a & d->old_state;
+  // the result so far (rank 0 holds the gathered fields and wall profile, every rank the curve)
+  a & result.curve & result.wall_profile & result.max_load_field & result.total_newton_iterations &
+      result.total_cuts;
+  a & pvd;
+  if (a.loading()) {
+    u_total_ghost = u_total;
+    du = du_prev;
+    for (const auto& cell : tria.active_cell_iterators())
+      if (cell->is_locally_owned())
+        for (auto& d : history.get_data(cell)) d->new_state = d->old_state;
+  }
+}
+
+template <int dim>
+void PressSolver<dim>::write_checkpoint() {
+  const auto t0 = std::chrono::steady_clock::now();
+  Archive a;
+  io_state(a);
+  checkpoints.write(step, a.data());
+  last_checkpoint = std::chrono::steady_clock::now();
+  const double seconds = std::chrono::duration<double>(last_checkpoint - t0).count();
+  const double bytes = Utilities::MPI::sum(double(a.data().size()), comm);
+  std::ostringstream line;
+  line << "checkpoint of step " << step << " written in " << std::setprecision(3) << seconds
+       << " s (" << bytes / 1024 << " KiB, " << Utilities::MPI::n_mpi_processes(comm)
+       << " file(s)) to " << checkpoints.folder();
+  newton_log << "# " << line.str() << '\n';
+  pcout << "  " << line.str() << '\n';
+}
+
+// The end of an accepted increment, with the loop state already set for the next one.
+template <int dim>
+void PressSolver<dim>::increment_done() {
+  if (!prm.checkpoints_on()) return;
+  const double since =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
+  const bool due = (prm.checkpoint_every > 0 && step % prm.checkpoint_every == 0) ||
+                   (prm.checkpoint_interval > 0 && since >= prm.checkpoint_interval);
+  // the ranks' clocks differ: one rank's "due" is everyone's
+  if (Utilities::MPI::max(due ? 1 : 0, comm) == 1) write_checkpoint();
+}
+
+template <int dim>
+int PressSolver<dim>::restore_checkpoint() {
+  int saved_step = -1;
+  Archive a(checkpoints.read(saved_step));
+  bool ok = true;
+  std::string message;
+  try {
+    io_state(a);
+    if (a.remaining() != 0 || step != saved_step)
+      throw std::runtime_error("its content does not match this version of the solver");
+  } catch (const std::exception& e) {
+    ok = false;
+    message = "checkpoint '" + checkpoints.folder() + "' cannot be used: " + e.what();
+  }
+  throw_if_any_failed(ok, message, comm);
+  return saved_step;
 }
 
 template <int dim>
 SceneResult PressSolver<dim>::run() {
   t_start = std::chrono::steady_clock::now();
-  if (Utilities::MPI::this_mpi_process(comm) == 0 && (prm.write_vtu || prm.log || prm.write_csv))
+  const bool root = Utilities::MPI::this_mpi_process(comm) == 0;
+  const int existing = checkpoints.latest_step();
+  if (prm.resume && existing < 0)
+    throw std::runtime_error("--resume: there is no checkpoint to resume in '" + checkpoints.folder() +
+                             "' (run without --resume to start from the beginning)");
+  if (!prm.resume && existing >= 0 && root)
+    std::cerr << "nanopress press: note: '" << checkpoints.folder() << "' holds a checkpoint of step "
+              << existing << " of this output; to continue it, run the same command with --resume. "
+              << "Starting from the beginning.\n";
+  if (root && (prm.write_vtu || prm.log || prm.write_csv || prm.checkpoints_on()))
     std::filesystem::create_directories(prm.output_directory);
   MPI_Barrier(comm);
-  if (prm.log && Utilities::MPI::this_mpi_process(comm) == 0)
-    newton_log.open(prm.output_directory + "/" + prm.output_name + "_newton.log");
+  if (prm.log && root)
+    newton_log.open(prm.output_directory + "/" + prm.output_name + "_newton.log",
+                    prm.resume ? std::ios::app : std::ios::trunc);
   if (!newton_log.is_open()) newton_log.setstate(std::ios::badbit);  // other ranks: discard
   make_grid();
   setup_system();
@@ -1209,9 +1440,34 @@ SceneResult PressSolver<dim>::run() {
         << ", " << result.n_cells << " cells, Q" << prm.degree << ", " << result.n_dofs << " dofs, "
         << Utilities::MPI::n_mpi_processes(comm) << " rank(s)\n";
   newton_log << "# nanopress press: " << prm.type << ", " << result.n_dofs << " dofs\n";
-  if (prm.type == "die") run_die();
-  else if (prm.type == "isostatic") run_isostatic();
-  else run_homogeneous();
+  if (prm.resume) {
+    const int from = restore_checkpoint();
+    if (root)
+      std::cout << "nanopress press: resuming from step " << from << " (checkpoint '"
+                << checkpoints.folder() << "')" << std::endl;  // seen even if killed
+    newton_log << "# resumed from step " << from << " (checkpoint " << checkpoints.folder() << ")\n";
+  }
+  last_checkpoint = std::chrono::steady_clock::now();
+  try {
+    if (prm.type == "die") run_die();
+    else if (prm.type == "isostatic") run_isostatic();
+    else run_homogeneous();
+  } catch (const TooManyCuts& e) {
+    // the numerical guard: stop cleanly with the last converged state. Nothing of a failed
+    // increment is in the saved state (u_total, the old states); the loop state is saved as it
+    // stands, cuts included, so that a resume with a larger `Max cuts` goes on exactly as a run
+    // with that setting from the start would have.
+    result.message = e.what();
+    newton_log << "# stopped: " << e.what() << '\n';
+    if (prm.checkpoints_on()) {
+      write_checkpoint();
+      result.checkpoint = checkpoints.folder();
+    }
+    result.final_field = sample_field();
+    result.run_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    result.success = false;
+    return result;
+  }
   result.final_field = sample_field();
   result.run_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   result.success = true;

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <map>
@@ -31,8 +32,10 @@ std::string prm(const std::vector<std::pair<std::string, std::string>>& kv) {
 using KV = std::vector<std::pair<std::string, std::string>>;
 
 KV quiet() {
+  // no checkpoints: the test cases share this output folder and run side by side under ctest -j
   return {{"Scene/Write vtu", "false"}, {"Scene/Write csv", "false"}, {"Solver/Log", "false"},
-          {"Solver/Verbosity", "0"}, {"Scene/Output directory", "fem_test_output"}};
+          {"Solver/Verbosity", "0"}, {"Scene/Output directory", "fem_test_output"},
+          {"Checkpoint/Interval", "0"}};
 }
 
 KV operator+(KV a, const KV& b) {
@@ -493,4 +496,67 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
     ++compared;
   }
   if (compared == 0) WARN("data/dem/ has no averaged DEM curves yet: nothing to compare with");
+}
+
+TEST_CASE("checkpoint: a run stopped by too many cuts saves its state, and only the same scene resumes it", "[fem][checkpoint]") {
+  // Isostatic block of the cap model, which refuses |d eps| > 0.01: the pressure increments
+  // double from 1e-3 of the target until one strains more than that and is cut. With
+  // Max cuts = 0 the run stops there (a few increments in) with its checkpoint and CSV.
+  namespace fs = std::filesystem;
+  const std::string dir = "fem_test_checkpoint";
+  fs::remove_all(dir);
+  const KV scene = quiet() + cap(0.01) + KV{
+      {"Scene/Type", "isostatic"}, {"Geometry/Shape", "block"}, {"Mesh/Cells radial", "2"},
+      {"Mesh/Refinement", "0"}, {"Loading/Target pressure", "0.1"}, {"Loading/Strain increment", "0.05"},
+      {"Loading/Unload", "true"}, {"Scene/Output directory", dir}, {"Scene/Output name", "iso"}};
+  const KV on = {{"Checkpoint/Interval", "120"}, {"Scene/Write csv", "true"}};
+  const SceneResult ref = run_scene_text(prm(scene + KV{{"Solver/Max cuts", "8"}}));
+  REQUIRE(ref.success);
+  REQUIRE(ref.total_cuts > 0);
+  std::string stopped;
+  try {
+    run_scene_text(prm(scene + on + KV{{"Solver/Max cuts", "0"}}));
+  } catch (const std::exception& e) {
+    stopped = e.what();
+  }
+  INFO(stopped);
+  REQUIRE_THAT(stopped, Catch::Contains("too many cuts") && Catch::Contains(dir + "/iso.csv") &&
+                            Catch::Contains(dir + "/iso.checkpoint") && Catch::Contains("--resume"));
+  REQUIRE(fs::exists(dir + "/iso.checkpoint/metadata.txt"));
+  int rows = 0;
+  {
+    std::ifstream csv(dir + "/iso.csv");
+    for (std::string line; std::getline(csv, line);) ++rows;
+  }
+  CHECK(rows > 3);  // header + the converged increments before the first cut
+  CHECK(rows < int(ref.curve.size()));
+  // another scene (one material constant differs) is refused, and the checkpoint stays
+  CHECK_THROWS_WITH(run_scene_text(prm(scene + on + KV{{"Material/Cap lambda", "0.25"}}), true),
+                    Catch::Contains("different scene"));
+  CHECK(fs::exists(dir + "/iso.checkpoint/metadata.txt"));
+  // the same scene with a larger Max cuts (not part of the scene's identity) goes on exactly as
+  // the run that had it from the start
+  const SceneResult resumed = run_scene_text(prm(scene + on + KV{{"Solver/Max cuts", "8"}}), true);
+  REQUIRE(resumed.success);
+  REQUIRE(resumed.curve.size() == ref.curve.size());
+  for (size_t i = 0; i < ref.curve.size(); ++i) {
+    const IncrementRecord &a = ref.curve[i], &b = resumed.curve[i];
+    INFO("increment " << i + 1);
+    CHECK(a.step == b.step);
+    CHECK(a.phase == b.phase);
+    CHECK(a.cuts == b.cuts);
+    CHECK(a.newton_iterations == b.newton_iterations);
+    CHECK(a.applied_pressure == b.applied_pressure);  // exact: the same numbers, bit for bit
+    CHECK(a.mean_density == b.mean_density);
+    CHECK(a.volume == b.volume);
+    CHECK(a.mean_p == b.mean_p);
+  }
+  CHECK(resumed.total_cuts == ref.total_cuts);
+  CHECK(resumed.total_newton_iterations == ref.total_newton_iterations);
+  CHECK(resumed.final_field.size() == ref.final_field.size());
+  CHECK(resumed.final_field.back().density == ref.final_field.back().density);
+  CHECK(resumed.max_load_field.back().p == ref.max_load_field.back().p);
+  // a completed run removes its checkpoint; --resume without one is an error
+  CHECK_FALSE(fs::exists(dir + "/iso.checkpoint"));
+  CHECK_THROWS_WITH(run_scene_text(prm(scene + on), true), Catch::Contains("no checkpoint to resume"));
 }

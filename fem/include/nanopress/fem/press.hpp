@@ -57,6 +57,7 @@ struct SceneResult {
   int n_cells = 0;
   bool success = false;
   std::string message;
+  std::string checkpoint;  ///< a run stopped by too many cuts: folder of its last converged state
 };
 
 /// Prints every parameter of a scene file with its documentation (deal.II PRM format).
@@ -65,13 +66,18 @@ void print_parameters(std::ostream& out);
 /// Runs the scene of a parameter file. Extra `set` lines in `overrides` (PRM syntax,
 /// "subsection A\n set b = c\n end") are applied after the file (used by the tests and the
 /// benchmark script). MPI must be initialised (see run_press_command). Collective.
-SceneResult run_scene_file(const std::string& prm_file, const std::string& overrides = "");
+/// `resume`: continue from the scene's checkpoint (<output directory>/<output name>.checkpoint).
+/// A run stopped by too many cuts writes its CSV and checkpoint, then throws (the message says
+/// where they are).
+SceneResult run_scene_file(const std::string& prm_file, const std::string& overrides = "",
+                           bool resume = false);
 /// As run_scene_file, from PRM text.
-SceneResult run_scene_text(const std::string& prm_text);
+SceneResult run_scene_text(const std::string& prm_text, bool resume = false);
 
 /// The `nanopress press` command: initialises MPI (if not yet), runs, writes outputs.
 /// Returns the process exit code.
 int run_press_command(int argc, char** argv, const std::string& prm_file,
-                      const std::vector<std::string>& overrides, bool print_params);
+                      const std::vector<std::string>& overrides, bool print_params,
+                      bool resume = false);
 
 }  // namespace nanopress::fem
