@@ -42,7 +42,8 @@ void declare_parameters(ParameterHandler& prm) {
                     "increment, so the solution converges under increment refinement. implicit: "
                     "the step's own stress increment (the paper's literal definition; several "
                     "roots at soft states, hence cuts and no increment convergence).");
-  prm.declare_entry("Initial density", "0.24", P::Double(0, 1), "Relative density of the fill.");
+  prm.declare_entry("Initial density", "0.24", P::Double(0.05, 0.9),
+                    "Relative density (solid fraction) of the fill, in [0.05, 0.9].");
   prm.declare_entry("Bulk modulus", "3.0", P::Double(0), "elastic, cap: K [GPa].");
   prm.declare_entry("Shear modulus", "2.0", P::Double(0), "elastic, cap: G [GPa].");
   prm.declare_entry("Cap p0", "0.02", P::Double(0), "cap: initial yield pressure [GPa].");
@@ -105,7 +106,8 @@ void declare_parameters(ParameterHandler& prm) {
   prm.leave_subsection();
 
   prm.enter_subsection("Friction");
-  prm.declare_entry("Coefficient", "0.0", P::Double(0), "Coulomb coefficient at the die wall (0 allowed).");
+  prm.declare_entry("Coefficient", "0.0", P::Double(0, 2),
+                    "Coulomb coefficient at the die wall, in [0, 2] (0 allowed).");
   prm.declare_entry("Slip regularisation", "1e-4", P::Double(0),
                     "Regularised stick-slip: slip increment (/ diameter) over which the friction "
                     "stress reaches mu p_n (t = -mu p_n v / sqrt(v^2 + d^2)).");

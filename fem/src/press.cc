@@ -172,21 +172,58 @@ std::string override_text(const std::string& o) {
   return text;
 }
 
+/// deal.II's parser reports a bad entry with its whole exception text and a stack trace; the
+/// user needs its "Additional information" (file, line, entry, value, allowed pattern).
+[[noreturn]] void rethrow_short(const std::exception& e, const std::string& where) {
+  std::string m = e.what();
+  const auto a = m.find("Additional information:");
+  if (a != std::string::npos) {
+    const auto b = m.find("Stacktrace:", a);
+    m = m.substr(a + 23, b == std::string::npos ? std::string::npos : b - a - 23);
+  }
+  std::string out;
+  bool space = false;
+  for (char c : m) {
+    const bool ws = c == ' ' || c == '\n' || c == '\t' || c == '\r' || c == '-';
+    if (ws && c != '-') {
+      space = !out.empty();
+      continue;
+    }
+    if (c == '-' && (out.empty() || out.back() == '-')) continue;  // the dashed rulers
+    if (space) out += ' ';
+    space = false;
+    out += c;
+  }
+  throw std::runtime_error(where + ": " + out);
+}
+
+void parse_checked(dealii::ParameterHandler& prm, const std::string& file, const std::string& overrides) {
+  try {
+    if (!file.empty()) prm.parse_input(file);
+  } catch (const std::exception& e) {
+    rethrow_short(e, "scene file '" + file + "'");
+  }
+  try {
+    if (!overrides.empty()) prm.parse_input_from_string(overrides);
+  } catch (const std::exception& e) {
+    rethrow_short(e, file.empty() ? std::string("scene text") : "--set on scene file '" + file + "'");
+  }
+}
+
 }  // namespace
 
 SceneResult run_scene_file(const std::string& prm_file, const std::string& overrides, bool resume) {
   if (!std::ifstream(prm_file)) throw std::runtime_error("scene file '" + prm_file + "' cannot be read");
   dealii::ParameterHandler prm;
   declare_parameters(prm);
-  prm.parse_input(prm_file);
-  if (!overrides.empty()) prm.parse_input_from_string(overrides);
+  parse_checked(prm, prm_file, overrides);
   return run_and_write(prm, resume);
 }
 
 SceneResult run_scene_text(const std::string& prm_text, bool resume) {
   dealii::ParameterHandler prm;
   declare_parameters(prm);
-  prm.parse_input_from_string(prm_text);
+  parse_checked(prm, "", prm_text);
   return run_and_write(prm, resume);
 }
 
