@@ -41,6 +41,7 @@ pkg_check_modules(HDF5MPI REQUIRED IMPORTED_TARGET hdf5-openmpi)
 
 configure_file(cli/version.hpp.in ${CMAKE_BINARY_DIR}/generated/nanopress/version.hpp @ONLY)
 
+add_subdirectory(common)  # header-only utilities below every module
 add_subdirectory(dem)
 add_subdirectory(constitutive)
 add_subdirectory(fem)   # deal.II pressing solver; deal.II's setup applies to fem targets only

@@ -1,6 +1,7 @@
 #pragma once
 // Building blocks of `nanopress pipeline`: content hashes, child commands with their output
 // logged beside the results, and stages that skip themselves when their inputs are unchanged.
+#include "nanopress/common/atomic_write.hpp"
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -59,6 +60,6 @@ std::string self_executable();
 /// else below the source tree this binary was built from.
 std::string resource_path(const std::string& relative);
 /// Writes a file through a temporary name and a rename, so readers never see half of it.
-void write_file_atomically(const std::string& path, const std::string& text);
+using nanopress::common::write_file_atomically;
 
 }  // namespace nanopress::cli

@@ -11,6 +11,7 @@ add_library(nanopress_fem STATIC
 target_include_directories(nanopress_fem PUBLIC include)
 # deal.II's include folders, flags and libraries on this target (deal.II's own macro)...
 DEAL_II_SETUP_TARGET(nanopress_fem)
+target_link_libraries(nanopress_fem nanopress_common)   # plain signature, as deal.II's macro uses
 # ...but its flags and definitions stay here: the macro adds them PUBLIC, which would carry
 # them into every target linking nanopress_fem. The public header press.hpp includes no
 # deal.II header, so the nanopress executable keeps the project's flags and only links

@@ -41,7 +41,7 @@ target_link_libraries(fuzz_campaign_file PRIVATE Eigen3::Eigen)
 
 foreach(t fuzz_model_file fuzz_return_mapping)
   nanopress_fuzzer(${t} ${t}.cpp ${MATERIAL_SOURCES})
-  target_include_directories(${t} PRIVATE ${MAT}/include)
+  target_include_directories(${t} PRIVATE ${MAT}/include ${PROJECT_SOURCE_DIR}/common/include)
   target_link_libraries(${t} PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
 endforeach()
 

@@ -17,6 +17,7 @@ packages=(
   python3                  # benchmark and report scripts (standard library only)
   libdeal.ii-dev           # fem/: deal.II 9.4 (MPI, p4est, Trilinos) for nanopress press
   chromium                 # headless check that the pipeline report renders (tests)
+  clang libclang-rt-14-dev # fuzz/: libFuzzer targets and their sanitizers (scripts/fuzz.sh; not needed to build or test)
 )
 
 if [ "$(id -u)" -ne 0 ]; then

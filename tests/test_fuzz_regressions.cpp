@@ -8,16 +8,11 @@
 
 #include "nanopress/dem/campaign.hpp"
 
+#include "fuzz_regression_input.hpp"
+
 using namespace nanopress::dem;
 
 namespace {
-std::string regression_input(const std::string& name) {
-  std::ifstream in(std::string(NANOPRESS_SOURCE_DIR) + "/fuzz/regressions/" + name, std::ios::binary);
-  REQUIRE(in);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 CampaignSpec campaign(const std::string& text) { return campaign_from_parameters(parse_parameter_text(text, "c.prm")); }
 }  // namespace
 

@@ -10,7 +10,7 @@
 #include <stdexcept>
 
 #include "nanopress/constitutive/elasticity.hpp"
-#include "atomic_write.hpp"
+#include "nanopress/common/atomic_write.hpp"
 
 namespace nanopress::constitutive::calibration {
 
@@ -26,7 +26,7 @@ std::string num(double v, const char* f = "%.6g") {
   return b;
 }
 
-void write_file(const std::string& path, const std::string& text) { detail::write_file_atomically(path, text); }
+void write_file(const std::string& path, const std::string& text) { common::write_file_atomically(path, text); }
 
 const Interval* find_interval(const BootstrapResult& b, const std::string& name) {
   auto it = b.intervals.find(name);

@@ -1,5 +1,5 @@
 #include "nanopress/constitutive/curve_compare.hpp"
-#include "atomic_write.hpp"
+#include "nanopress/common/atomic_write.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -179,7 +179,7 @@ void write_comparison_csv(const std::string& path, const CurveTable& dem, const 
   for (const PointRow& r : model)
     out << "model," << (r.phase == 0 ? "load" : "unload") << ',' << r.density << ',' << r.p_x << ',' << r.p_y << ','
         << r.p_z << ',' << r.p << ',' << r.tau << '\n';
-  detail::write_file_atomically(path, out.str());
+  common::write_file_atomically(path, out.str());
 }
 
 }  // namespace nanopress::constitutive

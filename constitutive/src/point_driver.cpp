@@ -1,5 +1,5 @@
 #include "nanopress/constitutive/point_driver.hpp"
-#include "atomic_write.hpp"
+#include "nanopress/common/atomic_write.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -188,7 +188,7 @@ void write_point_csv(const std::string& path, const std::vector<PointRow>& rows)
                   r.p_z, r.p, r.tau, r.density_plast, r.plastic, r.omega, r.iterations);
     out << buf;
   }
-  detail::write_file_atomically(path, out.str());
+  common::write_file_atomically(path, out.str());
 }
 
 }  // namespace nanopress::constitutive

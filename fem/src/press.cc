@@ -17,32 +17,14 @@
 #include "checkpoint.hpp"
 #include "nanopress/fem/press.hpp"
 #include "parameters.hpp"
+#include "nanopress/common/atomic_write.hpp"
 #include "solver.hpp"
 
 namespace nanopress::fem {
 
 namespace {
 
-/// Temporary name in the same folder, then rename: a reader never sees a half-written table,
-/// a killed run leaves at most `<file>.tmp<pid>`; a failed write is an error, not a short file.
-void write_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw std::runtime_error("cannot write '" + path + "'");
-    out << text;
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      throw std::runtime_error("error while writing '" + path + "'");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "'");
-  }
-}
+using nanopress::common::write_file_atomically;
 
 void write_csv(const SceneResult& r, const SceneParameters& p) {
   const std::string base = p.output_directory + "/" + p.output_name;
@@ -63,7 +45,7 @@ void write_csv(const SceneResult& r, const SceneParameters& p) {
           << ',' << c.mean_p << ',' << c.mean_tau << ',' << c.mean_eps[0] << ',' << c.mean_eps[1]
           << ',' << c.mean_eps[2] << ',' << c.plastic_fraction << ',' << c.newton_iterations << ','
           << c.cuts << ',' << c.wall_time << '\n';
-    write_atomically(base + ".csv", out.str());
+    write_file_atomically(base + ".csv", out.str());
   }
   auto field = [&](const std::string& name, const std::vector<FieldSample>& f) {
     std::ostringstream out;
@@ -71,7 +53,7 @@ void write_csv(const SceneResult& r, const SceneParameters& p) {
     for (const auto& s : f)
       out << s.x[0] << ',' << s.x[1] << ',' << s.x[2] << ',' << s.density << ',' << s.density_plast
           << ',' << s.p << ',' << s.tau << ',' << s.weight << '\n';
-    write_atomically(base + name, out.str());
+    write_file_atomically(base + name, out.str());
   };
   field("_field.csv", r.final_field);
   field("_maxload_field.csv", r.max_load_field);
@@ -79,7 +61,7 @@ void write_csv(const SceneResult& r, const SceneParameters& p) {
     std::ostringstream out;
     out << "step,z,wall_pressure,wall_shear\n" << std::setprecision(8);
     for (const auto& w : r.wall_profile) out << w.step << ',' << w.z << ',' << w.pressure << ',' << w.shear << '\n';
-    write_atomically(base + "_wall.csv", out.str());
+    write_file_atomically(base + "_wall.csv", out.str());
   }
 }
 

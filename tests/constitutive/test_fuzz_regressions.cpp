@@ -9,17 +9,10 @@
 
 #include "test_helpers_material.hpp"
 
+#include "../fuzz_regression_input.hpp"
+
 using namespace nanopress::constitutive;
 
-namespace {
-std::string regression_input(const std::string& name) {
-  std::ifstream in(std::string(NANOPRESS_SOURCE_DIR) + "/fuzz/regressions/" + name, std::ios::binary);
-  REQUIRE(in);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-}  // namespace
 
 TEST_CASE("fuzz: a number that overflows a double is a clean model-file error, not a json exception", "[model][fuzz]") {
   // fuzz_model_file crash-900965d5...: "1e400008" made nlohmann throw out_of_range.406, which

@@ -1,7 +1,9 @@
 #pragma once
 // Results are written to a temporary name in the same folder and renamed into place, so a
-// reader never sees a half-written file and a killed writer leaves at most `<path>.tmp<pid>`
-// (the same rule as dem/atomic_file.hpp; constitutive/ does not depend on dem/).
+// reader never sees a half-written file, a killed writer leaves at most `<path>.tmp<pid>`, and
+// a failed write is an error, not a short file. Header-only and below every module (dem/,
+// constitutive/, fem/, cli/ all use it; dem/atomic_file.hpp is the same rule for files that a
+// library such as HDF5 or zlib writes itself).
 #include <unistd.h>
 
 #include <cstdio>
@@ -9,7 +11,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace nanopress::constitutive::detail {
+namespace nanopress::common {
 
 inline void write_file_atomically(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp" + std::to_string(::getpid());
@@ -30,4 +32,4 @@ inline void write_file_atomically(const std::string& path, const std::string& te
   }
 }
 
-}  // namespace nanopress::constitutive::detail
+}  // namespace nanopress::common
