@@ -67,6 +67,13 @@ Vector6 deviator_direction(FuzzedDataProvider& in) {
   return v / n;
 }
 
+/// A unit stress-path direction of the last plastic step, any angle.
+void set_path_direction(FuzzedDataProvider& in, MaterialState& s) {
+  const double angle = 6.283185307179586 * in.ConsumeProbability<double>();
+  s.path_dp = std::cos(angle);
+  s.path_dtau = std::sin(angle);
+}
+
 MaterialState admissible_state(FuzzedDataProvider& in, const NanopowderMaterial& mat) {
   MaterialState s;
   s.density = in.ConsumeFloatingPointInRange(0.25, 0.9);
@@ -75,9 +82,7 @@ MaterialState admissible_state(FuzzedDataProvider& in, const NanopowderMaterial&
   const double p = y.p_cut + (y.p_a - y.p_cut) * in.ConsumeProbability<double>();
   const double tau = mat.surface().tau_on_surface(p, s.density_plast) * in.ConsumeProbability<double>();
   s.stress = from_mandel(-p * mandel_identity() + tau * deviator_direction(in));
-  const double angle = 6.283185307179586 * in.ConsumeProbability<double>();
-  s.path_dp = std::cos(angle);
-  s.path_dtau = std::sin(angle);
+  set_path_direction(in, s);
   return s;
 }
 
@@ -88,9 +93,7 @@ MaterialState wide_state(FuzzedDataProvider& in) {
   s.stress = from_mandel(v);
   s.density = in.ConsumeFloatingPointInRange(0.05, 1.0);
   s.density_plast = in.ConsumeFloatingPointInRange(0.05, 1.0);
-  const double angle = 6.283185307179586 * in.ConsumeProbability<double>();
-  s.path_dp = std::cos(angle);
-  s.path_dtau = std::sin(angle);
+  set_path_direction(in, s);
   return s;
 }
 

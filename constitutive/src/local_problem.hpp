@@ -44,8 +44,10 @@ struct Context {
   double scale = 1;  ///< residual scale [GPa]
   double well_posed_beta = 0.1;
   double dilatant_blend = 0.02;
-  bool implicit_direction = true;  ///< t from this step's stress path; false: the last step's
-  bool secant_direction = false;   ///< t, tau_p from the secant (p, tau) of the state (overrides)
+  /// Where the stress-path direction that sets t and omega comes from: this step's own stress
+  /// increment (implicit), the fixed direction in History::dir_p, dir_tau (held: the lagged
+  /// fallback, the above-cone trial and the angle search), or the state's (p, tau) (secant).
+  enum class Direction { step, held, state } direction = Direction::step;
   // The calibrated cone s_lo <= dtau/dp <= s_hi (where omega of Eq. 22 is inside its clamp) and
   // the slope range [t_s_lo, t_s_hi] = [min(s_lo, 0), max(s_hi, 0)] that t may take: t follows
   // the stress path inside it and is held at its ends outside. The range always contains the
@@ -147,9 +149,11 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   const T gn = sqrt(gp * gp + gt * gt);
   const T np = gp / gn, nt = gt / gn;
   T tp, tt;
-  if (c.secant_direction) flow_weight(c, p, tau, o.omega, tp, tt);
-  else if (c.implicit_direction) flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt);
-  else flow_weight(c, T(h.dir_p), T(h.dir_tau), o.omega, tp, tt);
+  switch (c.direction) {
+    case Context::Direction::step: flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt); break;
+    case Context::Direction::held: flow_weight(c, T(h.dir_p), T(h.dir_tau), o.omega, tp, tt); break;
+    case Context::Direction::state: flow_weight(c, p, tau, o.omega, tp, tt); break;
+  }
   // Dilatant side (n_p <= 0, left of the top of the iso-level, never visited by the DEM
   // processes): associated flow. The blend over 0 < n_p < n_blend keeps omega continuous.
   // There the surface does not move (no softening, see rho_plast above), the stress-path

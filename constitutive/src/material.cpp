@@ -276,12 +276,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   start_from_trial(x_start);
   // is xs a solution of the implicit return (t, omega from its own path)?
   auto implicit_converged = [&](const double* xs) {
-    c.implicit_direction = true;
+    c.direction = detail::Context::Direction::step;
     const detail::LocalOut<D3> r = eval3(xs);
     return std::fabs(r.R[0].v) < tol && std::fabs(r.R[1].v) < tol && std::fabs(r.R[2].v) < tol && xs[2] >= -1e-14;
   };
   const bool secant_rule = options_.flow_direction == FlowDirection::secant;
-  c.secant_direction = secant_rule;
+  if (secant_rule) c.direction = detail::Context::Direction::state;
   bool converged = newton(x_start);
   // The implicit rule can have several roots: at soft states (p << K) whose path lies near the
   // upper edge s_hi of the cone there are up to three (docs/material.md, "Robustness"), and
@@ -293,13 +293,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   if (!secant_rule && !t.isotropic && !(converged && o.omega.v <= params_.flow.omega_min)) {
     const double x_keep[3] = {x[0], x[1], x[2]};
     const detail::LocalOut<D3> o_keep = o;
-    c.implicit_direction = false;
+    c.direction = detail::Context::Direction::held;
     h.dir_p = 0.0;  // straight up in (p, tau): above the cone
     h.dir_tau = 1.0;
     const bool above = newton(x_start) && implicit_converged(x);
     h.dir_p = old.path_dp;
     h.dir_tau = old.path_dtau;
-    c.implicit_direction = true;
+    c.direction = detail::Context::Direction::step;
     if (above) {
       o = eval3(x);
       converged = true;
@@ -329,7 +329,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // the return with t, omega held at theta, warm-started from xw (then from the trial);
     // writes the solution to xw and g(theta)
     auto held_return = [&](double theta, double* xw, double& g) {
-      c.implicit_direction = false;
+      c.direction = detail::Context::Direction::held;
       h.dir_p = std::cos(theta);
       h.dir_tau = std::sin(theta);
       bool ok = newton(xw);
@@ -375,7 +375,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
         }
       }
       // the bracket has collapsed: polish with the implicit Newton itself
-      c.implicit_direction = true;
+      c.direction = detail::Context::Direction::step;
       if (!newton(xm)) return false;
       std::copy(x, x + 3, x_found);
       return true;
@@ -416,7 +416,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     h.dir_p = old.path_dp;
     h.dir_tau = old.path_dtau;
     if (found) {
-      c.implicit_direction = true;
+      c.direction = detail::Context::Direction::step;
       res.angle_search = true;
       std::copy(x_found, x_found + 3, x);
       o = eval3(x);
@@ -424,7 +424,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     } else if (ok0) {
       // no implicit root (the path turns within the step): the return with the last step's
       // direction, flagged
-      c.implicit_direction = false;
+      c.direction = detail::Context::Direction::held;
       res.lagged_direction = true;
       std::copy(x_lagged, x_lagged + 3, x);
       o = eval3(x);
