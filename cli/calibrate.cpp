@@ -24,6 +24,7 @@ struct CalibrateOptions {
   double validation_step = 0.0005;
   int seed = 1;
   bool quiet = false;
+  bool no_unloading_softening = false;
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -54,6 +55,7 @@ std::string refresh_paper_model(const std::string& path, const cal::CampaignData
 
 void run(CalibrateOptions& o, const std::string& command) {
   const cal::CampaignData data = cal::read_campaign(o.data);
+  o.settings.unloading_softening = !o.no_unloading_softening;
   const std::vector<cal::ProcessCurve> curves = cal::average_campaign(data, o.settings.average);
   const cal::Result r = cal::calibrate(curves, o.settings);
   if (!o.quiet)
@@ -129,6 +131,8 @@ void add_calibrate_command(CLI::App& app) {
       ->check(positive_number())->capture_default_str();
   cmd->add_option("--k-fit-rho-min", o->settings.k_fit_rho_min, "probe rows with density below this stay out of Eq. (12)")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  cmd->add_flag("--no-unloading-softening", o->no_unloading_softening,
+               "leave elastic.unloading out: the model unloads with the probe moduli (the paper's model)");
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();

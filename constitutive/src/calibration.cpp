@@ -141,6 +141,82 @@ void split(ProcessAnalysis& a, const ElasticParameters& law, const Settings& s, 
   }
 }
 
+// rho along the unloading ODE of the material, d ln rho / dp = 1 / (K(rho) g(p / p0)), from
+// (rho0, p0) down through the pressures `p` (decreasing), RK4 with 4 substeps per interval.
+std::vector<double> unloading_densities(const ElasticParameters& law, double rho0, double p0,
+                                        const std::vector<double>& p) {
+  std::vector<double> out;
+  out.reserve(p.size());
+  double lr = std::log(rho0), pc = p0;
+  auto rate = [&](double lnrho, double pp) {
+    const double rho = std::exp(lnrho);
+    return 1.0 / (bulk_modulus_GPa(law, rho) * unloading_factor(law, pp / p0));
+  };
+  for (double target : p) {
+    const int n = 4;
+    const double h = (target - pc) / n;
+    for (int k = 0; k < n; ++k) {
+      const double k1 = rate(lr, pc), k2 = rate(lr + 0.5 * h * k1, pc + 0.5 * h), k3 = rate(lr + 0.5 * h * k2, pc + 0.5 * h),
+                   k4 = rate(lr + h * k3, pc + h);
+      lr += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0;
+      pc += h;
+    }
+    out.push_back(std::exp(lr));
+  }
+  return out;
+}
+
+UnloadingFit fit_unloading(const ProcessCurve& c, const ProcessAnalysis& a, const ElasticParameters& law) {
+  UnloadingFit f;
+  const Table& t = c.avg;
+  const auto& ph = t.at("phase");
+  const auto& rho = t.at("density");
+  const auto& p = t.at("p");
+  std::vector<double> pu, ru;
+  for (std::size_t i = 0; i < ph.size(); ++i)
+    if (ph[i] != 0.0 && p[i] < a.p.back()) pu.push_back(std::max(0.0, p[i])), ru.push_back(rho[i]);
+  if (pu.size() < 4) return f;
+  const double rho0 = a.density.back(), p0 = a.p.back();
+  auto rms = [&](double g0, double m) {
+    ElasticParameters e = law;
+    e.unload_g0 = g0, e.unload_m = m;
+    const std::vector<double> r = unloading_densities(e, rho0, p0, pu);
+    double ss = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) ss += (r[i] - ru[i]) * (r[i] - ru[i]);
+    return std::sqrt(ss / double(r.size()));
+  };
+  // grid in (g0, ln m), then two zooms around the best cell: the misfit is smooth but not
+  // convex far from its minimum (g0 and m trade off near s = 0)
+  double best = std::numeric_limits<double>::infinity(), bg = 1, bm = 1;
+  double g_lo = 0.02, g_hi = 1.0, lm_lo = std::log(0.05), lm_hi = std::log(5.0);
+  int ng = 50, nm = 40;
+  for (int round = 0; round < 3; ++round) {
+    const double dg = (g_hi - g_lo) / (ng - 1), dm = (lm_hi - lm_lo) / (nm - 1);
+    for (int i = 0; i < ng; ++i)
+      for (int k = 0; k < nm; ++k) {
+        const double g0 = g_lo + dg * i, m = std::exp(lm_lo + dm * k);
+        const double v = rms(g0, m);
+        if (v < best) best = v, bg = g0, bm = m;
+      }
+    g_lo = std::max(0.01, bg - dg), g_hi = std::min(1.0, bg + dg);
+    lm_lo = std::log(bm) - dm, lm_hi = std::log(bm) + dm;
+    ng = nm = 11;
+  }
+  f.fitted = bg < 1.0;
+  f.g0 = bg;
+  f.m = bm;
+  f.rms_rho = best;
+  f.rms_rho_probe = rms(1.0, 1.0);
+  f.points = int(pu.size());
+  f.rho_unloaded_dem = ru.back();
+  ElasticParameters e = law;
+  e.unload_g0 = bg, e.unload_m = bm;
+  f.rho_unloaded_model = unloading_densities(e, rho0, p0, pu).back();
+  e.unload_g0 = 1.0;
+  f.rho_unloaded_probe = unloading_densities(e, rho0, p0, pu).back();
+  return f;
+}
+
 }  // namespace
 
 bool ProcessCurve::three_distinct() const {
@@ -251,6 +327,12 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   for (const ProcessAnalysis& a : r.processes)
     if (is_uniform(a.kx, a.ky)) ua = &a;
   apex_table(ua->density, ua->p, law, s, r.pa_rho_plast, r.pa_GPa);
+  if (s.unloading_softening) {
+    r.unloading = fit_unloading(*uniform, *ua, law);
+    if (!r.unloading.fitted)
+      r.warnings.push_back("process 1:1: too few unloading rows (or none softer than the probe) for elastic.unloading; "
+                           "the model unloads with the probe moduli");
+  }
   YieldParameters yp;
   yp.rho_plast = r.pa_rho_plast;
   yp.p_a_GPa = r.pa_GPa;
@@ -454,6 +536,10 @@ std::vector<std::pair<std::string, double>> Result::scalars() const {
       {"k1_GPa", K.k1_GPa},     {"k2_GPa", K.k2_GPa},     {"k3", K.k3},
       {"tau1.c0", tau1_law.c0}, {"tau1.c1", tau1_law.c1}, {"tau2.c0", tau2_law.c0},
       {"tau2.c1", tau2_law.c1}, {"omega1", omega_law.c0}, {"omega2", -omega_law.c1}};
+  if (unloading.fitted) {
+    s.push_back({"unloading.g0", unloading.g0});
+    s.push_back({"unloading.m", unloading.m});
+  }
   for (const LevelFit& l : levels) {
     s.push_back({"level " + fmt(l.level) + " tau1", l.tau1});
     s.push_back({"level " + fmt(l.level) + " tau2", l.tau2});
@@ -520,6 +606,7 @@ ModelParameters Result::model() const {
   m.elastic.k1_GPa = K.k1_GPa;
   m.elastic.k2_GPa = K.k2_GPa;
   m.elastic.k3 = K.k3;
+  if (unloading.fitted) m.elastic.unload_g0 = unloading.g0, m.elastic.unload_m = unloading.m;
   for (const ProcessAnalysis& a : processes) {
     if (!(std::abs(a.kx) < 1e-9 && std::abs(a.ky) < 1e-9)) continue;  // nu(rho) from "0:0", the die-pressing alternative
     std::vector<double> x, y;

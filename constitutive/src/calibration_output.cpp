@@ -58,6 +58,8 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                   {"k2_GPa", m.elastic.k2_GPa},
                   {"k3", m.elastic.k3},
                   {"nu", {{"nu0", std::min(0.49, std::max(-0.99, m.elastic.nu0))}, {"nu1", m.elastic.nu1}}}};
+  if (m.elastic.unload_softening())
+    j["elastic"]["unloading"] = {{"g0", m.elastic.unload_g0}, {"m", m.elastic.unload_m}};
   j["yield"] = {{"interpolation", "pchip_log_p_a"},
                 {"p_a_table", {{"rho_plast", m.yield.rho_plast}, {"p_a_GPa", m.yield.p_a_GPa}}},
                 {"tau1", {{"c0", m.yield.tau1.c0}, {"c1", m.yield.tau1.c1}}},
@@ -75,7 +77,8 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
       "Eq. (13) with that K; p_a table = smoothed monotone rho_plast(p) of 1:1; tau1, tau2 per level by least squares on "
       "Eq. (14), then linear in rho_plast; omega by Eq. (21) with n = normal of the squared form, t = unit (dp, dtau) "
       "of the loading path, v = unit (-tr d eps^p, |dev d eps^p|) with Eq. (15); omega = omega1 - omega2 tau_p by "
-      "least squares. nu (law nu_rho only): straight line through nu_x of 0:0 (Eq. 11-a) above rho = 0.45.";
+      "least squares. elastic.unloading: g(s) = g0 + (1 - g0) s^m scales both moduli inside the surface (s = apex of the scaled "
+      "level through the stress / p_a), fitted in rho to the relaxed unloading branch of 1:1. nu (law nu_rho only): straight line through nu_x of 0:0 (Eq. 11-a) above rho = 0.45.";
   p["data_directory"] = info.data_directory;
   p["campaign_version"] = info.campaign_version;
   p["processes"] = info.processes_realizations;

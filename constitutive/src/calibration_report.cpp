@@ -106,6 +106,25 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
        "component whose strain rate equals that along Oz). The paper finds ν process-dependent and ν_p,x ≠ ν_p,y for "
        "\"0;0.5\".\n\n"
     << "![K(ρ)](" << fig << "/fig3_bulk_modulus.png)\n![ν(ρ)](" << fig << "/fig4_poisson.png)\n\n";
+  {
+    const UnloadingFit& u = r.unloading;
+    o << "### Unloading: softening inside the surface (`elastic.unloading`)\n\n";
+    if (!u.fitted) {
+      o << "Not fitted (switched off, or too few unloading rows): the model unloads with the probe moduli.\n\n";
+    } else {
+      o << "The probe (Voigt, before relaxation) sees the stiffness of the contacts; the relaxed unloading of the DEM "
+           "is softer, the more so the lower the pressure (the paper's §4: slippage and rearrangement accompany the "
+           "pressure relief). The model scales both moduli by g(s) = g0 + (1 − g0) s^m, s the ratio of the apex of the "
+           "scaled iso-level through the stress to p_a(ρ_plast): s = 1 on the surface, so loading and the split keep "
+           "the probe moduli; s → 0 towards zero stress. Fitted by least squares in ρ to the "
+        << u.points << " averaged unloading rows of `1:1` (the material's own unloading ODE from the last loading "
+           "row): g0 = " << num(u.g0) << " " << row.interval("unloading.g0") << ", m = " << num(u.m) << " "
+        << row.interval("unloading.m") << "; RMS in ρ " << num(u.rms_rho) << " (probe moduli alone: "
+        << num(u.rms_rho_probe) << "). Unloaded density of `1:1`: DEM " << num(u.rho_unloaded_dem) << ", fit "
+        << num(u.rho_unloaded_model) << ", probe moduli alone " << num(u.rho_unloaded_probe)
+        << ". The other processes are predictions (section 5).\n\n";
+    }
+  }
 
   o << "## 2. Elastic and plastic split (Eqs. 13, 15), ρ∞\n\n"
     << "| process | ρ(p_max) | Δρ_ela(p_max) | interval | ρ_plast(p_max) | interval | Δρ_u | ρ∞ | interval | k_ρ |\n"
@@ -247,6 +266,8 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << "| `format`, `version` | – | `nanopress-model`, 1 | – |\n"
     << "| `elastic.law` | – | `K_rho_eq15`: dε^e_ii = −dp_i/(3K), the split of the calibration | model notes |\n"
     << "| `elastic.k1_GPa`, `k2_GPa`, `k3` | GPa, GPa, 1 | K(ρ) = k1 ρ + k2 ρ exp(k3 ρ), Eq. (12) | probe, §1 |\n"
+    << "| `elastic.unloading.g0`, `m` | 1, 1 | moduli × (g0 + (1 − g0) s^m) inside the surface, s = level ratio; absent: "
+       "g = 1 | 1:1 unloading, §1 |\n"
     << "| `elastic.nu.nu0`, `nu1` | 1 | ν(ρ) = nu0 + nu1 ρ, only for law `nu_rho` (die pressing alternative) | ν_x of "
        "0:0, Eq. (11-a) |\n"
     << "| `yield.p_a_table.rho_plast`, `p_a_GPa` | 1, GPa | p_a(ρ_plast), strictly increasing | 1:1, §3 |\n"

@@ -1,5 +1,6 @@
 #include "nanopress/constitutive/elasticity.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace nanopress::constitutive {
@@ -20,11 +21,18 @@ double primitive(const ElasticParameters& e, double rho) {
 }
 }  // namespace
 
+
 double elastic_pressure_rise_GPa(const ElasticParameters& e, double rho_from, double rho_to) {
   return primitive(e, rho_to) - primitive(e, rho_from);
 }
 
-IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, double rho_new) {
+double unloading_factor(const ElasticParameters& e, double s) {
+  if (!e.unload_softening()) return 1.0;
+  s = std::clamp(s, 0.0, 1.0);
+  return e.unload_g0 + (1.0 - e.unload_g0) * std::pow(s, e.unload_m);
+}
+
+IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, double rho_new, double level_ratio) {
   IncrementModuli m;
   const double x = std::log(rho_new / rho_old);
   if (std::fabs(x) > 1e-3) {
@@ -42,12 +50,18 @@ IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, dou
     }
     m.dK_drho_new = dk_dx / rho_new;
   }
+  if (e.unload_softening() && level_ratio < 1.0) {  // g is fixed over the increment
+    const double g = unloading_factor(e, level_ratio);
+    m.K_GPa *= g;
+    m.dK_drho_new *= g;
+  }
+  double nu = 0.0, dnu = 0.0;
+  if (e.law == ElasticLaw::nu_rho) nu = e.nu0 + e.nu1 * rho_new, dnu = e.nu1;
   if (e.law == ElasticLaw::k_rho_eq15) {
     m.G2_GPa = 3.0 * m.K_GPa;
     m.dG2_drho_new = 3.0 * m.dK_drho_new;
   } else {
-    const double nu = e.nu0 + e.nu1 * rho_new;
-    const double r = (1.0 - 2.0 * nu) / (1.0 + nu), dr = -3.0 / ((1.0 + nu) * (1.0 + nu)) * e.nu1;
+    const double r = (1.0 - 2.0 * nu) / (1.0 + nu), dr = -3.0 / ((1.0 + nu) * (1.0 + nu)) * dnu;
     m.G2_GPa = 3.0 * m.K_GPa * r;
     m.dG2_drho_new = 3.0 * (m.dK_drho_new * r + m.K_GPa * dr);
   }

@@ -138,9 +138,17 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   Trial t;
   t.tr = de[0] + de[1] + de[2];
   t.rho_new = old.density * std::exp(-t.tr);
-  t.mod = increment_moduli(params_.elastic, old.density, t.rho_new);
   t.dev_de = deviator(de);
   const Vector6 s_old = to_mandel(old.stress);
+  double level = 1.0;
+  if (params_.elastic.unload_softening()) {
+    // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
+    // form (first order in the step, as the return itself). On the surface s = 1, the probe moduli.
+    const double p_old = pressure(s_old), tau_old = tau_norm(s_old);
+    if (surface_.f(p_old, tau_old, old.density_plast) < -options_.tolerance)
+      level = surface_.level_ratio(p_old, tau_old, old.density_plast);
+  }
+  t.mod = increment_moduli(params_.elastic, old.density, t.rho_new, level);
   t.stress = s_old + (t.mod.K_GPa * t.tr) * I1() + t.mod.G2_GPa * t.dev_de;
   t.p = pressure(t.stress);
   const Vector6 dev_tr = deviator(t.stress);

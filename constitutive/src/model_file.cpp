@@ -121,7 +121,7 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
     r.fail("version", "= " + j.at("version").dump() + " is not supported (allowed: 1)");
 
   const json& e = r.need(j, "", "elastic");
-  r.only_keys(e, "elastic", {"law", "k1_GPa", "k2_GPa", "k3", "nu"});
+  r.only_keys(e, "elastic", {"law", "k1_GPa", "k2_GPa", "k3", "nu", "unloading"});
   std::string law = "K_rho_eq15";
   if (e.contains("law")) {
     if (!e.at("law").is_string()) r.fail("elastic.law", "must be a string (allowed: K_rho_eq15, nu_rho)");
@@ -140,6 +140,12 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
     m.elastic.nu1 = r.number(nu, "elastic.nu", "nu1", -10.0, 10.0, false, 0.0);
   } else if (m.elastic.law == ElasticLaw::nu_rho) {
     r.fail("elastic.nu", "is required for law nu_rho");
+  }
+  if (e.contains("unloading")) {
+    const json& u = e.at("unloading");
+    r.only_keys(u, "elastic.unloading", {"g0", "m"});
+    m.elastic.unload_g0 = r.number(u, "elastic.unloading", "g0", 0.01, 1.0);
+    m.elastic.unload_m = r.number(u, "elastic.unloading", "m", 0.01, 10.0);
   }
 
   const json& y = r.need(j, "", "yield");

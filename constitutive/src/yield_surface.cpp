@@ -113,4 +113,36 @@ double YieldSurface::tau_on_surface(double p, double r) const {
   return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(1 - p / y.p_a);
 }
 
+double YieldSurface::level_ratio(double p, double tau, double r) const {
+  const YieldPoint y = at(r);
+  if (!(p > 0.0)) return 0.0;
+  if (!(tau > 1e-12 * p)) return std::min(1.0, p / y.p_a);
+  // On the scaled level of apex P = p / u: tau u = p (tau1 + tau2 u) sqrt(1 - u), u in (0, 1].
+  // psi(u) = p (tau1 + tau2 u) sqrt(1 - u) - tau u is > 0 at 0 and < 0 at 1; Newton kept inside a
+  // shrinking bracket (psi is monotone when tau1 < 8 tau2, which holds for every calibration so
+  // far; the bracket keeps the root search safe otherwise).
+  const double t1 = y.tau1, t2 = y.tau2;
+  auto psi = [&](double u, double& d) {
+    const double w = std::sqrt(1.0 - u), g = t1 + t2 * u;
+    d = p * (t2 * w - g / (2.0 * w)) - tau;
+    return p * g * w - tau * u;
+  };
+  double lo = 0.0, hi = 1.0;
+  double u = std::min(0.999, p * t1 / (p * t1 + tau));  // the root of the linearised psi
+  for (int it = 0; it < 60; ++it) {
+    double d;
+    const double v = psi(u, d);
+    if (v > 0.0) lo = u;
+    else hi = u;
+    double next = (d < 0.0) ? u - v / d : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (std::fabs(next - u) <= 1e-13 * u || hi - lo <= 1e-14) {
+      u = next;
+      break;
+    }
+    u = next;
+  }
+  return std::min(1.0, p / (u * y.p_a));
+}
+
 }  // namespace nanopress::constitutive

@@ -29,8 +29,8 @@ const std::vector<double> synthetic_levels = {0.5, 0.53, 0.56, 0.58};
 
 /// One realization: the material along kx:ky, stresses scaled by (1 + noise) as a realization's
 /// scatter, probe columns from the Eq. (15) elasticity (dp_i = -3 K d eps_ii).
-Table synthetic_run(double kx, double ky, double noise) {
-  const NanopowderMaterial mat(testing::paper_model());
+Table synthetic_run(double kx, double ky, double noise, const ModelParameters& model) {
+  const NanopowderMaterial mat(model);
   PointSettings s;
   s.process.kappa_x = kx;
   s.process.kappa_y = ky;
@@ -55,7 +55,7 @@ Table synthetic_run(double kx, double ky, double noise) {
     t.columns["p_z"].push_back(r.phase == 0 ? r.p_z : f * r.p_z);  // p_max stays where the run stopped
     t.columns["p"].push_back(f * r.p);
     t.columns["tau"].push_back(f * r.tau);
-    const double K = bulk_modulus_GPa(testing::paper_model().elastic, r.density) * f;
+    const double K = bulk_modulus_GPa(model.elastic, r.density) * f;
     const double dx = i ? r.eps_xx - rows[i - 1].eps_xx : 0, dy = i ? r.eps_yy - rows[i - 1].eps_yy : 0,
                  dz = i ? r.eps_zz - rows[i - 1].eps_zz : 0;
     t.columns["dp_x_ela"].push_back(-3 * K * dx);
@@ -82,7 +82,8 @@ void write_csv(const Table& t, const std::string& path) {
 
 /// A synthetic campaign directory (runs/*.csv) with realization scatter `noise` (relative, in
 /// stresses and probe); the file list is returned sorted.
-std::vector<std::string> make_synthetic(double noise, const std::string& name) {
+std::vector<std::string> make_synthetic(double noise, const std::string& name,
+                                        const ModelParameters& model = testing::paper_model()) {
   {
     // one folder per process: ctest -j runs the test cases of this executable side by side,
     // and two of them rewriting the same files raced (a reader saw a half-written table)
@@ -98,7 +99,7 @@ std::vector<std::string> make_synthetic(double noise, const std::string& name) {
       std::snprintf(tag, sizeof tag, "kx%g_ky%g", kx, ky);
       for (int seed = 1; seed <= 4; ++seed) {
         const std::string path = (dir / (std::string(tag) + "_seed" + std::to_string(seed) + ".csv")).string();
-        write_csv(synthetic_run(kx, ky, g(rng)), path);
+        write_csv(synthetic_run(kx, ky, g(rng), model), path);
         out.push_back(path);
       }
     }
@@ -113,6 +114,21 @@ const std::vector<std::string>& synthetic_files() {
 }
 const std::vector<std::string>& exact_files() {
   static const std::vector<std::string> f = make_synthetic(0.0, "exact");
+  return f;
+}
+
+/// The paper model with softening inside the surface (elastic.unloading).
+const ModelParameters& softened_truth() {
+  static const ModelParameters m = [] {
+    ModelParameters p = testing::paper_model();
+    p.elastic.unload_g0 = 0.3;
+    p.elastic.unload_m = 0.45;
+    return p;
+  }();
+  return m;
+}
+const std::vector<std::string>& softened_files() {
+  static const std::vector<std::string> f = make_synthetic(0.0, "softened", softened_truth());
   return f;
 }
 
@@ -158,6 +174,31 @@ TEST_CASE("synthetic data without scatter: the model's own coefficients come bac
   CHECK(-r.omega_law.c1 == Approx(truth.flow.omega2).margin(0.15));
   // and the calibrated file is one the material accepts
   REQUIRE_NOTHROW(r.model().validate());
+}
+
+TEST_CASE("unloading softening: g0 and m come back from the 1:1 unloading of a softened material", "[calibration][unloading]") {
+  const Settings s = synthetic_settings();
+  {
+    const Result r = calibrate(average_campaign(campaign_from_files(softened_files()), s.average), s);
+    INFO("g0 = " << r.unloading.g0 << ", m = " << r.unloading.m << ", rms " << r.unloading.rms_rho);
+    REQUIRE(r.unloading.fitted);
+    CHECK(r.unloading.g0 == Approx(0.3).margin(0.03));
+    CHECK(r.unloading.m == Approx(0.45).margin(0.08));
+    CHECK(r.unloading.rms_rho < 1e-3);
+    CHECK(std::abs(r.unloading.rho_unloaded_model - r.unloading.rho_unloaded_dem) < 1e-3);
+    CHECK(r.unloading.rho_unloaded_probe > r.unloading.rho_unloaded_dem + 0.005);  // the probe alone springs back less
+    const ModelParameters m = r.model();
+    CHECK(m.elastic.unload_g0 == r.unloading.g0);
+    // loading is unchanged by the softening (s = 1 on the surface): K and the levels as without it
+    CHECK(r.K.k1_GPa == Approx(softened_truth().elastic.k1_GPa).epsilon(1e-3));
+  }
+  {
+    // without softening in the data the fit finds none worth having
+    const Result r = calibrate(average_campaign(campaign_from_files(exact_files()), s.average), s);
+    CHECK(r.unloading.rms_rho <= r.unloading.rms_rho_probe);
+    CHECK(std::abs(r.unloading.rho_unloaded_model - r.unloading.rho_unloaded_dem) < 1e-3);
+    CHECK(r.unloading.g0 > 0.85);
+  }
 }
 
 TEST_CASE("synthetic data with realization scatter: the true coefficients lie inside the intervals", "[calibration]") {
@@ -222,7 +263,7 @@ TEST_CASE("bad or incomplete input is named, never a silent NaN", "[calibration]
                       Contains("0.95") && Contains("never reached by process 1:1"));
   }
   SECTION("no unloading branch") {
-    Table t = synthetic_run(0, 0, 0);
+    Table t = synthetic_run(0, 0, 0, testing::paper_model());
     Table cut;
     const auto& ph = t.at("phase");
     for (const std::string& n : t.names) {

@@ -23,6 +23,20 @@ struct Settings {
   double omega_min_angle_deg = 3.0; ///< points where n and t are closer than this leave Eq. (22) out
   double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
+  bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
+};
+
+/// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
+/// fitted to the relaxed unloading branch of "1:1": the material's own unloading ODE
+/// d ln rho / dp = 1 / (K(rho) g(p / p_start)) from the last loading row, least squares in rho
+/// at the DEM's unloading pressures.
+struct UnloadingFit {
+  bool fitted = false;
+  double g0 = 1.0, m = 1.0;
+  double rms_rho = 0;                         ///< of the fit
+  double rms_rho_probe = 0;                   ///< the same with g = 1 (the probe moduli alone)
+  double rho_unloaded_dem = 0, rho_unloaded_model = 0, rho_unloaded_probe = 0;  ///< at the last unloading row
+  int points = 0;
 };
 
 /// One process's averaged curve.
@@ -76,6 +90,7 @@ struct LevelFit {
 
 struct Result {
   BulkLawFit K;
+  UnloadingFit unloading;
   std::vector<std::string> K_processes, K_excluded;
   std::vector<ProcessAnalysis> processes;  ///< sorted by name
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"

@@ -18,7 +18,12 @@ struct IncrementModuli {
   double dK_drho_new = 0.0;  ///< derivatives with respect to rho_new (rho_old fixed)
   double dG2_drho_new = 0.0;
 };
-IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, double rho_new);
+/// `level_ratio` (YieldSurface::level_ratio of the start-of-step stress) applies the softening
+/// inside the surface (ElasticParameters::unload_*); 1, the default, is the surface itself.
+IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, double rho_new, double level_ratio = 1.0);
+
+/// g(s) = g0 + (1 - g0) s^m of ElasticParameters::unload_g0, s clamped to [0, 1].
+double unloading_factor(const ElasticParameters& e, double level_ratio);
 
 /// p reached by elastic uniform compression from rho_from to rho_to, starting at p = 0:
 /// integral of K(rho)/rho drho [GPa].

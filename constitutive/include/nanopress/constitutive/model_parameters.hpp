@@ -16,6 +16,14 @@ struct ElasticParameters {
   ElasticLaw law = ElasticLaw::k_rho_eq15;
   double k1_GPa = 10.987, k2_GPa = 0.638, k3 = 5.744;  ///< K(rho) = k1 rho + k2 rho exp(k3 rho), Eq. (12)
   double nu0 = 0.0, nu1 = 0.0;                          ///< nu(rho) for ElasticLaw::nu_rho
+  /// Softening inside the yield surface (`elastic.unloading` of the model file): both moduli
+  /// scaled by g(s) = g0 + (1 - g0) s^m, s = YieldSurface::level_ratio of the stress at the start
+  /// of the increment (1 on the surface, so loading keeps the probe moduli the split was made
+  /// with; 0 at zero stress). It stands for what the elastic probe cannot see: the non-affine
+  /// relaxation that makes the DEM's relaxed unloading several times softer than the probe near
+  /// p = 0. g0 = 1 switches it off (the paper's model).
+  double unload_g0 = 1.0, unload_m = 1.0;
+  bool unload_softening() const { return unload_g0 < 1.0; }
 };
 
 struct LinearLaw {

@@ -1,0 +1,116 @@
+// Softening of the elastic moduli inside the yield surface (elastic.unloading): the level ratio
+// s it is a function of, its effect on an elastic step, and the tangent and stability of a
+// material that uses it.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "nanopress/constitutive/elasticity.hpp"
+#include "nanopress/constitutive/stress_tests.hpp"
+#include "nanopress/constitutive/yield_surface.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+
+namespace {
+
+ModelParameters softened_model(double g0 = 0.3, double m = 0.45) {
+  ModelParameters p = testing::paper_model();
+  p.elastic.unload_g0 = g0;
+  p.elastic.unload_m = m;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("level ratio: p / p_a on the axis, 1 on Eq. (14), 0 on the tension side, self-similar", "[unloading]") {
+  const YieldSurface ys(testing::paper_model());
+  for (double rp : {0.45, 0.55, 0.6}) {
+    INFO("rho_plast = " << rp);
+    const double pa = ys.apex().p_a_GPa(rp);
+    CHECK(ys.level_ratio(0.37 * pa, 0.0, rp) == Approx(0.37).epsilon(1e-14));
+    CHECK(ys.level_ratio(-0.1 * pa, 0.05 * pa, rp) == 0.0);
+    CHECK(ys.level_ratio(0.0, 0.05 * pa, rp) == 0.0);
+    for (double x : {0.05, 0.3, 0.6, 0.9, 0.99}) {
+      const double p = x * pa, tau = ys.tau_on_surface(p, rp);
+      INFO("x = " << x);
+      CHECK(ys.level_ratio(p, tau, rp) == Approx(1.0).epsilon(1e-10));
+      // the scaled family: (c p, c tau) lies on the level of apex c p_a
+      for (double c : {0.8, 0.31, 0.02})
+        CHECK(ys.level_ratio(c * p, c * tau, rp) == Approx(c).epsilon(1e-10));
+    }
+    CHECK(ys.level_ratio(1.5 * pa, 0.0, rp) == 1.0);  // outside: capped
+  }
+}
+
+TEST_CASE("softening factor: g0 at zero stress, 1 on the surface, g0 = 1 switches it off", "[unloading]") {
+  ElasticParameters e;
+  CHECK_FALSE(e.unload_softening());
+  CHECK(unloading_factor(e, 0.0) == 1.0);
+  e.unload_g0 = 0.25;
+  e.unload_m = 0.5;
+  CHECK(unloading_factor(e, 0.0) == Approx(0.25));
+  CHECK(unloading_factor(e, 1.0) == Approx(1.0));
+  CHECK(unloading_factor(e, 0.36) == Approx(0.25 + 0.75 * 0.6));
+  CHECK(unloading_factor(e, 2.0) == Approx(1.0));  // s is clamped
+}
+
+TEST_CASE("an elastic step inside the surface is softer by g(s); loading from the surface is not", "[unloading]") {
+  const ModelParameters soft = softened_model(0.3, 0.45);
+  const NanopowderMaterial stiff_mat(testing::paper_model()), soft_mat(soft);
+  // a 1:1 state on the surface, then unloaded elastically to half its pressure with the probe moduli
+  const MaterialState loaded = testing::process_state(stiff_mat, 1, 1, 2.0);
+  const double pa = -loaded.stress.trace() / 3.0;
+  MaterialState half = loaded, next;
+  for (int k = 0; k < 10000 && -half.stress.trace() / 3.0 > 0.5 * pa; ++k) {
+    stiff_mat.update(half, testing::diagonal_increment(1, 1, 1, 1e-5), next, nullptr);
+    half = next;
+  }
+  const double p_half = -half.stress.trace() / 3.0;
+  const double s = p_half / pa;
+  REQUIRE(s == Approx(0.5).margin(0.01));
+  const Vector6 de = testing::diagonal_increment(1, 1, 1, 1e-6);  // a small volumetric opening
+  MaterialState a, b;
+  REQUIRE(stiff_mat.update(half, de, a, nullptr).success);
+  REQUIRE(soft_mat.update(half, de, b, nullptr).success);
+  const double dp_stiff = -a.stress.trace() / 3.0 - p_half, dp_soft = -b.stress.trace() / 3.0 - p_half;
+  CHECK(dp_soft / dp_stiff == Approx(0.3 + 0.7 * std::pow(s, 0.45)).epsilon(1e-9));
+  // from the surface itself (s = 1) both materials take the same step, loading or unloading
+  for (double sign : {-1.0, 1.0}) {
+    REQUIRE(stiff_mat.update(loaded, testing::diagonal_increment(1, 1, 1, sign * 1e-4), a, nullptr).success);
+    REQUIRE(soft_mat.update(loaded, testing::diagonal_increment(1, 1, 1, sign * 1e-4), b, nullptr).success);
+    CHECK((a.stress - b.stress).norm() <= 1e-12 * a.stress.norm());
+  }
+}
+
+TEST_CASE("softened unloading: more springback, tangent exact, fuzz clean", "[unloading][tangent][fuzz]") {
+  const NanopowderMaterial stiff_mat(testing::paper_model()), soft_mat(softened_model());
+  // unloading 1:1 from 3 GPa to zero stress: the softened material recovers more density
+  auto unloaded_density = [](const NanopowderMaterial& mat) {
+    MaterialState s = testing::process_state(mat, 1, 1, 3.0), next;
+    for (int k = 0; k < 20000 && -s.stress.trace() / 3.0 > 0.0; ++k) {
+      mat.update(s, testing::diagonal_increment(1, 1, 1, 2e-4), next, nullptr);
+      s = next;
+    }
+    return s.density;
+  };
+  CHECK(unloaded_density(soft_mat) < unloaded_density(stiff_mat) - 0.005);
+  for (FlowDirection d : {FlowDirection::implicit, FlowDirection::secant}) {
+    UpdateOptions o;
+    o.flow_direction = d;
+    const NanopowderMaterial mat(softened_model(), o);
+    const TangentCheck c = check_tangent(mat, 200, 3, 1e-4);
+    INFO("direction " << int(d) << ": checked " << c.checked << ", skipped " << c.skipped_branch_change
+                      << ", max relative error " << c.max_relative_error);
+    CHECK(c.failed == 0);
+    CHECK(c.checked > 150);
+    FuzzSettings fs;
+    fs.increments = 5000;
+    fs.states = 40;
+    const FuzzReport r = run_fuzz(mat, fs);
+    CHECK(r.failed == 0);
+    CHECK(r.non_finite == 0);
+    CHECK(r.yield_violations == 0);
+    CHECK(r.negative_lambda == 0);
+    CHECK(r.rho_plast_decrease_in_compression == 0);
+  }
+}
