@@ -120,9 +120,11 @@ struct LocalOut {
   T rho_plast, omega;
 };
 
-template <class T>
-LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& tau, const T& lam, const T& p_tr,
-                     const T& tau_tr, const T& K, const T& G2, const T& rho_new) {
+/// Y is the type of the inputs y: double inside the Newton (only x carries derivatives, and
+/// constant duals cost as much as variable ones), dual for the tangent (dx/dy).
+template <class T, class Y = T>
+LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& tau, const T& lam, const Y& p_tr,
+                     const Y& tau_tr, const Y& K, const Y& G2, const Y& rho_new) {
   LocalOut<T> o;
   // Only compaction hardens: dilatant plastic volume change (possible on the dilatant side
   // p < p_peak, where n_p < 0) leaves rho_plast as it is. Letting it soften the surface made

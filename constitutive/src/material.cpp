@@ -12,6 +12,17 @@ namespace nanopress::constitutive {
 
 namespace {
 
+// -J^-1 R of the local Newton: the adjugate for a well-conditioned 3x3 (a third of the cost of a
+// pivoted LU, which the profile showed), the pivoted LU when the determinant is small against
+// the product of the row norms.
+Eigen::Vector3d solve3(const Eigen::Matrix3d& J, const Eigen::Vector3d& R) {
+  const Eigen::Vector3d c0 = J.row(1).cross(J.row(2)), c1 = J.row(2).cross(J.row(0)), c2 = J.row(0).cross(J.row(1));
+  const double det = J.row(0).dot(c0);
+  const double scale = J.row(0).norm() * J.row(1).norm() * J.row(2).norm();
+  if (std::fabs(det) > 1e-8 * scale) return -(c0 * R[0] + c1 * R[1] + c2 * R[2]) / det;
+  return Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
+}
+
 using detail::History;
 
 const Vector6& I1() {
@@ -218,9 +229,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   detail::LocalOut<D3> o;
   const double tol = options_.tolerance;
   auto eval3 = [&](const double* xv) {
-    detail::LocalOut<D3> r = detail::residual<D3>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
-                                                  D3::variable(xv[2], 2), D3(t.p), D3(t.tau), D3(K), D3(G2),
-                                                  D3(rho_new));
+    detail::LocalOut<D3> r = detail::residual<D3, double>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
+                                                          D3::variable(xv[2], 2), t.p, t.tau, K, G2, rho_new);
     // Isotropic trial: tau is not an unknown (no deviator direction), R1 is replaced by tau = 0
     // in the Newton system, so it must not enter the convergence test and the merit either (it
     // did: with a flow direction that has a deviatoric part the return could never converge).
@@ -259,7 +269,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
         J(1, 1) = 1.0;
         R[1] = 0.0;
       }
-      const Eigen::Vector3d dx = Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
+      const Eigen::Vector3d dx = solve3(J, R);
       if (!dx.allFinite()) return false;
       double alpha = 1.0;
       bool accepted = false;
