@@ -54,6 +54,26 @@ GROUPS = {
         ("10.5 nm, switch 0.5 nm", ["--adhesion-cutoff", "10.5", "--adhesion-switch", "0.5"]),
     ],
 }
+# The protocol study at the campaign's size: whole protocols (step and tolerance together) against a
+# tight reference, at N = 4000 where one run's realization scatter is small enough (<= 0.1-0.3
+# density points) that a few seeds resolve a bias of the size of the paper's 0.3 %.
+PROTOCOLS = [
+    ("step 0.0005, tolerance 1e-5 (reference)", ["--strain-step", "0.0005", "--force-tolerance", "1e-5",
+                                                 "--torque-tolerance", "1e-5", "--overshoot-ends"]),
+    ("step 0.0005, tolerance 1e-4 (paper)", ["--strain-step", "0.0005", "--force-tolerance", "1e-4",
+                                             "--torque-tolerance", "1e-4", "--overshoot-ends"]),
+    ("step 0.002, tolerance 1e-4", ["--strain-step", "0.002", "--force-tolerance", "1e-4", "--torque-tolerance",
+                                    "1e-4", "--overshoot-ends"]),
+    ("step 0.002, tolerance 3e-4", ["--strain-step", "0.002", "--force-tolerance", "3e-4", "--torque-tolerance",
+                                    "3e-4", "--overshoot-ends"]),
+    ("step 0.002, tolerance 1e-3 (campaign)", ["--strain-step", "0.002", "--force-tolerance", "1e-3",
+                                               "--torque-tolerance", "1e-3", "--overshoot-ends"]),
+    # the branches landing on p_max and 0 (the driver's default since 2026-12-17)
+    ("step 0.002, tolerance 3e-4, landing", ["--strain-step", "0.002", "--force-tolerance", "3e-4",
+                                             "--torque-tolerance", "3e-4"]),
+    ("step 0.001, tolerance 3e-4, landing", ["--strain-step", "0.001", "--force-tolerance", "3e-4",
+                                             "--torque-tolerance", "3e-4"]),
+]
 # Settings fixed for every group unless the group varies them (the paper's protocol).
 COMMON = ["--strain-step", "0.0005", "--force-tolerance", "1e-4", "--torque-tolerance", "1e-4"]
 
@@ -176,7 +196,15 @@ def fmt(m, s, scale=100.0, digits=2):
     return "%+.*f ± %.*f" % (digits, scale * m, digits, scale * s)
 
 
+def protocol_jobs(args):
+    """Seed by seed, so that an interrupted study leaves whole seeds; longest runs first."""
+    return [(args.protocol_process, args.protocol_particles, seed, merged(options))
+            for seed in range(1, args.protocol_seeds + 1) for _, options in PROTOCOLS]
+
+
 def jobs_for(args):
+    if args.protocol_only:
+        return protocol_jobs(args)
     jobs = []
     for seed in range(1, args.seeds + 1):
         for group, entries in GROUPS.items():
@@ -187,6 +215,7 @@ def jobs_for(args):
             jobs.append((args.process, particles, seed, merged(args.candidate)))
     for seed in range(1, args.seeds + 1):  # the candidate default against the tolerance reference
         jobs.append((args.process, args.particles, seed, merged(args.candidate)))
+    jobs += protocol_jobs(args)
     seen, unique = set(), []
     for j in jobs:
         k = run_key(*j)
@@ -207,8 +236,10 @@ def cached(args, process, particles, seed, options):
 QUANTITIES = [("rho_0.1", "ρ(0.1 GPa)"), ("rho_1", "ρ(1 GPa)"), ("rho_5", "ρ(5 GPa)"), ("drho_u", "Δρ_u")]
 
 
-def group_table(args, entries, particles):
+def group_table(args, entries, particles, process=None, seeds=None):
     """Rows: each setting's paired differences to the reference (first entry), per seed."""
+    process = process or args.process
+    seeds = seeds or args.seeds
     lines = ["| setting | " + " | ".join("Δ" + q[1] for q in QUANTITIES) +
              " | iterations/step | run time [s] | cost vs reference | seeds |",
              "|---|" + "---|" * (len(QUANTITIES) + 4)]
@@ -216,9 +247,9 @@ def group_table(args, entries, particles):
     for label, options in entries:
         diffs = {q: [] for q, _ in QUANTITIES}
         its, secs, ref_its, n = [], [], [], 0
-        for seed in range(1, args.seeds + 1):
-            a = cached(args, args.process, particles, seed, merged(options))
-            b = cached(args, args.process, particles, seed, merged(ref_opts))
+        for seed in range(1, seeds + 1):
+            a = cached(args, process, particles, seed, merged(options))
+            b = cached(args, process, particles, seed, merged(ref_opts))
             if a is None or b is None:
                 continue
             n += 1
@@ -230,10 +261,10 @@ def group_table(args, entries, particles):
             its_total = a["summary"]["iterations"]
         if n == 0:
             continue
-        cost = sum(cached(args, args.process, particles, s, merged(options))["summary"]["iterations"]
-                   for s in range(1, args.seeds + 1)
-                   if cached(args, args.process, particles, s, merged(options)) and
-                   cached(args, args.process, particles, s, merged(ref_opts))) / sum(ref_its)
+        cost = sum(cached(args, process, particles, s, merged(options))["summary"]["iterations"]
+                   for s in range(1, seeds + 1)
+                   if cached(args, process, particles, s, merged(options)) and
+                   cached(args, process, particles, s, merged(ref_opts))) / sum(ref_its)
         cells = [fmt(*mean_sem(diffs[q])) for q, _ in QUANTITIES]
         lines.append("| %s | %s | %.0f | %.0f | %.2f | %d |" % (
             label, " | ".join(cells), sum(its) / n, sum(secs) / n, cost, n))
@@ -328,6 +359,12 @@ def report(args):
     out.append("### candidate default `%s` against the tolerance reference\n" % " ".join(args.candidate))
     out += group_table(args, [GROUPS["tolerance"][0], ("candidate", args.candidate)], args.particles)
     out.append("")
+    out.append("### whole protocols at N = %d, process \"%s\", against a tight reference (seeds 1..%d)\n" % (
+        args.protocol_particles, args.protocol_process, args.protocol_seeds))
+    out.append("Same layout as above; 'cost vs reference' is the ratio of FIRE iterations, the run time is "
+               "that of one run with one thread while another run shared the machine.\n")
+    out += group_table(args, PROTOCOLS, args.protocol_particles, args.protocol_process, args.protocol_seeds)
+    out.append("")
     out.append("### particle number (candidate settings), absolute values in density points\n")
     out += size_table(args)
     out.append("")
@@ -367,6 +404,10 @@ def main():
     ap.add_argument("--size-seeds", type=int, default=2)
     ap.add_argument("--candidate", nargs="*", default=["--strain-step", "0.002", "--force-tolerance", "1e-3",
                                                       "--torque-tolerance", "1e-3"])
+    ap.add_argument("--protocol-process", default="1:1")
+    ap.add_argument("--protocol-particles", type=int, default=4000)
+    ap.add_argument("--protocol-seeds", type=int, default=3)
+    ap.add_argument("--protocol-only", action="store_true", help="run only the N = 4000 protocol study")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--skip-bench", action="store_true", help="no kernel benchmark section")

@@ -1,5 +1,6 @@
 #pragma once
 // Shared fixtures of the constitutive tests: the shipped paper model and random states.
+#include <catch2/catch.hpp>
 #include <random>
 #include <string>
 
@@ -66,6 +67,28 @@ inline Eigen::Matrix3d random_rotation(std::mt19937_64& rng) {
   Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
   q.normalize();
   return q.toRotationMatrix();
+}
+
+}  // namespace nanopress::constitutive::testing
+
+namespace nanopress::constitutive::testing {
+
+/// Random increments from random admissible states: every update succeeds, is finite, ends on
+/// or inside the surface, with lambda >= 0 and rho_plast never decreasing under compression.
+inline FuzzReport check_fuzz_clean(const NanopowderMaterial& mat, long increments, long states) {
+  FuzzSettings fs;
+  fs.increments = increments;
+  fs.states = states;
+  const FuzzReport r = run_fuzz(mat, fs);
+  INFO("elastic " << r.elastic << " plastic " << r.plastic << " tension " << r.tension << " substepped "
+                  << r.substepped << " failed " << r.failed << " max|f| " << r.max_abs_f << " mean it "
+                  << r.mean_iterations << (r.failure_reasons.empty() ? "" : " first failure: " + r.failure_reasons[0]));
+  CHECK(r.failed == 0);
+  CHECK(r.non_finite == 0);
+  CHECK(r.yield_violations == 0);
+  CHECK(r.negative_lambda == 0);
+  CHECK(r.rho_plast_decrease_in_compression == 0);
+  return r;
 }
 
 }  // namespace nanopress::constitutive::testing

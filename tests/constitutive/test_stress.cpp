@@ -19,18 +19,7 @@ TEST_CASE("the consistent tangent matches central finite differences at random s
 
 TEST_CASE("10^4 random increments of 1e-6 to 10 % strain: no NaN, yield holds, lambda >= 0", "[fuzz]") {
   const NanopowderMaterial mat(testing::paper_model());
-  FuzzSettings fs;
-  fs.increments = 10000;
-  fs.states = 60;
-  const FuzzReport r = run_fuzz(mat, fs);
-  INFO("elastic " << r.elastic << " plastic " << r.plastic << " tension " << r.tension << " substepped "
-                  << r.substepped << " failed " << r.failed << " max|f| " << r.max_abs_f << " mean it "
-                  << r.mean_iterations << (r.failure_reasons.empty() ? "" : " first failure: " + r.failure_reasons[0]));
-  CHECK(r.failed == 0);
-  CHECK(r.non_finite == 0);
-  CHECK(r.yield_violations == 0);
-  CHECK(r.negative_lambda == 0);
-  CHECK(r.rho_plast_decrease_in_compression == 0);
+  const FuzzReport r = testing::check_fuzz_clean(mat, 10000, 60);
   CHECK(r.plastic > 1000);
   CHECK(r.tension > 10);
 }
@@ -106,15 +95,7 @@ TEST_CASE("secant flow direction: exact tangent everywhere, fuzz clean, first or
   CHECK(c.failed == 0);
   CHECK(c.skipped_branch_change == 0);
   CHECK(c.max_relative_error < 1e-6);
-  FuzzSettings fs;
-  fs.increments = 10000;
-  fs.states = 60;
-  const FuzzReport r = run_fuzz(mat, fs);
-  CHECK(r.failed == 0);
-  CHECK(r.non_finite == 0);
-  CHECK(r.yield_violations == 0);
-  CHECK(r.negative_lambda == 0);
-  CHECK(r.rho_plast_decrease_in_compression == 0);
+  const FuzzReport r = testing::check_fuzz_clean(mat, 10000, 60);
   CHECK(r.lagged_direction == 0);
   const ConvergenceReport k = convergence_study(mat, 256, 8192);
   CHECK(k.order > 0.85);

@@ -103,14 +103,6 @@ TEST_CASE("softened unloading: more springback, tangent exact, fuzz clean", "[un
                       << ", max relative error " << c.max_relative_error);
     CHECK(c.failed == 0);
     CHECK(c.checked > 150);
-    FuzzSettings fs;
-    fs.increments = 5000;
-    fs.states = 40;
-    const FuzzReport r = run_fuzz(mat, fs);
-    CHECK(r.failed == 0);
-    CHECK(r.non_finite == 0);
-    CHECK(r.yield_violations == 0);
-    CHECK(r.negative_lambda == 0);
-    CHECK(r.rho_plast_decrease_in_compression == 0);
+    testing::check_fuzz_clean(mat, 5000, 40);
   }
 }

@@ -27,6 +27,12 @@ struct CompactionSettings {
   double p_max = 5.0;            ///< [GPa], on p_z
   double strain_step = 5e-4;     ///< |d eps_zz| per step
   bool unload = true;
+  /// Shorten the last steps of loading and of unloading so that p_z lands on p_max and on 0
+  /// (within end_tolerance * p_max) instead of overshooting by up to one step: with the step of
+  /// 0.002 the overshoot biased the unloaded density by +0.6 density points (docs/performance.md).
+  /// The shortened step is the strain to the target at the last step's slope dp_z/d eps_zz.
+  bool land_on_ends = true;
+  double end_tolerance = 0.002;  ///< fraction of p_max
   long max_steps = 200000;       ///< safety stop for the whole run
   double aggregation_step = 0.5; ///< random-walk step of the aggregation [d_g]
   double skin = 0.5;             ///< Verlet skin [nm]
@@ -79,6 +85,8 @@ class CompactionRun {
                Particles particles, NeighborList saved_contacts);
 
  private:
+  /// |d eps_zz| of the next step: strain_step, or less at the end of a branch (land_on_ends).
+  double step_length() const;
   CurveRow record(const EvaluationSummary& eq, long iterations, double res_f, double res_t) const;
 
   CompactionSettings settings_;
