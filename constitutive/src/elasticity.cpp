@@ -14,6 +14,15 @@ double bulk_modulus_slope_GPa(const ElasticParameters& e, double rho) {
 }
 
 namespace {
+// exp(u) for |u| <= 0.06 by its Taylor series to u^10 (relative error < 1e-16 there); std::exp
+// beyond.
+double exp_small(double u) {
+  if (std::fabs(u) > 0.06) return std::exp(u);
+  double s = 1.0;
+  for (int k = 10; k >= 1; --k) s = 1.0 + s * u / k;
+  return s;
+}
+
 // F(rho) = integral K(rho)/rho drho
 double primitive(const ElasticParameters& e, double rho) {
   if (e.k3 == 0.0) return (e.k1_GPa + e.k2_GPa) * rho;
@@ -39,14 +48,19 @@ IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, dou
     m.K_GPa = (primitive(e, rho_new) - primitive(e, rho_old)) / x;
     m.dK_drho_new = (bulk_modulus_GPa(e, rho_new) - m.K_GPa) / (rho_new * x);
   } else {
-    // 3-point Gauss in ln rho: no cancellation for small steps, error O(x^6)
+    // 3-point Gauss in ln rho: no cancellation for small steps, error O(x^6). The nodes differ
+    // from rho_old by less than 0.1 %, so their exponentials come from one exp and a series
+    // (the update's most frequent path: 9 calls of exp before, 1 now).
     static const double xi[3] = {0.5 - 0.5 * std::sqrt(0.6), 0.5, 0.5 + 0.5 * std::sqrt(0.6)};
     static const double w[3] = {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
+    const double e_old = std::exp(e.k3 * rho_old);
     double dk_dx = 0.0;
     for (int i = 0; i < 3; ++i) {
-      const double r = rho_old * std::exp(xi[i] * x);
-      m.K_GPa += w[i] * bulk_modulus_GPa(e, r);
-      dk_dx += w[i] * bulk_modulus_slope_GPa(e, r) * r * xi[i];
+      const double r = rho_old * exp_small(xi[i] * x);
+      const double ek = e_old * exp_small(e.k3 * (r - rho_old));  // exp(k3 r)
+      const double K = e.k1_GPa * r + e.k2_GPa * r * ek, dK = e.k1_GPa + e.k2_GPa * ek * (1.0 + e.k3 * r);
+      m.K_GPa += w[i] * K;
+      dk_dx += w[i] * dK * r * xi[i];
     }
     m.dK_drho_new = dk_dx / rho_new;
   }

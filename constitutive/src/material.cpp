@@ -151,13 +151,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.rho_new = old.density * std::exp(-t.tr);
   t.dev_de = deviator(de);
   const Vector6 s_old = to_mandel(old.stress);
+  const double rp_n = old.density_plast;
+  const YieldPoint y0 = surface_.at(rp_n);  // one p_a lookup for every use below
   double level = 1.0;
   if (params_.elastic.unload_softening()) {
     // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
     // form (first order in the step, as the return itself). On the surface s = 1, the probe moduli.
     const double p_old = pressure(s_old), tau_old = tau_norm(s_old);
-    if (surface_.f(p_old, tau_old, old.density_plast) < -options_.tolerance)
-      level = surface_.level_ratio(p_old, tau_old, old.density_plast);
+    if (YieldSurface::f(p_old, tau_old, y0) < -options_.tolerance) level = YieldSurface::level_ratio(p_old, tau_old, y0);
   }
   t.mod = increment_moduli(params_.elastic, old.density, t.rho_new, level);
   t.stress = s_old + (t.mod.K_GPa * t.tr) * I1() + t.mod.G2_GPa * t.dev_de;
@@ -165,13 +166,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   const Vector6 dev_tr = deviator(t.stress);
   t.tau = dev_tr.norm();
 
-  const double rp_n = old.density_plast;
-  const YieldPoint y0 = surface_.at(rp_n);
   t.isotropic = t.tau <= 1e-14 * std::max(y0.p_a, std::fabs(t.p));
   t.s_hat = t.isotropic ? Vector6::Zero() : Vector6(dev_tr / t.tau);
   res.extrapolated = !surface_.in_valid_range(rp_n);
 
-  const double f_tr = surface_.f(t.p, t.tau, rp_n);
+  const double f_tr = YieldSurface::f(t.p, t.tau, y0);
   if (!std::isfinite(f_tr) || !std::isfinite(t.p)) {
     res.success = false;
     res.reason = "non-finite trial state";

@@ -101,8 +101,7 @@ YieldPoint YieldSurface::at(double r) const {
   return y;
 }
 
-double YieldSurface::f(double p, double tau, double r) const {
-  const YieldPoint y = at(r);
+double YieldSurface::f(double p, double tau, const YieldPoint& y) {
   const double x = p / y.p_a, g = y.tau1 + y.tau2 * x, q = tau / y.p_a;
   return q * q - g * g * (1 - x);
 }
@@ -113,8 +112,7 @@ double YieldSurface::tau_on_surface(double p, double r) const {
   return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(1 - p / y.p_a);
 }
 
-double YieldSurface::level_ratio(double p, double tau, double r) const {
-  const YieldPoint y = at(r);
+double YieldSurface::level_ratio(double p, double tau, const YieldPoint& y) {
   if (!(p > 0.0)) return 0.0;
   if (!(tau > 1e-12 * p)) return std::min(1.0, p / y.p_a);
   // On the scaled level of apex P = p / u: tau u = p (tau1 + tau2 u) sqrt(1 - u), u in (0, 1].
