@@ -244,9 +244,7 @@ std::shared_ptr<DemRunOptions> add_run_options(CLI::App* run) {
   run->add_flag("!--no-unload", s.unload, "stop at p_max without unloading");
   run->add_flag("!--overshoot-ends", s.land_on_ends,
                 "end each branch at the first full step past p_max / 0 (the paper's protocol) instead of shortening "
-                "the last steps to land on them");
-  run->add_option("--end-tolerance", s.end_tolerance, "how close p_z must land to p_max and 0, as a fraction of p_max")
-      ->capture_default_str()->check(CLI::Range(1e-6, 0.1));
+                "the last step to pass them by a little");
   run->add_option("--max-steps", s.max_steps, "safety stop on the number of strain steps")->capture_default_str();
   run->add_option("--output,-o", o->output, "HDF5 run file")->capture_default_str();
   run->add_option("--csv", o->csv, "also write the curve as CSV");

@@ -98,9 +98,9 @@ TEST_CASE("bad settings are refused before any work", "[compaction][input]") {
   CHECK_THROWS_WITH(h5::open_file("does-not-exist.h5"), Catch::Contains("does-not-exist.h5"));
 }
 
-TEST_CASE("the branches land on p_max and on 0; without landing they end one step past", "[compaction]") {
+TEST_CASE("the branches end close past p_max and 0; without landing up to a step past", "[compaction]") {
   // a short load-unload cycle to 0.2 GPa at a coarse step: the unloading passes 0 by a large
-  // margin unless its last steps are shortened
+  // margin unless its last step is shortened
   CompactionSettings s = tiny();
   s.process = Process{1.0, 1.0};
   s.p_max = 0.2;
@@ -110,20 +110,18 @@ TEST_CASE("the branches land on p_max and on 0; without landing they end one ste
   const auto landed = run_steps(s, 1);
   s.land_on_ends = false;
   const auto past = run_steps(s, 1);
-  const double tol = s.end_tolerance * s.p_max;
-  // identical until the first shortened step, then each ends at its own rule
   REQUIRE(landed.back().phase == 1);
   REQUIRE(past.back().phase == 1);
-  CHECK(landed.back().p_z <= tol);
-  CHECK(landed.back().p_z >= -tol);
+  // both end past their target (the consumers' rule), the landed one much closer
+  CHECK(landed.back().p_z <= 0.0);
   CHECK(past.back().p_z <= 0.0);
-  CHECK(past.back().p_z < -tol);  // this path overshoots by more than the landing tolerance
-  // loading ends at p_max within the tolerance or one (shortened) step past it
+  CHECK(landed.back().p_z > 0.2 * past.back().p_z);
   std::size_t last_load = 0;
   for (std::size_t i = 0; i < landed.size(); ++i)
     if (landed[i].phase == 0) last_load = i;
-  CHECK(landed[last_load].p_z >= s.p_max - tol);
-  // shortened steps are shorter than the step, never below 1e-3 of it
+  CHECK(landed[last_load].p_z >= s.p_max);
+  CHECK(landed[last_load].p_z < s.p_max * 1.05);
+  // the shortened step is shorter than the step, never below 1e-3 of it
   const double last = std::fabs(landed.back().eps_zz - landed[landed.size() - 2].eps_zz);
   CHECK(last < s.strain_step * (1 - 1e-9));
   CHECK(last >= 1e-3 * s.strain_step * (1 - 1e-9));

@@ -26,7 +26,6 @@ void CompactionSettings::validate() const {
   require(p_max > 0 && std::isfinite(p_max), "pmax", p_max, "> 0 GPa");
   require(strain_step > 0 && strain_step <= 0.05, "strain_step", strain_step, "(0, 0.05]");
   require(max_steps >= 1, "max_steps", max_steps, ">= 1");
-  require(end_tolerance > 0 && end_tolerance <= 0.1, "end_tolerance", end_tolerance, "(0, 0.1]");
   require(aggregation_step > 0 && aggregation_step <= 2, "aggregation_step", aggregation_step, "(0, 2] d_g");
   require(skin > 0 && skin <= material.diameter, "skin", skin, "(0, d_g] nm");
   const auto& r = relaxation;
@@ -109,9 +108,9 @@ double CompactionRun::step_length() const {
   const double h_last = std::fabs(b.eps_zz - a.eps_zz), dpz = b.p_z - a.p_z;
   const double remaining = (state_.phase == 0 ? settings_.p_max : 0.0) - b.p_z;
   if (!(h_last > 0) || !(dpz * remaining > 0)) return h;  // moving away from the target (noise): full step
-  // aim at 90 % of the way: the slope changes within the step, and a step that lands short is
-  // followed by another, while one that passes the target cannot be taken back
-  const double to_target = 0.9 * h_last * remaining / dpz;
+  // aim 10 % past the target: a step that falls short (the slope flattened) is followed by
+  // another, one that passes ends the branch a little past it
+  const double to_target = 1.1 * h_last * remaining / dpz;
   return std::clamp(to_target, 1e-3 * h, h);
 }
 
@@ -152,9 +151,8 @@ bool CompactionRun::advance() {
       }
     throw NonFiniteState(msg.str());
   }
-  const double end_tol = settings_.land_on_ends ? settings_.end_tolerance * settings_.p_max : 0.0;
-  if (state_.phase == 0 && row.p_z >= settings_.p_max - end_tol) state_.phase = settings_.unload ? 1 : 2;
-  else if (state_.phase == 1 && row.p_z <= end_tol) state_.phase = 2;
+  if (state_.phase == 0 && row.p_z >= settings_.p_max) state_.phase = settings_.unload ? 1 : 2;
+  else if (state_.phase == 1 && row.p_z <= 0.0) state_.phase = 2;
   if (state_.step >= settings_.max_steps) state_.phase = 2;
   return !finished();
 }

@@ -19,7 +19,6 @@ nlohmann::json settings_to_json(const CompactionSettings& s) {
       {"strain_step", s.strain_step},
       {"unload", s.unload},
       {"land_on_ends", s.land_on_ends},
-      {"end_tolerance", s.end_tolerance},
       {"max_steps", s.max_steps},
       {"aggregation_step_dg", s.aggregation_step},
       {"skin_nm", s.skin},

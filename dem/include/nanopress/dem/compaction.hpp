@@ -25,14 +25,15 @@ struct CompactionSettings {
   std::uint64_t seed = 1;
   double initial_density = 0.24;
   double p_max = 5.0;            ///< [GPa], on p_z
-  double strain_step = 5e-4;     ///< |d eps_zz| per step
+  double strain_step = 1e-3;     ///< |d eps_zz| per step (paper: 5e-4; see RelaxationSettings)
   bool unload = true;
-  /// Shorten the last steps of loading and of unloading so that p_z lands on p_max and on 0
-  /// (within end_tolerance * p_max) instead of overshooting by up to one step: with the step of
-  /// 0.002 the overshoot biased the unloaded density by +0.6 density points (docs/performance.md).
-  /// The shortened step is the strain to the target at the last step's slope dp_z/d eps_zz.
+  /// Shorten the last step of loading and of unloading so that p_z passes p_max and 0 by a
+  /// little instead of by up to one step: with the step of 0.002 the overshoot biased the
+  /// unloaded density by up to +0.37 density points on "1;1" (docs/performance.md). The shortened
+  /// step is 110 % of the strain to the target at the last step's slope dp_z/d eps_zz; a branch
+  /// still ends at the first step past its target, so every consumer's rule (loading ends at
+  /// p_z >= p_max, unloading at p_z <= 0) holds.
   bool land_on_ends = true;
-  double end_tolerance = 0.002;  ///< fraction of p_max
   long max_steps = 200000;       ///< safety stop for the whole run
   double aggregation_step = 0.5; ///< random-walk step of the aggregation [d_g]
   double skin = 0.5;             ///< Verlet skin [nm]

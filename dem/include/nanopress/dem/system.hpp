@@ -34,8 +34,10 @@ class System {
 };
 
 struct RelaxationSettings {
-  double force_tolerance = 1e-4;   ///< mean |F_i| / mean contact f_e
-  double torque_tolerance = 1e-4;  ///< mean |T_i| / (mean contact f_e * R)
+  // 3e-4 with the strain step of 1e-3: the cheapest protocol measured within the paper's 0.3 % of
+  // a tight reference at N = 4000 (docs/performance.md); the paper's own is 1e-4 with 5e-4
+  double force_tolerance = 3e-4;   ///< mean |F_i| / mean contact f_e
+  double torque_tolerance = 3e-4;  ///< mean |T_i| / (mean contact f_e * R)
   long max_iterations = 200000;
   // FIRE 2.0 (Guenole et al. 2020) on all six degrees of freedom, time in units of sqrt(m/k_max)
   double dt_start = 0.1;
