@@ -160,6 +160,9 @@ void add_point_command(CLI::App& app) {
   cmd->add_option("--stress-steps", s.stress_steps, "steps to p_max under stress control")->capture_default_str();
   cmd->add_option("--density0", s.density0, "initial solid fraction rho0 (stress free)")->capture_default_str();
   cmd->add_flag("--no-unload", o->no_unload, "stop at p_max without unloading");
+  cmd->add_flag("!--overshoot-ends", s.land_on_ends,
+                "strain control: end each branch at the first full step past p_max / 0 instead of shortening the last "
+                "step to pass them by a little");
   cmd->add_option("--max-steps", s.max_steps, "safety stop on the number of steps")->capture_default_str();
   cmd->add_option("--csv", o->csv, "write the curve as CSV (DEM column names + density_plast, plastic, omega, iterations)");
   cmd->add_option("--compare", o->compare, "DEM curve CSV: run its process, p_max and rho0 and print the errors");

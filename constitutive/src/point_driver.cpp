@@ -1,6 +1,7 @@
 #include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/common/atomic_write.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <cstdio>
@@ -121,10 +122,18 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   if (st.control == PointControl::strain) {
     const Eigen::Vector3d dir(st.process.kappa_x, st.process.kappa_y, 1.0);
     for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
-      const Eigen::Vector3d de = dir * (phase == 0 ? -st.strain_step : st.strain_step);
+      const double sign = phase == 0 ? -1.0 : 1.0;
       while (step < st.max_steps) {
         if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
         if (phase == 1 && -s.stress(2, 2) <= 0.0) break;
+        double h = st.strain_step;
+        if (st.land_on_ends && rows.size() >= 2 && rows.back().phase == phase) {
+          const PointRow &a = rows[rows.size() - 2], &b = rows.back();
+          const double h_last = std::fabs(b.eps_zz - a.eps_zz), dpz = b.p_z - a.p_z;
+          const double remaining = (phase == 0 ? st.p_max : 0.0) - b.p_z;
+          if (h_last > 0 && dpz * remaining > 0) h = std::clamp(1.1 * h_last * remaining / dpz, 1e-3 * h, h);
+        }
+        const Eigen::Vector3d de = dir * (sign * h);
         Vector6 v = Vector6::Zero();
         v.head<3>() = de;
         const UpdateResult r = mat.update(s, v, next, nullptr);

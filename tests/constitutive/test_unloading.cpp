@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "nanopress/constitutive/elasticity.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/constitutive/stress_tests.hpp"
 #include "nanopress/constitutive/yield_surface.hpp"
 #include "test_helpers_material.hpp"
@@ -105,4 +106,28 @@ TEST_CASE("softened unloading: more springback, tangent exact, fuzz clean", "[un
     CHECK(c.checked > 150);
     testing::check_fuzz_clean(mat, 5000, 40);
   }
+}
+
+TEST_CASE("point driver: the unloading lands on p_z = 0, so the unloaded density converges in the step", "[unloading][point]") {
+  const NanopowderMaterial mat(softened_model());
+  auto unloaded = [&](double h, bool land, double* last_pz = nullptr) {
+    PointSettings s;
+    s.process.kappa_x = s.process.kappa_y = 1.0;
+    s.p_max = 2.0;
+    s.strain_step = h;
+    s.land_on_ends = land;
+    const std::vector<PointRow> rows = run_point(mat, s);
+    if (last_pz) *last_pz = rows.back().p_z;
+    return rows.back().density;
+  };
+  double pz_land = 0, pz_past = 0;
+  const double a = unloaded(0.004, true, &pz_land), b = unloaded(0.002, true), c = unloaded(0.001, true);
+  unloaded(0.004, false, &pz_past);
+  CHECK(pz_land <= 0.0);
+  CHECK(pz_past <= 0.0);
+  CHECK(pz_land > 0.2 * pz_past);  // the landed end is much closer to 0
+  // first order: the differences halve with the step (the overshoot of p_z = 0 made them erratic)
+  INFO("unloaded density " << a << ", " << b << ", " << c);
+  CHECK((a - b) * (b - c) > 0.0);
+  CHECK(std::abs(a - b) / std::abs(b - c) == Approx(2.0).margin(0.6));
 }

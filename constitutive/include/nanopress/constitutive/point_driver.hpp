@@ -33,6 +33,11 @@ struct PointSettings {
   int stress_steps = 200;       ///< steps to p_max (stress-ratio control)
   double density0 = 0.24;       ///< initial relative density, stress free
   bool unload = true;
+  /// Strain control: shorten the last step of each branch to 110 % of the strain that reaches
+  /// p_max (or 0) at the last step's slope, as the DEM driver does (`dem run --overshoot-ends`
+  /// switches it off there, `point --overshoot-ends` here), so that the unloaded state is not up
+  /// to one step past p_z = 0.
+  bool land_on_ends = true;
   long max_steps = 1000000;
 };
 
