@@ -121,8 +121,8 @@ TEST_CASE("the branches end close past p_max and 0; without landing up to a step
     if (landed[i].phase == 0) last_load = i;
   CHECK(landed[last_load].p_z >= s.p_max);
   CHECK(landed[last_load].p_z < s.p_max * 1.05);
-  // the shortened step is shorter than the step, never below 1e-3 of it
+  // the shortened step is shorter than the step, never below 5 % of it
   const double last = std::fabs(landed.back().eps_zz - landed[landed.size() - 2].eps_zz);
   CHECK(last < s.strain_step * (1 - 1e-9));
-  CHECK(last >= 1e-3 * s.strain_step * (1 - 1e-9));
+  CHECK(last >= 0.05 * s.strain_step * (1 - 1e-9));
 }

@@ -175,8 +175,8 @@ UnloadingFit fit_unloading(const ProcessCurve& c, const ProcessAnalysis& a, cons
   std::vector<double> pu, ru;
   for (std::size_t i = 0; i < ph.size(); ++i)
     if (ph[i] != 0.0 && p[i] < a.p.back()) pu.push_back(std::max(0.0, p[i])), ru.push_back(rho[i]);
-  if (pu.size() < 4) return f;
   const double rho0 = a.density.back(), p0 = a.p.back();
+  if (pu.size() < 4 || !(p0 > 0.0)) return f;  // (the caller warns: nothing to fit)
   auto rms = [&](double g0, double m) {
     ElasticParameters e = law;
     e.unload_g0 = g0, e.unload_m = m;
@@ -330,8 +330,8 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   if (s.unloading_softening) {
     r.unloading = fit_unloading(*uniform, *ua, law);
     if (!r.unloading.fitted)
-      r.warnings.push_back("process 1:1: too few unloading rows (or none softer than the probe) for elastic.unloading; "
-                           "the model unloads with the probe moduli");
+      r.warnings.push_back("process 1:1: fewer than 4 unloading rows, p <= 0 at p_max, or no softening that fits "
+                           "better than the probe moduli: no elastic.unloading, the model unloads with the probe moduli");
   }
   YieldParameters yp;
   yp.rho_plast = r.pa_rho_plast;

@@ -102,6 +102,11 @@ void ModelParameters::validate() const {
     r.fail("tension.cutoff_fraction_of_tip", "must lie in [0, 1)");
   if (!(elastic.k1_GPa >= 0.0 && elastic.k2_GPa >= 0.0 && elastic.k1_GPa + elastic.k2_GPa > 0.0))
     r.fail("elastic.k1_GPa", "and k2_GPa must be >= 0 and not both 0");
+  // the same ranges as the reader's, for models built in code (calibration, tests, the API)
+  if (!(elastic.unload_g0 >= 0.01 && elastic.unload_g0 <= 1.0))
+    r.fail("elastic.unloading.g0", "must lie in [0.01, 1]");
+  if (!(elastic.unload_m >= 0.01 && elastic.unload_m <= 10.0))
+    r.fail("elastic.unloading.m", "must lie in [0.01, 10]");
 }
 
 ModelParameters parse_model_json(const std::string& text, const std::string& name) {

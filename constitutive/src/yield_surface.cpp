@@ -113,33 +113,36 @@ double YieldSurface::tau_on_surface(double p, double r) const {
 }
 
 double YieldSurface::level_ratio(double p, double tau, const YieldPoint& y) {
-  if (!(p > 0.0)) return 0.0;
-  if (!(tau > 1e-12 * p)) return std::min(1.0, p / y.p_a);
-  // On the scaled level of apex P = p / u: tau u = p (tau1 + tau2 u) sqrt(1 - u), u in (0, 1].
-  // psi(u) = p (tau1 + tau2 u) sqrt(1 - u) - tau u is > 0 at 0 and < 0 at 1; Newton kept inside a
-  // shrinking bracket (psi is monotone when tau1 < 8 tau2, which holds for every calibration so
-  // far; the bracket keeps the root search safe otherwise).
   const double t1 = y.tau1, t2 = y.tau2;
-  auto psi = [&](double u, double& d) {
-    const double w = std::sqrt(1.0 - u), g = t1 + t2 * u;
-    d = p * (t2 * w - g / (2.0 * w)) - tau;
-    return p * g * w - tau * u;
+  tau = std::fabs(tau);
+  if (p == 0.0) return std::min(1.0, tau / (t1 * y.p_a));  // the limit from either side
+  if (tau == 0.0) return std::min(1.0, p > 0.0 ? p / y.p_a : -p * t2 / (t1 * y.p_a));  // apex or tip
+  // On the level of apex P = p / u (u = p / P): tau u = p (tau1 + tau2 u) sqrt(1 - u). With
+  // w = sqrt(1 - u) this is the cubic q(w) = -p t2 w^3 + tau w^2 + p (t1 + t2) w - tau = 0, smooth
+  // where the form in u has an infinite slope (u -> 1). Compression (p > 0): q(0) = -tau < 0 <
+  // q(1) = p t1, root in (0, 1). Tension (p < 0, between the tips of the family): q(1) = p t1 < 0 <
+  // q(w_tip) = tau t1 / t2 with w_tip^2 = 1 + t1 / t2, root in (1, w_tip). One root in each
+  // bracket (tau u / p is monotone along the level); Newton, kept inside the shrinking bracket.
+  double lo = p > 0.0 ? 0.0 : 1.0, hi = p > 0.0 ? 1.0 : std::sqrt(1.0 + t1 / t2);
+  auto q = [&](double w, double& d) {
+    d = -3.0 * p * t2 * w * w + 2.0 * tau * w + p * (t1 + t2);
+    return ((-p * t2 * w + tau) * w + p * (t1 + t2)) * w - tau;
   };
-  double lo = 0.0, hi = 1.0;
-  double u = std::min(0.999, p * t1 / (p * t1 + tau));  // the root of the linearised psi
-  for (int it = 0; it < 60; ++it) {
+  double w = 0.5 * (lo + hi);
+  for (int it = 0; it < 100; ++it) {
     double d;
-    const double v = psi(u, d);
-    if (v > 0.0) lo = u;
-    else hi = u;
-    double next = (d < 0.0) ? u - v / d : 0.5 * (lo + hi);
+    const double v = q(w, d);
+    if (v == 0.0) break;
+    if (v < 0.0) lo = w;
+    else hi = w;
+    const double step = d != 0.0 ? -v / d : 0.0;
+    double next = w + step;
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    if (std::fabs(next - u) <= 1e-13 * u || hi - lo <= 1e-14) {
-      u = next;
-      break;
-    }
-    u = next;
+    const bool done = std::fabs(next - w) <= 1e-15 * std::max(w, 1e-300) || hi - lo <= 1e-15 * hi;
+    w = next;
+    if (done) break;
   }
+  const double u = (1.0 - w) * (1.0 + w);
   return std::min(1.0, p / (u * y.p_a));
 }
 

@@ -111,7 +111,8 @@ double CompactionRun::step_length() const {
   // aim 10 % past the target: a step that falls short (the slope flattened) is followed by
   // another, one that passes ends the branch a little past it
   const double to_target = 1.1 * h_last * remaining / dpz;
-  return std::clamp(to_target, 1e-3 * h, h);
+  // floor 5 % of the step: a tinier step's slope would be dominated by the relaxation's noise
+  return std::clamp(to_target, 0.05 * h, h);
 }
 
 bool CompactionRun::advance() {

@@ -23,14 +23,25 @@ ModelParameters softened_model(double g0 = 0.3, double m = 0.45) {
 
 }  // namespace
 
-TEST_CASE("level ratio: p / p_a on the axis, 1 on Eq. (14), 0 on the tension side, self-similar", "[unloading]") {
+TEST_CASE("level ratio: p / p_a on the axis, 1 on Eq. (14), continuous through p = 0, self-similar", "[unloading]") {
   const YieldSurface ys(testing::paper_model());
   for (double rp : {0.45, 0.55, 0.6}) {
     INFO("rho_plast = " << rp);
-    const double pa = ys.apex().p_a_GPa(rp);
+    const YieldPoint y = ys.at(rp);
+    const double pa = y.p_a;
     CHECK(ys.level_ratio(0.37 * pa, 0.0, rp) == Approx(0.37).epsilon(1e-14));
-    CHECK(ys.level_ratio(-0.1 * pa, 0.05 * pa, rp) == 0.0);
-    CHECK(ys.level_ratio(0.0, 0.05 * pa, rp) == 0.0);
+    CHECK(ys.level_ratio(0.0, 0.0, rp) == 0.0);  // zero only at zero stress
+    // across p = 0 (where sheared unloading paths pass): tau / (tau1 p_a) from both sides
+    const double tau0 = 0.02 * pa, s0 = tau0 / (y.tau1 * pa);
+    CHECK(ys.level_ratio(0.0, tau0, rp) == Approx(s0).epsilon(1e-14));
+    CHECK(ys.level_ratio(1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
+    CHECK(ys.level_ratio(-1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
+    // the tension side of Eq. (14), p_tip < p < 0, is on the surface too
+    for (double x : {0.2, 0.5, 0.9}) {
+      const double p = x * y.p_tip;
+      CHECK(ys.level_ratio(p, ys.tau_on_surface(p, rp), rp) == Approx(1.0).epsilon(1e-10));
+      CHECK(ys.level_ratio(0.3 * p, 0.3 * ys.tau_on_surface(p, rp), rp) == Approx(0.3).epsilon(1e-10));
+    }
     for (double x : {0.05, 0.3, 0.6, 0.9, 0.99}) {
       const double p = x * pa, tau = ys.tau_on_surface(p, rp);
       INFO("x = " << x);
@@ -130,4 +141,19 @@ TEST_CASE("point driver: the unloading lands on p_z = 0, so the unloaded density
   INFO("unloaded density " << a << ", " << b << ", " << c);
   CHECK((a - b) * (b - c) > 0.0);
   CHECK(std::abs(a - b) / std::abs(b - c) == Approx(2.0).margin(0.6));
+}
+
+TEST_CASE("elastic.unloading out of range is refused, read from a file or built in code", "[unloading][model]") {
+  ModelParameters m = softened_model();
+  REQUIRE_NOTHROW(m.validate());
+  m.elastic.unload_g0 = 0.0;
+  CHECK_THROWS_WITH(m.validate(), Catch::Contains("elastic.unloading.g0"));
+  m = softened_model();
+  m.elastic.unload_m = 0.0;
+  CHECK_THROWS_WITH(m.validate(), Catch::Contains("elastic.unloading.m"));
+  const std::string base = R"({"elastic": {"k1_GPa": 10, "k2_GPa": 0.6, "k3": 5.7, "unloading": {"g0": 1.5, "m": 0.3}},
+    "yield": {"p_a_table": {"rho_plast": [0.4, 0.6], "p_a_GPa": [0.1, 2]}, "tau1": {"c0": 2.4, "c1": -3.62},
+              "tau2": {"c0": 0.51, "c1": -0.42}, "rho_plast_range": [0.4, 0.6]},
+    "flow": {"omega1": 0.9, "omega2": 1.0}})";
+  CHECK_THROWS_WITH(parse_model_json(base, "m.json"), Catch::Contains("elastic.unloading.g0") && Catch::Contains("[0.01, 1]"));
 }

@@ -46,8 +46,9 @@ class YieldSurface {
   double tau_on_surface(double p, double rho_plast) const;
   /// How far inside the surface a stress lies: s = P / p_a, where P is the apex of the surface
   /// scaled about the origin (same tau1, tau2) that passes through (p, tau). The scaled family
-  /// is self-similar, so s(c p, c tau) = c s(p, tau); s = p / p_a at tau = 0, 1 on Eq. (14),
-  /// 0 for p <= 0 (the tension side), capped at 1 outside.
+  /// is self-similar, so s(c p, c tau) = c s(p, tau); s = p / p_a at tau = 0, 1 on Eq. (14) (its
+  /// tension side included), continuous across p = 0 (tau / (tau1 p_a) there), 0 only at zero
+  /// stress, capped at 1 outside.
   double level_ratio(double p, double tau, double rho_plast) const { return level_ratio(p, tau, at(rho_plast)); }
   static double level_ratio(double p, double tau, const YieldPoint& y);
   bool in_valid_range(double rho_plast) const { return rho_plast >= rho_min_ && rho_plast <= rho_max_; }
