@@ -70,9 +70,12 @@ PROTOCOLS = [
                                                "--torque-tolerance", "1e-3", "--overshoot-ends"]),
     # the branches landing on p_max and 0 (the driver's default since 2026-12-17)
     ("step 0.002, tolerance 3e-4, landing", ["--strain-step", "0.002", "--force-tolerance", "3e-4",
-                                             "--torque-tolerance", "3e-4"]),
+                                             "--torque-tolerance", "3e-4", "--dense-step-factor", "1"]),
     ("step 0.001, tolerance 3e-4, landing", ["--strain-step", "0.001", "--force-tolerance", "3e-4",
-                                             "--torque-tolerance", "3e-4"]),
+                                             "--torque-tolerance", "3e-4", "--dense-step-factor", "1"]),
+    # the dem run defaults: step 0.001, 0.002 from rho = 0.5 on
+    ("step 0.001 (0.002 from ρ = 0.5), tolerance 3e-4, landing (default)",
+     ["--strain-step", "0.001", "--force-tolerance", "3e-4", "--torque-tolerance", "3e-4"]),
 ]
 # Settings fixed for every group unless the group varies them (the paper's protocol).
 COMMON = ["--strain-step", "0.0005", "--force-tolerance", "1e-4", "--torque-tolerance", "1e-4"]

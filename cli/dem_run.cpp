@@ -241,6 +241,11 @@ std::shared_ptr<DemRunOptions> add_run_options(CLI::App* run) {
   run->add_option("--pmax", s.p_max, "load until p_z reaches this [GPa]")->capture_default_str();
   run->add_option("--density0", s.initial_density, "initial solid fraction rho0")->capture_default_str();
   run->add_option("--strain-step", s.strain_step, "|d eps_zz| per step")->capture_default_str();
+  run->add_option("--dense-step-factor", s.dense_step_factor,
+                  "steps from a density >= --dense-density are this many times --strain-step (1: one step throughout)")
+      ->capture_default_str()->check(CLI::Range(1.0, 10.0));
+  run->add_option("--dense-density", s.dense_density, "density above which --dense-step-factor applies")
+      ->capture_default_str()->check(CLI::Range(0.01, 1.0));
   run->add_flag("!--no-unload", s.unload, "stop at p_max without unloading");
   run->add_flag("!--overshoot-ends", s.land_on_ends,
                 "end each branch at the first full step past p_max / 0 (the paper's protocol) instead of shortening "

@@ -105,6 +105,7 @@ TEST_CASE("the branches end close past p_max and 0; without landing up to a step
   s.process = Process{1.0, 1.0};
   s.p_max = 0.2;
   s.strain_step = 0.004;
+  s.dense_step_factor = 1.0;  // one step length throughout: the check below compares with it
   s.max_steps = 2000;
   s.relaxation.force_tolerance = s.relaxation.torque_tolerance = 1e-3;
   const auto landed = run_steps(s, 1);
@@ -125,4 +126,31 @@ TEST_CASE("the branches end close past p_max and 0; without landing up to a step
   const double last = std::fabs(landed.back().eps_zz - landed[landed.size() - 2].eps_zz);
   CHECK(last < s.strain_step * (1 - 1e-9));
   CHECK(last >= 0.05 * s.strain_step * (1 - 1e-9));
+}
+
+TEST_CASE("steps from dense_density on are dense_step_factor times longer", "[compaction]") {
+  CompactionSettings s = tiny();
+  s.process = Process{1.0, 1.0};
+  s.p_max = 0.2;
+  s.strain_step = 0.004;
+  s.dense_step_factor = 2.0;
+  s.dense_density = 0.45;
+  s.unload = false;
+  s.max_steps = 2000;
+  s.relaxation.force_tolerance = s.relaxation.torque_tolerance = 1e-3;
+  const auto rows = run_steps(s, 1);
+  int dense = 0, loose = 0;
+  // eps_zz is ln(L / L0) and a loading step scales L by (1 - h): |d eps_zz| = -ln(1 - h)
+  for (std::size_t i = 1; i + 1 < rows.size(); ++i) {  // the last step may be a landing step
+    const double d = std::fabs(rows[i].eps_zz - rows[i - 1].eps_zz);
+    if (rows[i - 1].density >= s.dense_density) {
+      CHECK(d == Approx(-std::log1p(-2 * s.strain_step)).epsilon(1e-9));
+      ++dense;
+    } else {
+      CHECK(d == Approx(-std::log1p(-s.strain_step)).epsilon(1e-9));
+      ++loose;
+    }
+  }
+  CHECK(dense > 0);
+  CHECK(loose > 0);
 }

@@ -26,6 +26,10 @@ void CompactionSettings::validate() const {
   require(p_max > 0 && std::isfinite(p_max), "pmax", p_max, "> 0 GPa");
   require(strain_step > 0 && strain_step <= 0.05, "strain_step", strain_step, "(0, 0.05]");
   require(max_steps >= 1, "max_steps", max_steps, ">= 1");
+  require(dense_step_factor >= 1 && dense_step_factor <= 10, "dense_step_factor", dense_step_factor, "[1, 10]");
+  require(dense_density > 0 && dense_density <= 1, "dense_density", dense_density, "(0, 1]");
+  require(strain_step * dense_step_factor <= 0.05, "strain_step x dense_step_factor",
+          strain_step * dense_step_factor, "(0, 0.05]");
   require(aggregation_step > 0 && aggregation_step <= 2, "aggregation_step", aggregation_step, "(0, 2] d_g");
   require(skin > 0 && skin <= material.diameter, "skin", skin, "(0, d_g] nm");
   const auto& r = relaxation;
@@ -99,7 +103,8 @@ void CompactionRun::initialize() {
 }
 
 double CompactionRun::step_length() const {
-  const double h = settings_.strain_step;
+  const bool dense = !curve_.empty() && curve_.back().density >= settings_.dense_density;
+  const double h = settings_.strain_step * (dense ? settings_.dense_step_factor : 1.0);
   if (!settings_.land_on_ends || curve_.size() < 2) return h;
   // the last step (a -> b, taken in b's phase) must belong to the current branch: the first
   // unloading step follows a loading one, whose slope has the other sign

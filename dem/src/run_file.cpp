@@ -19,6 +19,8 @@ nlohmann::json settings_to_json(const CompactionSettings& s) {
       {"strain_step", s.strain_step},
       {"unload", s.unload},
       {"land_on_ends", s.land_on_ends},
+      {"dense_step_factor", s.dense_step_factor},
+      {"dense_density", s.dense_density},
       {"max_steps", s.max_steps},
       {"aggregation_step_dg", s.aggregation_step},
       {"skin_nm", s.skin},

@@ -26,6 +26,10 @@ struct CompactionSettings {
   double initial_density = 0.24;
   double p_max = 5.0;            ///< [GPa], on p_z
   double strain_step = 1e-3;     ///< |d eps_zz| per step (paper: 5e-4; see RelaxationSettings)
+  /// Steps that start at a density >= dense_density are dense_step_factor times longer: the
+  /// step's error shows at low density (0.1 GPa), not above rho = 0.5 (docs/performance.md).
+  double dense_step_factor = 2.0;
+  double dense_density = 0.5;
   bool unload = true;
   /// Shorten the last step of loading and of unloading so that p_z passes p_max and 0 by a
   /// little instead of by up to one step: with the step of 0.002 the overshoot biased the
@@ -86,7 +90,8 @@ class CompactionRun {
                Particles particles, NeighborList saved_contacts);
 
  private:
-  /// |d eps_zz| of the next step: strain_step, or less at the end of a branch (land_on_ends).
+  /// |d eps_zz| of the next step: strain_step (times dense_step_factor above dense_density), or
+  /// less at the end of a branch (land_on_ends).
   double step_length() const;
   CurveRow record(const EvaluationSummary& eq, long iterations, double res_f, double res_t) const;
 

@@ -34,8 +34,9 @@ class System {
 };
 
 struct RelaxationSettings {
-  // 3e-4 with the strain step of 1e-3: the cheapest protocol measured within the paper's 0.3 % of
-  // a tight reference at N = 4000 (docs/performance.md); the paper's own is 1e-4 with 5e-4
+  // 3e-4 with the strain step of 1e-3 (2e-3 above rho = 0.5): the cheapest protocol measured
+  // within the paper's 0.3 % of a tight reference at N = 4000 (docs/performance.md); the paper's
+  // own is 1e-4 with 5e-4
   double force_tolerance = 3e-4;   ///< mean |F_i| / mean contact f_e
   double torque_tolerance = 3e-4;  ///< mean |T_i| / (mean contact f_e * R)
   long max_iterations = 200000;
