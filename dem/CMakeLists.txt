@@ -19,7 +19,7 @@ add_library(nanopress_dem
 target_include_directories(nanopress_dem PUBLIC include)
 target_link_libraries(nanopress_dem
   PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::HDF5MPI ZLIB::ZLIB)
+  PRIVATE PkgConfig::HDF5MPI ZLIB::ZLIB nanopress_common)
 # The pair kernel's pre-pass (distances, attraction, law (4)) vectorises only when sqrt need not
 # set errno; results are unchanged (errno is never read, the arguments are never negative).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -1,5 +1,6 @@
 #include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/common/atomic_write.hpp"
+#include "nanopress/common/branch_landing.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -129,9 +130,8 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
         double h = st.strain_step;
         if (st.land_on_ends && rows.size() >= 2 && rows.back().phase == phase) {
           const PointRow &a = rows[rows.size() - 2], &b = rows.back();
-          const double h_last = std::fabs(b.eps_zz - a.eps_zz), dpz = b.p_z - a.p_z;
-          const double remaining = (phase == 0 ? st.p_max : 0.0) - b.p_z;
-          if (h_last > 0 && dpz * remaining > 0) h = std::clamp(1.1 * h_last * remaining / dpz, 1e-3 * h, h);
+          h = common::landing_step(h, std::fabs(b.eps_zz - a.eps_zz), b.p_z - a.p_z,
+                                   (phase == 0 ? st.p_max : 0.0) - b.p_z, 1e-3);
         }
         const Eigen::Vector3d de = dir * (sign * h);
         Vector6 v = Vector6::Zero();

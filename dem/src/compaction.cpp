@@ -1,10 +1,10 @@
 #include "nanopress/dem/compaction.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
 
+#include "nanopress/common/branch_landing.hpp"
 #include "nanopress/dem/aggregation.hpp"
 
 namespace nanopress::dem {
@@ -110,14 +110,9 @@ double CompactionRun::step_length() const {
   // unloading step follows a loading one, whose slope has the other sign
   const CurveRow &a = curve_[curve_.size() - 2], &b = curve_.back();
   if (b.phase != state_.phase) return h;
-  const double h_last = std::fabs(b.eps_zz - a.eps_zz), dpz = b.p_z - a.p_z;
-  const double remaining = (state_.phase == 0 ? settings_.p_max : 0.0) - b.p_z;
-  if (!(h_last > 0) || !(dpz * remaining > 0)) return h;  // moving away from the target (noise): full step
-  // aim 10 % past the target: a step that falls short (the slope flattened) is followed by
-  // another, one that passes ends the branch a little past it
-  const double to_target = 1.1 * h_last * remaining / dpz;
   // floor 5 % of the step: a tinier step's slope would be dominated by the relaxation's noise
-  return std::clamp(to_target, 0.05 * h, h);
+  return common::landing_step(h, std::fabs(b.eps_zz - a.eps_zz), b.p_z - a.p_z,
+                              (state_.phase == 0 ? settings_.p_max : 0.0) - b.p_z, 0.05);
 }
 
 bool CompactionRun::advance() {
