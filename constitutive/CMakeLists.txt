@@ -11,6 +11,7 @@ add_library(nanopress_constitutive
   src/calibration_data.cpp
   src/calibration_formulas.cpp
   src/calibration.cpp
+  src/calibration_reverse.cpp
   src/calibration_bootstrap.cpp
   src/calibration_output.cpp
   src/calibration_report.cpp

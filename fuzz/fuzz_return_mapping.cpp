@@ -192,9 +192,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(n.density_plast >= s.density_plast, "rho_plast decreased: %.17g -> %.17g", s.density_plast,
                n.density_plast);
     const double f = mat.yield_function(n);
-    // (a substepped update may end with an elastic substep: only "inside" is certain then)
+    // (a substepped update may end with an elastic substep: only "inside" is certain then; a
+    // return is on the surface of the fabric of its start, material.hpp)
     if (r.plastic && !r.tension_cutoff && r.substeps == 1)
-      FUZZ_CHECK(std::fabs(f) <= 1e-9, "plastic return off the surface: f = %g (p = %g, tau = %g, substeps %d)", f,
+      FUZZ_CHECK(std::fabs(mat.yield_function(n, s.fabric)) <= 1e-9, "plastic return off the surface: f = %g (p = %g, tau = %g, substeps %d)", f,
                  pressure(n.stress), tau_norm(n.stress), r.substeps);
     else
       FUZZ_CHECK(f <= 1e-9, "result outside the surface: f = %g (p = %g, tau = %g, tension %d, substeps %d)", f,

@@ -528,6 +528,18 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   } catch (const std::invalid_argument& e) {
     r.warnings.push_back(e.what());
   }
+  if (s.reverse_loading) {
+    try {
+      ModelParameters m = r.model();
+      m.validate();
+      r.reverse = fit_reverse(curves_in, m, s.reverse_strain_step);
+      if (!r.reverse.fitted)
+        r.warnings.push_back("no sheared process with an unloading branch, or reverse loading fits no better than "
+                             "without: no yield.reverse");
+    } catch (const std::exception& e) {
+      r.warnings.push_back(std::string("reverse-loading fit skipped: ") + e.what());
+    }
+  }
   return r;
 }
 
@@ -627,6 +639,7 @@ ModelParameters Result::model() const {
   m.yield.rho_plast_max = hi;
   m.flow.omega1 = omega_law.c0;
   m.flow.omega2 = -omega_law.c1;
+  if (reverse.fitted) m.reverse.ratio = reverse.ratio, m.reverse.memory_strain = reverse.memory_strain;
   return m;
 }
 

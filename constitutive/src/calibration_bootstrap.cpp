@@ -35,6 +35,10 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
   out.requested = n;
   std::map<std::string, std::vector<double>> samples;
   std::set<std::string> messages;
+  // The reverse-loading fit runs the point driver on every sheared process (about 10 s): the
+  // replicates leave it out, so yield.reverse has no interval (docs/calibration.md).
+  Settings replicate_settings = s;
+  replicate_settings.reverse_loading = false;
   for (int b = 0; b < n; ++b) {
     // One stream per replicate and process, keyed by the process tag: the draw never depends
     // on the order in which processes or files were listed.
@@ -47,7 +51,7 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
       for (int k = 0; k < m; ++k) picks[i].push_back(rng.below(m));
     }
     try {
-      const Result r = calibrate(average_campaign(data, s.average, &picks), s);
+      const Result r = calibrate(average_campaign(data, s.average, &picks), replicate_settings);
       for (const auto& [name, v] : r.scalars())
         if (std::isfinite(v)) samples[name].push_back(v);
       ++out.succeeded;

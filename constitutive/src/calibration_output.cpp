@@ -65,6 +65,8 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                 {"tau1", {{"c0", m.yield.tau1.c0}, {"c1", m.yield.tau1.c1}}},
                 {"tau2", {{"c0", m.yield.tau2.c0}, {"c1", m.yield.tau2.c1}}},
                 {"rho_plast_range", {m.yield.rho_plast_min, m.yield.rho_plast_max}}};
+  if (m.reverse.active())
+    j["yield"]["reverse"] = {{"ratio", m.reverse.ratio}, {"memory_strain", m.reverse.memory_strain}};
   j["flow"] = {{"omega1", m.flow.omega1},
                {"omega2", m.flow.omega2},
                {"clamp", {m.flow.omega_min, m.flow.omega_max}},

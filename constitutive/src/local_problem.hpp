@@ -120,11 +120,13 @@ struct LocalOut {
   T rho_plast, omega;
 };
 
+/// tau_n is History::tau_n as an input: in reverse loading it is the start-of-step tau scaled by
+/// this step's h, which depends on the strain increment (material.cpp).
 /// Y is the type of the inputs y: double inside the Newton (only x carries derivatives, and
 /// constant duals cost as much as variable ones), dual for the tangent (dx/dy).
 template <class T, class Y = T>
 LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& tau, const T& lam, const Y& p_tr,
-                     const Y& tau_tr, const Y& K, const Y& G2, const Y& rho_new) {
+                     const Y& tau_tr, const Y& K, const Y& G2, const Y& rho_new, const Y& tau_n) {
   LocalOut<T> o;
   // Only compaction hardens: dilatant plastic volume change (possible on the dilatant side
   // p < p_peak, where n_p < 0) leaves rho_plast as it is. Letting it soften the surface made
@@ -152,7 +154,7 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   const T np = gp / gn, nt = gt / gn;
   T tp, tt;
   switch (c.direction) {
-    case Context::Direction::step: flow_weight(c, p - h.p_n, tau - h.tau_n, o.omega, tp, tt); break;
+    case Context::Direction::step: flow_weight(c, p - h.p_n, tau - tau_n, o.omega, tp, tt); break;
     case Context::Direction::held: flow_weight(c, T(h.dir_p), T(h.dir_tau), o.omega, tp, tt); break;
     case Context::Direction::state: flow_weight(c, p, tau, o.omega, tp, tt); break;
   }

@@ -34,6 +34,21 @@ const Matrix6& Pdev() {
   return P;
 }
 
+/// Reverse loading: Eq. (14) holds for tau / h, h = 1 - (1 - ratio) c^2 where the deviator
+/// direction n points against the fabric (c = n : m < 0), 1 elsewhere (C1 through c = 0).
+struct ReverseScale {
+  double h = 1.0, dh_dc = 0.0, c = 0.0;
+};
+ReverseScale reverse_scale(const ReverseParameters& rv, const Vector6& n, const Vector6& fabric) {
+  ReverseScale r;
+  if (!rv.active()) return r;
+  r.c = n.dot(fabric);
+  if (r.c >= 0.0) return r;
+  r.h = 1.0 - (1.0 - rv.ratio) * r.c * r.c;
+  r.dh_dc = -2.0 * (1.0 - rv.ratio) * r.c;
+  return r;
+}
+
 struct Trial {
   double rho_new, tr;
   IncrementModuli mod;
@@ -58,8 +73,13 @@ NanopowderMaterial::NanopowderMaterial(const ModelParameters& parameters, Update
   params_.validate();
 }
 
-double NanopowderMaterial::yield_function(const MaterialState& s) const {
-  return surface_.f(pressure(s.stress), tau_norm(s.stress), s.density_plast);
+double NanopowderMaterial::yield_function(const MaterialState& s) const { return yield_function(s, s.fabric); }
+
+double NanopowderMaterial::yield_function(const MaterialState& s, const Vector6& fabric) const {
+  const Vector6 dev = deviator(to_mandel(s.stress));
+  const double tau = dev.norm();
+  const double h = tau > 0.0 ? reverse_scale(params_.reverse, dev / tau, fabric).h : 1.0;
+  return surface_.f(pressure(s.stress), tau / h, s.density_plast);
 }
 
 MaterialState NanopowderMaterial::initial_state(double density, double p) const {
@@ -157,6 +177,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   if (params_.elastic.unload_softening()) {
     // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
     // form (first order in the step, as the return itself). On the surface s = 1, the probe moduli.
+    // Measured against the forward surface (h = 1) also in reverse loading: the softening is
+    // how far the compact has been unloaded from where it was pressed, and a state on the
+    // reverse surface near p = 0 is as unloaded as the DEM's "0;0" end (docs/material.md).
     const double p_old = pressure(s_old), tau_old = tau_norm(s_old);
     if (YieldSurface::f(p_old, tau_old, y0) < -options_.tolerance) level = YieldSurface::level_ratio(p_old, tau_old, y0);
   }
@@ -169,8 +192,17 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.isotropic = t.tau <= 1e-14 * std::max(y0.p_a, std::fabs(t.p));
   t.s_hat = t.isotropic ? Vector6::Zero() : Vector6(dev_tr / t.tau);
   res.extrapolated = !surface_.in_valid_range(rp_n);
+  // Reverse loading: the return below runs in (p, tau / h) with 2G / h^2, the forward law in
+  // variables scaled along this step's deviator direction (the conjugate strain is h gamma).
+  const ReverseScale rs = t.isotropic ? ReverseScale{} : reverse_scale(params_.reverse, t.s_hat, old.fabric);
+  const double hs = rs.h, tau_s = t.tau / hs;
+  // d h / d d_eps through the trial direction: dc = (m - c n) . d s_tr / tau_tr
+  auto dh_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {
+    if (rs.dh_dc == 0.0) return Eigen::Matrix<double, 1, 6>::Zero();
+    return (rs.dh_dc / t.tau) * (old.fabric - rs.c * t.s_hat).transpose() * A;
+  };
 
-  const double f_tr = YieldSurface::f(t.p, t.tau, y0);
+  const double f_tr = YieldSurface::f(t.p, tau_s, y0);
   if (!std::isfinite(f_tr) || !std::isfinite(t.p)) {
     res.success = false;
     res.reason = "non-finite trial state";
@@ -183,6 +215,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     out.density_plast = rho_plast;
     out.path_dp = old.path_dp;
     out.path_dtau = old.path_dtau;
+    out.fabric = old.fabric;
   };
 
   // Tension cut-off: p held at p_cut of the current rho_plast (perfectly plastic, purely
@@ -190,7 +223,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   auto tension = [&]() {
     res.tension_cutoff = true;
     res.plastic = false;
-    const double tau_max = surface_.tau_on_surface(y0.p_cut, rp_n);
+    const double tau_max_s = surface_.tau_on_surface(y0.p_cut, rp_n), tau_max = hs * tau_max_s;
     const bool corner = t.tau > tau_max;
     const double tau = corner ? tau_max : t.tau;
     finish(y0.p_cut, tau, rp_n);
@@ -198,7 +231,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       const Matrix6 A = trial_tangent(t);
       if (!corner) *D = Pdev() * A;
       else if (t.isotropic) D->setZero();
-      else *D = (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A;
+      else
+        *D = (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A + t.s_hat * (tau_max_s * dh_ddeps(A));
     }
     return res;
   };
@@ -219,9 +253,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   c.rho_max = params_.yield.rho_plast_max;
   c.set_flow(params_.flow);
   c.scale = std::max(y0.p_a, std::fabs(t.p));
-  History h{pressure(s_old), tau_norm(s_old), rp_n, old.path_dp, old.path_dtau};
+  History h{pressure(s_old), tau_norm(s_old) / hs, rp_n, old.path_dp, old.path_dtau};
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along
-  const double K = t.mod.K_GPa, G2 = t.mod.G2_GPa, rho_new = t.rho_new;
+  const double K = t.mod.K_GPa, G2 = t.mod.G2_GPa / (hs * hs), rho_new = t.rho_new;
 
   using D3 = Dual<3>;
   double x[3];
@@ -229,7 +263,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   const double tol = options_.tolerance;
   auto eval3 = [&](const double* xv) {
     detail::LocalOut<D3> r = detail::residual<D3, double>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
-                                                          D3::variable(xv[2], 2), t.p, t.tau, K, G2, rho_new);
+                                                          D3::variable(xv[2], 2), t.p, tau_s, K, G2, rho_new, h.tau_n);
     // Isotropic trial: tau is not an unknown (no deviator direction), R1 is replaced by tau = 0
     // in the Newton system, so it must not enter the convergence test and the merit either (it
     // did: with a flow direction that has a deviatoric part the return could never converge).
@@ -245,7 +279,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   };
   auto start_from_trial = [&](double* xs) {
     xs[0] = t.p;
-    xs[1] = t.isotropic ? 0.0 : t.tau;
+    xs[1] = t.isotropic ? 0.0 : tau_s;
     xs[2] = 0.0;
   };
   // Newton with a backtracking line search from xs; on success x and o hold the solution.
@@ -454,7 +488,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     return res;
   }
   const double lam = std::max(x[2], 0.0);
-  double p = x[0], tau = t.isotropic ? 0.0 : x[1];
+  double p = x[0], tau = t.isotropic ? 0.0 : hs * x[1];
   if (tau < 0.0) {
     if (tau < -1e-10 * c.scale) {
       res.success = false;
@@ -473,8 +507,16 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.yield_value = o.R[2].v;
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
   finish(p, tau, rp);
+  if (params_.reverse.active() && !t.isotropic) {
+    // the fabric is made by compaction: it follows the deviator direction over a plastic
+    // compaction ln(rho_plast) of memory_strain, and stays as it is where the compact only shears
+    // (the reverse yielding of an unloading must not erase what made it yield early)
+    const double w = std::min(1.0, std::log(rp / rp_n) / params_.reverse.memory_strain);
+    out.fabric = (1.0 - w) * old.fabric + w * t.s_hat;
+  }
   {
-    const double dp = p - h.p_n, dtau = tau - h.tau_n, len = std::hypot(dp, dtau);
+    // in the scaled variables of the return, like the path of this step
+    const double dp = p - h.p_n, dtau = tau / hs - h.tau_n, len = std::hypot(dp, dtau);
     if (len > 1e-12 * c.scale) {
       out.path_dp = dp / len;
       out.path_dtau = dtau / len;
@@ -483,30 +525,35 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
 
   if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.
-    using D8 = Dual<8>;
-    const detail::LocalOut<D8> o8 = detail::residual<D8>(
-        c, h, D8::variable(p, 0), D8::variable(x[1], 1), D8::variable(lam, 2), D8::variable(t.p, 3),
-        D8::variable(t.tau, 4), D8::variable(K, 5), D8::variable(G2, 6), D8::variable(rho_new, 7));
+    using D9 = Dual<9>;
+    const detail::LocalOut<D9> o8 = detail::residual<D9>(
+        c, h, D9::variable(p, 0), D9::variable(x[1], 1), D9::variable(lam, 2), D9::variable(t.p, 3),
+        D9::variable(tau_s, 4), D9::variable(K, 5), D9::variable(G2, 6), D9::variable(rho_new, 7),
+        D9::variable(h.tau_n, 8));
     Eigen::Matrix3d J;
-    Eigen::Matrix<double, 3, 5> B;
+    Eigen::Matrix<double, 3, 6> B;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) J(i, j) = o8.R[i].d[j];
-      for (int j = 0; j < 5; ++j) B(i, j) = o8.R[i].d[3 + j];
+      for (int j = 0; j < 6; ++j) B(i, j) = o8.R[i].d[3 + j];
     }
     if (t.isotropic) {
       J.row(1).setZero();
       J(1, 1) = 1.0;
       B.row(1).setZero();
     }
-    const Eigen::Matrix<double, 3, 5> dxdy = -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
+    const Eigen::Matrix<double, 3, 6> dxdy = -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
     const Matrix6 A = trial_tangent(t);
-    Eigen::Matrix<double, 5, 6> Y;
+    Eigen::Matrix<double, 6, 6> Y;
     Y.row(0) = -(I1().transpose() * A) / 3.0;
-    Y.row(1) = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero() : Eigen::Matrix<double, 1, 6>(t.s_hat.transpose() * A);
+    // the inputs of the scaled return: tau_tr / h and 2G / h^2, h through the trial direction
+    const Eigen::Matrix<double, 1, 6> dh = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero() : dh_ddeps(A);
+    Y.row(1) = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero()
+                           : Eigen::Matrix<double, 1, 6>(t.s_hat.transpose() * A / hs - (tau_s / hs) * dh);
     Y.row(2) = (-t.rho_new * t.mod.dK_drho_new) * I1().transpose();
-    Y.row(3) = (-t.rho_new * t.mod.dG2_drho_new) * I1().transpose();
+    Y.row(3) = (-t.rho_new * t.mod.dG2_drho_new / (hs * hs)) * I1().transpose() - (2.0 * G2 / hs) * dh;
     Y.row(4) = -t.rho_new * I1().transpose();
-    const Eigen::Matrix<double, 1, 6> dp = dxdy.row(0) * Y, dtau = dxdy.row(1) * Y;
+    Y.row(5) = -(h.tau_n / hs) * dh;  // tau_n = tau_old / h
+    const Eigen::Matrix<double, 1, 6> dp = dxdy.row(0) * Y, dtau = hs * (dxdy.row(1) * Y) + x[1] * dh;
     if (t.isotropic) {
       // tau = r tau_tr near the axis with r = d tau / d tau_tr, evaluated with tau free
       Eigen::Matrix3d Jf;

@@ -107,6 +107,9 @@ void ModelParameters::validate() const {
     r.fail("elastic.unloading.g0", "must lie in [0.01, 1]");
   if (!(elastic.unload_m >= 0.01 && elastic.unload_m <= 10.0))
     r.fail("elastic.unloading.m", "must lie in [0.01, 10]");
+  if (!(reverse.ratio >= 0.02 && reverse.ratio <= 1.0)) r.fail("yield.reverse.ratio", "must lie in [0.02, 1]");
+  if (!(reverse.memory_strain >= 1e-4 && reverse.memory_strain <= 10.0))
+    r.fail("yield.reverse.memory_strain", "must lie in [1e-4, 10]");
 }
 
 ModelParameters parse_model_json(const std::string& text, const std::string& name) {
@@ -154,7 +157,7 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
 
   const json& y = r.need(j, "", "yield");
-  r.only_keys(y, "yield", {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation"});
+  r.only_keys(y, "yield", {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation", "reverse"});
   if (y.contains("interpolation") && y.at("interpolation") != "pchip_log_p_a")
     r.fail("yield.interpolation", "must be \"pchip_log_p_a\" (the only one implemented)");
   const json& tab = r.need(y, "yield", "p_a_table");
@@ -167,6 +170,12 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   if (range.size() != 2) r.fail("yield.rho_plast_range", "must be [min, max]");
   m.yield.rho_plast_min = range[0];
   m.yield.rho_plast_max = range[1];
+  if (y.contains("reverse")) {
+    const json& rv = y.at("reverse");
+    r.only_keys(rv, "yield.reverse", {"ratio", "memory_strain"});
+    m.reverse.ratio = r.number(rv, "yield.reverse", "ratio", 0.02, 1.0);
+    m.reverse.memory_strain = r.number(rv, "yield.reverse", "memory_strain", 1e-4, 10.0);
+  }
 
   const json& f = r.need(j, "", "flow");
   r.only_keys(f, "flow", {"omega1", "omega2", "clamp", "tau_p_definition"});

@@ -102,9 +102,51 @@ UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState&
   return r;
 }
 
+/// One branch of a strain-controlled path (phase 0 loading to p_max, 1 unloading to p_z = 0),
+/// appending to `rows` from state `s` at total strain `eps`.
+void strain_branch(const NanopowderMaterial& mat, const PointSettings& st, int phase, MaterialState& s,
+                   Eigen::Vector3d& eps, std::vector<PointRow>& rows, long& step) {
+  const Eigen::Vector3d dir(st.process.kappa_x, st.process.kappa_y, 1.0);
+  const double sign = phase == 0 ? -1.0 : 1.0;
+  MaterialState next;
+  while (step < st.max_steps) {
+    if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
+    if (phase == 1 && -s.stress(2, 2) <= 0.0) break;
+    double h = st.strain_step;
+    if (st.land_on_ends && rows.size() >= 2 && rows.back().phase == phase) {
+      const PointRow &a = rows[rows.size() - 2], &b = rows.back();
+      h = common::landing_step(h, std::fabs(b.eps_zz - a.eps_zz), b.p_z - a.p_z,
+                               (phase == 0 ? st.p_max : 0.0) - b.p_z, 1e-3);
+    }
+    const Eigen::Vector3d de = dir * (sign * h);
+    Vector6 v = Vector6::Zero();
+    v.head<3>() = de;
+    const UpdateResult r = mat.update(s, v, next, nullptr);
+    ++step;
+    if (!r.success)
+      throw std::runtime_error("material point failed at step " + std::to_string(step) + " (p_z = " +
+                               std::to_string(-s.stress(2, 2)) + " GPa): " + r.reason);
+    s = next;
+    eps += de;
+    rows.push_back(make_row(step, phase, eps, s, r));
+  }
+}
+
 }  // namespace
 
-std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& st) {
+std::vector<PointRow> run_point_unloading(const NanopowderMaterial& mat, const PointSettings& st,
+                                          const MaterialState& at_pmax, const Eigen::Vector3d& eps_at_pmax) {
+  if (!(st.strain_step > 0 && st.strain_step < 0.2)) throw std::invalid_argument("strain-step must lie in (0, 0.2)");
+  std::vector<PointRow> rows;
+  MaterialState s = at_pmax;
+  Eigen::Vector3d eps = eps_at_pmax;
+  rows.push_back(make_row(0, 0, eps, s, UpdateResult{}));
+  long step = 0;
+  strain_branch(mat, st, 1, s, eps, rows, step);
+  return rows;
+}
+
+std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& st, MaterialState* final_state) {
   if (!(st.p_max > 0)) throw std::invalid_argument("pmax must be > 0 GPa");
   if (!(st.strain_step > 0 && st.strain_step < 0.2)) throw std::invalid_argument("strain-step must lie in (0, 0.2)");
   if (!(st.density0 > 0 && st.density0 < 1)) throw std::invalid_argument("density0 must lie in (0, 1)");
@@ -121,29 +163,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   };
   const double lateral_sign = 1.0;
   if (st.control == PointControl::strain) {
-    const Eigen::Vector3d dir(st.process.kappa_x, st.process.kappa_y, 1.0);
-    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
-      const double sign = phase == 0 ? -1.0 : 1.0;
-      while (step < st.max_steps) {
-        if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
-        if (phase == 1 && -s.stress(2, 2) <= 0.0) break;
-        double h = st.strain_step;
-        if (st.land_on_ends && rows.size() >= 2 && rows.back().phase == phase) {
-          const PointRow &a = rows[rows.size() - 2], &b = rows.back();
-          h = common::landing_step(h, std::fabs(b.eps_zz - a.eps_zz), b.p_z - a.p_z,
-                                   (phase == 0 ? st.p_max : 0.0) - b.p_z, 1e-3);
-        }
-        const Eigen::Vector3d de = dir * (sign * h);
-        Vector6 v = Vector6::Zero();
-        v.head<3>() = de;
-        const UpdateResult r = mat.update(s, v, next, nullptr);
-        ++step;
-        if (!r.success) fail(r);
-        s = next;
-        eps += de;
-        rows.push_back(make_row(step, phase, eps, s, r));
-      }
-    }
+    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) strain_branch(mat, st, phase, s, eps, rows, step);
   } else if (st.control == PointControl::stress_ratio) {
     const bool all[3] = {true, true, true};
     Eigen::Vector3d de(-1e-4, -1e-4, -1e-4);
@@ -183,6 +203,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
       }
     }
   }
+  if (final_state) *final_state = s;
   // max-steps: the rows so far are returned; the caller sees the path did not end
   return rows;
 }

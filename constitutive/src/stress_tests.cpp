@@ -100,9 +100,13 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
     if (res.tension_cutoff) ++r.tension;
     else if (res.plastic) ++r.plastic;
     else ++r.elastic;
-    const double f = mat.yield_function(n);
-    if (res.plastic && res.substeps == 1) r.max_abs_f = std::max(r.max_abs_f, std::fabs(f));
-    if ((res.plastic && std::fabs(f) > fs.f_tolerance) || f > fs.f_tolerance) ++r.yield_violations;
+    // on the surface of the return (the fabric of the start of the step), never outside the
+    // surface of the new fabric (material.hpp, yield_function)
+    const double f = mat.yield_function(n), f_return = mat.yield_function(n, s.fabric);
+    const bool on_return_surface = res.substeps == 1 || n.fabric == s.fabric;
+    if (res.plastic && res.substeps == 1) r.max_abs_f = std::max(r.max_abs_f, std::fabs(f_return));
+    if ((res.plastic && on_return_surface && std::fabs(f_return) > fs.f_tolerance) || f > fs.f_tolerance)
+      ++r.yield_violations;
     r.min_lambda = std::min(r.min_lambda, res.lambda);
     if (res.lambda < 0.0) ++r.negative_lambda;
     if (compressive) {

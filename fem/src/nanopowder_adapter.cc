@@ -39,6 +39,7 @@ cm::MaterialState to_material(const MaterialState& s) {
   m.density_plast = s.density_plast;
   m.path_dp = s.internal[0];    // the stress-path direction of the last plastic step
   m.path_dtau = s.internal[1];  // (sets omega of the next one)
+  for (int k = 0; k < 6; ++k) m.fabric[k] = s.internal[2 + k];  // reverse-loading fabric (Mandel)
   return m;
 }
 
@@ -48,6 +49,7 @@ void from_material(const cm::MaterialState& m, MaterialState& s) {
   s.density_plast = m.density_plast;
   s.internal[0] = m.path_dp;
   s.internal[1] = m.path_dtau;
+  for (int k = 0; k < 6; ++k) s.internal[2 + k] = m.fabric[k];
 }
 
 class NanopowderAdapter final : public Material {

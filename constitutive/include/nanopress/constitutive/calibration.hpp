@@ -24,6 +24,8 @@ struct Settings {
   double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
+  bool reverse_loading = true;      ///< fit yield.reverse (ratio, memory strain) to the sheared unloadings
+  double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
 };
 
 /// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
@@ -36,6 +38,23 @@ struct UnloadingFit {
   double rms_rho = 0;                         ///< of the fit
   double rms_rho_probe = 0;                   ///< the same with g = 1 (the probe moduli alone)
   double rho_unloaded_dem = 0, rho_unloaded_model = 0, rho_unloaded_probe = 0;  ///< at the last unloading row
+  int points = 0;
+};
+
+/// Reverse loading (ModelParameters::reverse) fitted to the relaxed unloading branches of every
+/// process but "1:1" with the point driver: least squares in rho at the DEM's unloading p_z, the
+/// memory strain on a grid, the ratio by golden section in ln(ratio) for each.
+struct ReverseFit {
+  bool fitted = false;
+  double ratio = 1.0, memory_strain = 0.05;
+  double strain_step = 0.001;  ///< of the point runs
+  double rms_rho = 0;          ///< of the fit, over all unloading rows of the sheared processes
+  double rms_rho_off = 0;      ///< the same without reverse loading (the paper's model)
+  struct Process {
+    std::string name;
+    double rho_unloaded_dem = 0, rho_unloaded_model = 0, rho_unloaded_off = 0;
+  };
+  std::vector<Process> processes;
   int points = 0;
 };
 
@@ -91,6 +110,7 @@ struct LevelFit {
 struct Result {
   BulkLawFit K;
   UnloadingFit unloading;
+  ReverseFit reverse;
   std::vector<std::string> K_processes, K_excluded;
   std::vector<ProcessAnalysis> processes;  ///< sorted by name
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"
@@ -107,6 +127,10 @@ struct Result {
   /// throws naming the levels if shorter than 2 levels.
   std::pair<double, double> admissible_range() const;
 };
+
+struct ProcessCurve;
+/// See ReverseFit. `model` is the calibrated model without reverse loading.
+ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step);
 
 /// Runs sections 4-6 on averaged curves. Throws std::invalid_argument naming what is missing
 /// ("1:1" absent, a level "1:1" never reaches, too few points for a fit, ...).

@@ -26,6 +26,9 @@ struct MaterialState {
   /// Unit direction (dp, dtau) of the stress path over the last plastic step: sets t and
   /// omega = omega1 - omega2 tau_p of the next one. (1, 0): uniform compression.
   double path_dp = 1.0, path_dtau = 0.0;
+  /// Fabric m of reverse loading (ModelParameters::reverse): deviatoric, Mandel, |m| <= 1; zero
+  /// for an isotropic compact and whenever the model has no reverse-loading part.
+  Vector6 fabric = Vector6::Zero();
 };
 
 struct UpdateResult {
@@ -83,6 +86,11 @@ class NanopowderMaterial {
 
   /// f of the squared form at the state (<= 0 admissible, ignoring the tension cut-off).
   double yield_function(const MaterialState& s) const;
+  /// The same with another fabric. A plastic return holds f = 0 with the fabric of the start of
+  /// its step; the fabric is updated after the return (explicitly, as a history variable) and
+  /// only turns towards the stress, which raises h: with the new fabric the state lies on or
+  /// inside the surface, never outside.
+  double yield_function(const MaterialState& s, const Vector6& fabric) const;
 
   const ModelParameters& parameters() const { return params_; }
   const YieldSurface& surface() const { return surface_; }

@@ -49,9 +49,25 @@ struct TensionParameters {
   double cutoff_fraction_of_tip = 0.5;
 };
 
+/// Reverse loading (`yield.reverse` of the model file; docs/material.md, "Reverse loading"): a
+/// compact pressed along a deviatoric direction yields early when the deviator turns against it
+/// (the DEM's "0;0" unloading: the lateral stress overtakes p_z and is limited at a fraction of
+/// the forward surface). The state carries a fabric m, a deviatoric Mandel vector with |m| <= 1
+/// that relaxes towards the unit deviator direction of the stress over a plastic deviatoric
+/// strain `memory_strain`; where the deviator direction n points against it (c = n : m < 0) Eq.
+/// (14) holds for tau / h instead of tau, h = 1 - (1 - ratio) c^2. Forward loading (c >= 0) and
+/// isotropic states (m = 0) are untouched, so the calibration of Eq. (14) stands. ratio = 1
+/// switches it off (the paper's model).
+struct ReverseParameters {
+  double ratio = 1.0;           ///< h at full reversal (c = -1), in (0, 1]
+  double memory_strain = 0.05;  ///< plastic deviatoric strain (Mandel norm) over which m follows n
+  bool active() const { return ratio < 1.0; }
+};
+
 struct ModelParameters {
   ElasticParameters elastic;
   YieldParameters yield;
+  ReverseParameters reverse;
   FlowParameters flow;
   TensionParameters tension;
   std::string source;  ///< provenance.source

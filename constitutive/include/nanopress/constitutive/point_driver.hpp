@@ -52,7 +52,16 @@ struct PointRow {
 
 /// Runs the path; throws std::runtime_error with the step and the reason if the material
 /// fails (after its own sub-stepping) or a stress-controlled step does not converge.
-std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& s);
+/// `final_state`, if given, receives the state after the last step.
+std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& s,
+                                MaterialState* final_state = nullptr);
+
+/// The unloading branch of the strain path of `s` from `at_pmax`, the state where its loading
+/// stopped (total strain `eps_at_pmax`): what run_point does after p_max, for a caller that
+/// unloads one loading with several materials (the reverse-loading fit). The first row is the
+/// start state (phase 0).
+std::vector<PointRow> run_point_unloading(const NanopowderMaterial& mat, const PointSettings& s,
+                                          const MaterialState& at_pmax, const Eigen::Vector3d& eps_at_pmax);
 
 /// CSV with the DEM column names first, then density_plast, plastic, omega, iterations.
 void write_point_csv(const std::string& path, const std::vector<PointRow>& rows);

@@ -1,0 +1,187 @@
+// Reverse loading (ModelParameters::reverse, docs/material.md "Reverse loading"): the surface
+// scaled by h = 1 - (1 - ratio) c^2 against the fabric, the fabric made by compaction, the
+// consistent tangent of the scaled return, and the fit that recovers the ratio.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/material.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
+#include "nanopress/constitutive/stress_tests.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+
+namespace {
+
+ModelParameters reverse_model(double ratio = 0.2, double memory = 0.05) {
+  ModelParameters p = testing::paper_model();
+  p.reverse.ratio = ratio;
+  p.reverse.memory_strain = memory;
+  return p;
+}
+
+Vector6 unit_deviator(double a, double b, double c) {
+  Vector6 v = Vector6::Zero();
+  v[0] = a, v[1] = b, v[2] = c;
+  v = deviator(v);
+  return v / v.norm();
+}
+
+/// Unloads kx:ky (strain control, d eps_zz > 0) until p_z <= 0.
+MaterialState unload(const NanopowderMaterial& mat, MaterialState s, double kx, double ky) {
+  MaterialState next;
+  for (int k = 0; k < 100000 && -s.stress(2, 2) > 0.0; ++k) {
+    REQUIRE(mat.update(s, testing::diagonal_increment(kx, ky, 1.0, 1e-4), next, nullptr).success);
+    s = next;
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("reverse loading: Eq. (14) holds for tau / h, h = 1 forward and across, ratio at full reversal", "[reverse]") {
+  const double ratio = 0.2;
+  const NanopowderMaterial mat(reverse_model(ratio));
+  const YieldSurface& ys = mat.surface();
+  const double rp = 0.55, p = 0.4 * ys.at(rp).p_a, tau_f = ys.tau_on_surface(p, rp);
+  REQUIRE(tau_f > 0.0);
+  const Vector6 n = unit_deviator(-1, -1, 2), across = unit_deviator(1, -1, 0);  // across: n . across = 0
+  REQUIRE(std::fabs(n.dot(across)) < 1e-15);
+  auto state = [&](const Vector6& dir, double tau, const Vector6& fabric) {
+    MaterialState s;
+    s.density = 0.7;
+    s.density_plast = rp;
+    s.stress = from_mandel(-p * mandel_identity() + tau * dir);
+    s.fabric = fabric;
+    return s;
+  };
+  const double f_forward = mat.yield_function(state(n, tau_f, n));
+  const double f_across = mat.yield_function(state(across, tau_f, n));
+  const double f_reverse = mat.yield_function(state(-n, ratio * tau_f, n));
+  // half a fabric: c = -1/2, h = 1 - (1 - ratio) / 4
+  const double f_half = mat.yield_function(state(-n, (1.0 - (1.0 - ratio) * 0.25) * tau_f, Vector6(0.5 * n)));
+  const double f_isotropic = mat.yield_function(state(-n, tau_f, Vector6::Zero()));
+  CHECK(std::fabs(f_forward) < 1e-12);
+  CHECK(std::fabs(f_across) < 1e-12);
+  CHECK(std::fabs(f_reverse) < 1e-12);
+  CHECK(std::fabs(f_half) < 1e-12);
+  CHECK(std::fabs(f_isotropic) < 1e-12);
+  // and the reversed forward stress is far outside
+  CHECK(mat.yield_function(state(-n, tau_f, n)) > 0.1);
+}
+
+TEST_CASE("reverse loading: the fabric is made by compaction, loading does not see it", "[reverse]") {
+  const NanopowderMaterial plain(testing::paper_model()), rev(reverse_model());
+  const MaterialState a = testing::process_state(plain, 0, 0, 3.0), b = testing::process_state(rev, 0, 0, 3.0);
+  // the same loading (forward, c >= 0 all along)
+  CHECK((a.stress - b.stress).norm() < 1e-9);
+  CHECK(std::fabs(a.density - b.density) < 1e-12);
+  CHECK(a.fabric.norm() == 0.0);
+  // the fabric has followed the deviator of the uniaxial compaction (ln rho_plast gained >> 0.05)
+  const Vector6 dev = deviator(to_mandel(b.stress));
+  CHECK(b.fabric.dot(dev / dev.norm()) > 0.999);
+  CHECK(b.fabric.norm() <= 1.0 + 1e-12);
+  // isotropic compaction leaves no fabric
+  CHECK(testing::process_state(rev, 1, 1, 3.0).fabric.norm() < 1e-12);
+}
+
+TEST_CASE("reverse loading: uniaxial unloading loses its lateral stress and springs back further", "[reverse]") {
+  ModelParameters soft = testing::paper_model();
+  soft.elastic.unload_g0 = 0.05;
+  soft.elastic.unload_m = 0.3;
+  ModelParameters soft_rev = soft;
+  soft_rev.reverse.ratio = 0.05;
+  const NanopowderMaterial plain(soft), rev(soft_rev);
+  const MaterialState a = unload(plain, testing::process_state(plain, 0, 0, 3.0), 0, 0);
+  const MaterialState b = unload(rev, testing::process_state(rev, 0, 0, 3.0), 0, 0);
+  INFO("without: rho " << a.density << " p_x " << -a.stress(0, 0) << "; with: rho " << b.density << " p_x "
+                       << -b.stress(0, 0));
+  // without reverse loading the reversed deviator is held by the full surface
+  CHECK(-b.stress(0, 0) < 0.5 * -a.stress(0, 0));
+  CHECK(b.density < a.density - 0.01);
+  // the isotropic process is unchanged
+  const MaterialState c = unload(plain, testing::process_state(plain, 1, 1, 3.0), 1, 1);
+  const MaterialState d = unload(rev, testing::process_state(rev, 1, 1, 3.0), 1, 1);
+  CHECK(std::fabs(c.density - d.density) < 1e-12);
+}
+
+TEST_CASE("reverse loading: tangent exact on reversed plastic returns, fuzz clean", "[reverse][tangent][fuzz]") {
+  for (FlowDirection dir : {FlowDirection::implicit, FlowDirection::secant}) {
+    UpdateOptions o;
+    o.flow_direction = dir;
+    const NanopowderMaterial mat(reverse_model(0.2), o);
+    // along the uniaxial unloading, where the deviator has turned against the fabric
+    MaterialState s = testing::process_state(mat, 0, 0, 3.0), next;
+    int reversed_plastic = 0;
+    for (int k = 0; k < 400 && -s.stress(2, 2) > 0.05; ++k) {
+      const Vector6 de = testing::diagonal_increment(0.05, -0.03, 1.0, 2e-4);
+      Matrix6 D;
+      const UpdateResult r = mat.update(s, de, next, &D);
+      REQUIRE(r.success);
+      const Vector6 dev = deviator(to_mandel(next.stress));
+      if (r.plastic && r.substeps == 1 && dev.norm() > 1e-6 && dev.dot(s.fabric) < -0.5 * dev.norm() && k % 10 == 0) {
+        bool branch_changed = false;
+        const Matrix6 fd = testing::fd_tangent(mat, s, de, 1e-7, &branch_changed);
+        if (!branch_changed) {
+          ++reversed_plastic;
+          INFO("direction " << int(dir) << " step " << k << "\nanalytic\n" << D << "\nfd\n" << fd);
+          CHECK((D - fd).norm() <= 1e-5 * fd.norm());
+        }
+      }
+      s = next;
+    }
+    CHECK(reversed_plastic >= 5);
+    const TangentCheck c = check_tangent(mat, 200, 5, 1e-4);
+    INFO("random states: checked " << c.checked << ", skipped " << c.skipped_branch_change << ", max relative error "
+                                   << c.max_relative_error);
+    CHECK(c.failed == 0);
+    CHECK(c.checked > 150);
+    testing::check_fuzz_clean(mat, 5000, 40);
+  }
+}
+
+TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of a material", "[reverse][calibration]") {
+  ModelParameters truth = testing::paper_model();
+  truth.elastic.unload_g0 = 0.05;
+  truth.elastic.unload_m = 0.3;
+  truth.reverse.ratio = 0.15;
+  truth.reverse.memory_strain = 0.1;
+  const NanopowderMaterial mat(truth);
+  std::vector<calibration::ProcessCurve> curves;
+  for (auto [kx, ky] : {std::pair{0.0, 0.0}, std::pair{0.0, 1.0}, std::pair{1.0, 1.0}}) {
+    PointSettings st;
+    st.process.kappa_x = kx, st.process.kappa_y = ky;
+    st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
+    calibration::ProcessCurve c;
+    c.kx = kx, c.ky = ky;
+    c.name = st.process.name();
+    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
+    for (const PointRow& r : run_point(mat, st)) {
+      c.avg.columns["phase"].push_back(r.phase);
+      c.avg.columns["p_z"].push_back(r.p_z);
+      c.avg.columns["density"].push_back(r.density);
+    }
+    curves.push_back(c);
+  }
+  ModelParameters start = truth;
+  start.reverse = ReverseParameters{};
+  const calibration::ReverseFit f = calibration::fit_reverse(curves, start, 0.001);
+  INFO("ratio " << f.ratio << " memory " << f.memory_strain << " rms " << f.rms_rho << " (off " << f.rms_rho_off << ")");
+  REQUIRE(f.fitted);
+  CHECK(f.processes.size() == 2);  // 1:1 is not a reverse-loading process
+  CHECK(f.memory_strain == 0.1);
+  CHECK(f.ratio == Approx(0.15).epsilon(0.02));
+  CHECK(f.rms_rho < 1e-4);
+  CHECK(f.rms_rho_off > 0.003);
+}
+
+TEST_CASE("yield.reverse out of range is refused, read from a file or built in code", "[reverse][model]") {
+  ModelParameters p = reverse_model();
+  p.reverse.ratio = 0.01;
+  CHECK_THROWS_WITH(p.validate(), Catch::Contains("yield.reverse.ratio") && Catch::Contains("[0.02, 1]"));
+  p = reverse_model();
+  p.reverse.memory_strain = 0.0;
+  CHECK_THROWS_WITH(p.validate(), Catch::Contains("yield.reverse.memory_strain"));
+}
