@@ -76,6 +76,10 @@ PROTOCOLS = [
     # the dem run defaults: step 0.001, 0.002 from rho = 0.5 on
     ("step 0.001 (0.002 from ρ = 0.5), tolerance 3e-4, landing (default)",
      ["--strain-step", "0.001", "--force-tolerance", "3e-4", "--torque-tolerance", "3e-4"]),
+    # the same with the tenuous network below rho = 0.35 in steps of 0.002 as well
+    ("step 0.001 (0.002 below ρ = 0.35 and from ρ = 0.5 on), tolerance 3e-4, landing",
+     ["--strain-step", "0.001", "--force-tolerance", "3e-4", "--torque-tolerance", "3e-4",
+      "--dilute-step-factor", "2", "--dilute-density", "0.35"]),
 ]
 # Settings fixed for every group unless the group varies them (the paper's protocol).
 COMMON = ["--strain-step", "0.0005", "--force-tolerance", "1e-4", "--torque-tolerance", "1e-4"]

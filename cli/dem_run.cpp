@@ -244,6 +244,11 @@ std::shared_ptr<DemRunOptions> add_run_options(CLI::App* run) {
   run->add_option("--dense-step-factor", s.dense_step_factor,
                   "steps from a density >= --dense-density are this many times --strain-step (1: one step throughout)")
       ->capture_default_str()->check(CLI::Range(1.0, 10.0));
+  run->add_option("--dilute-step-factor", s.dilute_step_factor,
+                  "steps from a density < --dilute-density are this many times --strain-step (1: off)")
+      ->capture_default_str()->check(CLI::Range(1.0, 10.0));
+  run->add_option("--dilute-density", s.dilute_density, "density below which --dilute-step-factor applies")
+      ->capture_default_str()->check(CLI::Range(0.01, 1.0));
   run->add_option("--dense-density", s.dense_density, "density above which --dense-step-factor applies")
       ->capture_default_str()->check(CLI::Range(0.01, 1.0));
   run->add_flag("!--no-unload", s.unload, "stop at p_max without unloading");

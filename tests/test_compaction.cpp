@@ -128,24 +128,32 @@ TEST_CASE("the branches end close past p_max and 0; without landing up to a step
   CHECK(last >= 0.05 * s.strain_step * (1 - 1e-9));
 }
 
-TEST_CASE("steps from dense_density on are dense_step_factor times longer", "[compaction]") {
+TEST_CASE("steps from dense_density on are dense_step_factor times longer, below dilute_density dilute_step_factor", "[compaction]") {
   CompactionSettings s = tiny();
   s.process = Process{1.0, 1.0};
   s.p_max = 0.2;
   s.strain_step = 0.004;
   s.dense_step_factor = 2.0;
   s.dense_density = 0.45;
+  s.dilute_step_factor = 3.0;
+  s.dilute_density = s.initial_density + 0.03;
   s.unload = false;
   s.max_steps = 2000;
   s.relaxation.force_tolerance = s.relaxation.torque_tolerance = 1e-3;
   const auto rows = run_steps(s, 1);
-  int dense = 0, loose = 0;
+  int dense = 0, loose = 0, dilute = 0;
   // eps_zz is ln(L / L0) and a loading step scales L by (1 - h): |d eps_zz| = -ln(1 - h)
-  for (std::size_t i = 1; i + 1 < rows.size(); ++i) {  // the last step may be a landing step
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    // the last steps may be landing steps (shortened onto p_max: 110 % of the strain to it at
+    // the last slope, once or, where the slope steepens, twice)
+    if (rows[i - 1].p_z + 2.5 * (rows[i - 1].p_z - (i >= 2 ? rows[i - 2].p_z : 0.0)) >= s.p_max) break;
     const double d = std::fabs(rows[i].eps_zz - rows[i - 1].eps_zz);
     if (rows[i - 1].density >= s.dense_density) {
       CHECK(d == Approx(-std::log1p(-2 * s.strain_step)).epsilon(1e-9));
       ++dense;
+    } else if (rows[i - 1].density < s.dilute_density) {
+      CHECK(d == Approx(-std::log1p(-3 * s.strain_step)).epsilon(1e-9));
+      ++dilute;
     } else {
       CHECK(d == Approx(-std::log1p(-s.strain_step)).epsilon(1e-9));
       ++loose;
@@ -153,4 +161,5 @@ TEST_CASE("steps from dense_density on are dense_step_factor times longer", "[co
   }
   CHECK(dense > 0);
   CHECK(loose > 0);
+  CHECK(dilute > 0);
 }

@@ -229,13 +229,14 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
       o << "On the DEM's sheared unloadings the deviator turns over (the lateral stress overtakes p_z) and is held at a "
            "small fraction of the forward surface: the compact yields early in reverse. The model carries a fabric m "
            "(deviatoric, |m| ≤ 1) that follows the deviator direction n over a plastic compaction ln ρ_plast of the "
-           "memory strain, and where n points against it (c = n : m < 0) Eq. (14) holds for τ/h, h = 1 − (1 − ratio) c²; "
-           "forward loading (c ≥ 0) and \"1:1\" (m = 0) are unchanged. Fitted with the point driver (step "
+           "memory strain, and Eq. (14) holds for τ/h(n : m), h the distance along n to a circle in the deviatoric plane "
+           "through 1 along m and 1 − (1 − ratio)|m| against it (docs/material.md); loading along the fabric and "
+           "\"1:1\" (m = 0) are unchanged. Fitted with the point driver (step "
         << num(v.strain_step) << ") to the " << v.points << " averaged unloading rows of the " << v.processes.size()
         << " sheared processes, least squares in ρ at the DEM's p_z: ratio = " << num(v.ratio)
         << ", memory strain = " << num(v.memory_strain) << " (grid); RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
-        << "). No bootstrap interval: the replicates leave this fit out (it takes about 30 s).\n\n"
+        << "). No bootstrap interval: the replicates leave this fit out (it takes about 40 s).\n\n"
            "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";
       for (const ReverseFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rho_unloaded_dem) << " | " << num(q.rho_unloaded_model) << " | "

@@ -34,18 +34,24 @@ const Matrix6& Pdev() {
   return P;
 }
 
-/// Reverse loading: Eq. (14) holds for tau / h, h = 1 - (1 - ratio) c^2 where the deviator
-/// direction n points against the fabric (c = n : m < 0), 1 elsewhere (C1 through c = 0).
+/// Reverse loading: Eq. (14) holds for tau / h(c), c = n : m. In the deviatoric plane the
+/// surface is the circle through tau_f along the fabric and (1 - (1 - ratio)|m|) tau_f against
+/// it, centred at a |m| tau_f on the fabric axis, a = (1 - ratio) / 2: radius b = 1 - a |m|, and
+/// h = a c + sqrt(b^2 - a^2 (|m|^2 - c^2)) its distance from the origin along n. A circle keeps
+/// the section convex for every ratio (docs/material.md, "Reverse loading").
 struct ReverseScale {
   double h = 1.0, dh_dc = 0.0, c = 0.0;
 };
 ReverseScale reverse_scale(const ReverseParameters& rv, const Vector6& n, const Vector6& fabric) {
   ReverseScale r;
   if (!rv.active()) return r;
+  const double m2 = fabric.squaredNorm();
+  if (m2 == 0.0) return r;
   r.c = n.dot(fabric);
-  if (r.c >= 0.0) return r;
-  r.h = 1.0 - (1.0 - rv.ratio) * r.c * r.c;
-  r.dh_dc = -2.0 * (1.0 - rv.ratio) * r.c;
+  const double a = 0.5 * (1.0 - rv.ratio), b = 1.0 - a * std::sqrt(m2);
+  const double root = std::sqrt(std::max(b * b - a * a * (m2 - r.c * r.c), 0.0));
+  r.h = a * r.c + root;
+  r.dh_dc = a + (root > 0.0 ? a * a * r.c / root : 0.0);
   return r;
 }
 

@@ -28,6 +28,10 @@ void CompactionSettings::validate() const {
   require(max_steps >= 1, "max_steps", max_steps, ">= 1");
   require(dense_step_factor >= 1 && dense_step_factor <= 10, "dense_step_factor", dense_step_factor, "[1, 10]");
   require(dense_density > 0 && dense_density <= 1, "dense_density", dense_density, "(0, 1]");
+  require(dilute_step_factor >= 1 && dilute_step_factor <= 10, "dilute_step_factor", dilute_step_factor, "[1, 10]");
+  require(dilute_density > 0 && dilute_density <= 1, "dilute_density", dilute_density, "(0, 1]");
+  require(strain_step * dilute_step_factor <= 0.05, "strain_step x dilute_step_factor", strain_step * dilute_step_factor,
+          "(0, 0.05]");
   require(strain_step * dense_step_factor <= 0.05, "strain_step x dense_step_factor",
           strain_step * dense_step_factor, "(0, 0.05]");
   require(aggregation_step > 0 && aggregation_step <= 2, "aggregation_step", aggregation_step, "(0, 2] d_g");
@@ -103,8 +107,11 @@ void CompactionRun::initialize() {
 }
 
 double CompactionRun::step_length() const {
-  const bool dense = !curve_.empty() && curve_.back().density >= settings_.dense_density;
-  const double h = settings_.strain_step * (dense ? settings_.dense_step_factor : 1.0);
+  const double rho = curve_.empty() ? settings_.initial_density : curve_.back().density;
+  const double factor = rho >= settings_.dense_density  ? settings_.dense_step_factor
+                        : rho < settings_.dilute_density ? settings_.dilute_step_factor
+                                                         : 1.0;
+  const double h = settings_.strain_step * factor;
   if (!settings_.land_on_ends || curve_.size() < 2) return h;
   // the last step (a -> b, taken in b's phase) must belong to the current branch: the first
   // unloading step follows a loading one, whose slope has the other sign

@@ -21,6 +21,8 @@ nlohmann::json settings_to_json(const CompactionSettings& s) {
       {"land_on_ends", s.land_on_ends},
       {"dense_step_factor", s.dense_step_factor},
       {"dense_density", s.dense_density},
+      {"dilute_step_factor", s.dilute_step_factor},
+      {"dilute_density", s.dilute_density},
       {"max_steps", s.max_steps},
       {"aggregation_step_dg", s.aggregation_step},
       {"skin_nm", s.skin},

@@ -1,5 +1,5 @@
 // Reverse loading (ModelParameters::reverse, docs/material.md "Reverse loading"): the surface
-// scaled by h = 1 - (1 - ratio) c^2 against the fabric, the fabric made by compaction, the
+// scaled by h(c) (a circle in the deviatoric plane, shifted along the fabric), the fabric made by compaction, the
 // consistent tangent of the scaled return, and the fit that recovers the ratio.
 #include <catch2/catch.hpp>
 
@@ -41,7 +41,7 @@ MaterialState unload(const NanopowderMaterial& mat, MaterialState s, double kx, 
 
 }  // namespace
 
-TEST_CASE("reverse loading: Eq. (14) holds for tau / h, h = 1 forward and across, ratio at full reversal", "[reverse]") {
+TEST_CASE("reverse loading: Eq. (14) holds for tau / h, h = 1 forward, ratio at full reversal, a circle", "[reverse]") {
   const double ratio = 0.2;
   const NanopowderMaterial mat(reverse_model(ratio));
   const YieldSurface& ys = mat.surface();
@@ -58,10 +58,18 @@ TEST_CASE("reverse loading: Eq. (14) holds for tau / h, h = 1 forward and across
     return s;
   };
   const double f_forward = mat.yield_function(state(n, tau_f, n));
-  const double f_across = mat.yield_function(state(across, tau_f, n));
+  // across the fabric: the shifted circle of radius (1 + ratio) / 2 centred at (1 - ratio) / 2
+  const double f_across = mat.yield_function(state(across, std::sqrt(ratio) * tau_f, n));
   const double f_reverse = mat.yield_function(state(-n, ratio * tau_f, n));
-  // half a fabric: c = -1/2, h = 1 - (1 - ratio) / 4
-  const double f_half = mat.yield_function(state(-n, (1.0 - (1.0 - ratio) * 0.25) * tau_f, Vector6(0.5 * n)));
+  // half a fabric: against it the circle reaches 1 - (1 - ratio) / 2, along it still 1
+  const double f_half = mat.yield_function(state(-n, (1.0 - (1.0 - ratio) * 0.5) * tau_f, Vector6(0.5 * n)));
+  const double f_half_forward = mat.yield_function(state(n, tau_f, Vector6(0.5 * n)));
+  CHECK(std::fabs(f_half_forward) < 1e-12);
+  // a point of the circle off its axis: centre a = 0.4, radius 0.6 (ratio 0.2); at 60 degrees
+  // from the fabric |s|/tau_f = a cos + sqrt(b^2 - a^2 sin^2) = 0.2 + sqrt(0.36 - 0.12)
+  const Vector6 at60 = 0.5 * n + std::sqrt(0.75) * across;
+  const double f_60 = mat.yield_function(state(at60, (0.2 + std::sqrt(0.24)) * tau_f, n));
+  CHECK(std::fabs(f_60) < 1e-12);
   const double f_isotropic = mat.yield_function(state(-n, tau_f, Vector6::Zero()));
   CHECK(std::fabs(f_forward) < 1e-12);
   CHECK(std::fabs(f_across) < 1e-12);

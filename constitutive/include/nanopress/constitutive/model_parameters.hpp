@@ -53,14 +53,14 @@ struct TensionParameters {
 /// compact pressed along a deviatoric direction yields early when the deviator turns against it
 /// (the DEM's "0;0" unloading: the lateral stress overtakes p_z and is limited at a fraction of
 /// the forward surface). The state carries a fabric m, a deviatoric Mandel vector with |m| <= 1
-/// that relaxes towards the unit deviator direction of the stress over a plastic deviatoric
-/// strain `memory_strain`; where the deviator direction n points against it (c = n : m < 0) Eq.
-/// (14) holds for tau / h instead of tau, h = 1 - (1 - ratio) c^2. Forward loading (c >= 0) and
-/// isotropic states (m = 0) are untouched, so the calibration of Eq. (14) stands. ratio = 1
-/// switches it off (the paper's model).
+/// that follows the unit deviator direction of the stress over a plastic compaction ln rho_plast
+/// of `memory_strain`; Eq. (14) holds for tau / h(n : m) instead of tau, h the distance along
+/// the deviator direction n to a circle through 1 along m and 1 - (1 - ratio)|m| against it.
+/// Loading along the fabric and isotropic states (m = 0) are untouched, so the calibration of
+/// Eq. (14) stands. ratio = 1 switches it off (the paper's model).
 struct ReverseParameters {
   double ratio = 1.0;           ///< h at full reversal (c = -1), in (0, 1]
-  double memory_strain = 0.05;  ///< plastic deviatoric strain (Mandel norm) over which m follows n
+  double memory_strain = 0.05;  ///< plastic compaction ln(rho_plast) over which m follows n
   bool active() const { return ratio < 1.0; }
 };
 

@@ -30,6 +30,11 @@ struct CompactionSettings {
   /// step's error shows at low density (0.1 GPa), not above rho = 0.5 (docs/performance.md).
   double dense_step_factor = 2.0;
   double dense_density = 0.5;
+  /// Steps that start below dilute_density are dilute_step_factor times longer (1: off). The
+  /// tenuous network below rho ~ 0.35 costs about half the iterations of a run
+  /// (docs/performance.md measures what a longer step there does to the error at 0.1 GPa).
+  double dilute_step_factor = 1.0;
+  double dilute_density = 0.35;
   bool unload = true;
   /// Shorten the last step of loading and of unloading so that p_z passes p_max and 0 by a
   /// little instead of by up to one step: with the step of 0.002 the overshoot biased the
