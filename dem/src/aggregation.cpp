@@ -149,11 +149,28 @@ AggregationResult aggregate(const AggregationSettings& s, Particles& p, Periodic
     active.pop_back();
   }
 
+  // 3. Labels in cell order (z slowest, cells of one diameter): a relabelling, the structure is
+  // the same. Compaction is nearly affine, so neighbours keep nearby indices for the whole run:
+  // a thread's block of rows (static schedule, the same block in every per-particle loop) reads
+  // and writes mostly its own particles. In generation order (random in space) every thread read
+  // the positions the other had just written, and two threads ran at the speed of one
+  // (docs/performance.md).
+  std::vector<int> order(n);
+  {
+    const Grid by_diameter(box, d);
+    std::vector<int> key(n);
+    for (std::size_t i = 0; i < n; ++i) key[i] = by_diameter.cell_of(x[i]), order[i] = int(i);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key[a] < key[b]; });
+  }
+  std::vector<int> label(n);
+  for (std::size_t k = 0; k < n; ++k) label[order[k]] = int(k);
+  for (auto& [a, b] : result.bonds) a = label[a], b = label[b];
   p.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    p.sx[i] = x[i][0] / box;
-    p.sy[i] = x[i][1] / box;
-    p.sz[i] = x[i][2] / box;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3& xi = x[order[k]];
+    p.sx[k] = xi[0] / box;
+    p.sy[k] = xi[1] / box;
+    p.sz[k] = xi[2] / box;
   }
   return result;
 }

@@ -16,9 +16,12 @@ template <class Acc, class Body>
 Acc chunked_reduce(std::size_t n, Body&& body) {
   const std::size_t chunks = chunk_count(n);
   std::vector<Acc> partial(chunks);
-  // dynamic: the chunks of a half neighbour list carry unequal work (rows of low-index particles
-  // are longer); which thread sums a chunk does not change the result
-#pragma omp parallel for schedule(dynamic, 1)
+  // static, contiguous blocks of chunks: each thread keeps the particles whose rows it evaluates
+  // in its own cache, the same ones the other per-particle loops (static over particles) update.
+  // With dynamic chunks the rows moved between threads every iteration and the positions,
+  // velocities and pair forces crossed between the cores' caches: two threads ran at the speed
+  // of one (docs/performance.md). Which thread sums a chunk does not change the result.
+#pragma omp parallel for schedule(static)
   for (std::size_t c = 0; c < chunks; ++c) {
     const std::size_t begin = c * reduction_chunk;
     const std::size_t end = std::min(n, begin + reduction_chunk);
