@@ -435,6 +435,36 @@ TEST_CASE("nanopowder adapter: the converted tangent is the derivative of the st
   CHECK(worst < 1e-5);
 }
 
+TEST_CASE("nanopowder adapter: the reverse-loading fabric survives the history round trip", "[fem][adapter]") {
+  // data/models/calibrated.json has yield.reverse: on the uniaxial unloading the deviator turns
+  // over and yields at a fraction of the surface only if the fabric made during loading comes
+  // back from the quadrature-point history (MaterialState::internal); without it the reversed
+  // deviator is held by the full surface and p_x stays near 1.9 GPa at p_z = 0 (docs/material.md).
+  if (!nanopowder_material_available()) return;
+  const auto m = make_nanopowder_material(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json", "secant");
+  MaterialState s = m->initial_state(0.24), n;
+  dealii::SymmetricTensor<2, 3> d;
+  d[2][2] = -0.002;
+  for (int k = 0; k < 5000 && -s.stress[2][2] < 3.0; ++k) {
+    REQUIRE(m->update(s, d, n, nullptr).ok);
+    s = n;
+  }
+  const double px_loaded = -s.stress[0][0], rho_loaded = s.density;
+  double fabric = 0;
+  for (int k = 2; k < 8; ++k) fabric += s.internal[k] * s.internal[k];
+  CHECK(std::sqrt(fabric) > 0.99);
+  d[2][2] = 5e-4;
+  for (int k = 0; k < 5000 && -s.stress[2][2] > 0.0; ++k) {
+    REQUIRE(m->update(s, d, n, nullptr).ok);
+    s = n;
+  }
+  INFO("loaded: p_x " << px_loaded << ", rho " << rho_loaded << "; unloaded: p_x " << -s.stress[0][0] << ", rho "
+                      << s.density);
+  CHECK(px_loaded > 1.5);
+  CHECK(-s.stress[0][0] < 0.4);
+  CHECK(s.density < rho_loaded - 0.06);
+}
+
 TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data/dem", "[fem][dem]") {
   // data/dem/<process>.csv: averaged DEM curves (columns phase, density, p_z, p_z_sem), made by
   // `nanopress dem campaign`. Until that data set exists the check has nothing to compare with.
