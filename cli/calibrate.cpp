@@ -25,6 +25,7 @@ struct CalibrateOptions {
   int seed = 1;
   bool quiet = false;
   bool no_unloading_softening = false;
+  bool no_reverse_loading = false;
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -56,6 +57,7 @@ std::string refresh_paper_model(const std::string& path, const cal::CampaignData
 void run(CalibrateOptions& o, const std::string& command) {
   const cal::CampaignData data = cal::read_campaign(o.data);
   o.settings.unloading_softening = !o.no_unloading_softening;
+  o.settings.reverse_loading = !o.no_reverse_loading;
   const std::vector<cal::ProcessCurve> curves = cal::average_campaign(data, o.settings.average);
   const cal::Result r = cal::calibrate(curves, o.settings);
   if (!o.quiet)
@@ -133,6 +135,9 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_flag("--no-unloading-softening", o->no_unloading_softening,
                "leave elastic.unloading out: the model unloads with the probe moduli (the paper's model)");
+  cmd->add_flag("--no-reverse-loading", o->no_reverse_loading,
+                "do not fit yield.reverse (reverse loading, docs/material.md) to the unloading branches of the sheared "
+                "processes: the surface is the same in every deviator direction, as in the paper");
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();

@@ -15,6 +15,17 @@ inline const ModelParameters& paper_model() {
   return m;
 }
 
+/// The paper model with the softening inside the surface (elastic.unloading) and, if ratio < 1,
+/// reverse loading (yield.reverse).
+inline ModelParameters paper_model_with(double g0, double m, double ratio = 1.0, double memory = 0.05) {
+  ModelParameters p = paper_model();
+  p.elastic.unload_g0 = g0;
+  p.elastic.unload_m = m;
+  p.reverse.ratio = ratio;
+  p.reverse.memory_strain = memory;
+  return p;
+}
+
 inline Vector6 diagonal_increment(double ex, double ey, double ez, double scale = 1.0) {
   Vector6 v = Vector6::Zero();
   v[0] = ex * scale;

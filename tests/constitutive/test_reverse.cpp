@@ -16,10 +16,7 @@ using namespace nanopress::constitutive;
 namespace {
 
 ModelParameters reverse_model(double ratio = 0.2, double memory = 0.05) {
-  ModelParameters p = testing::paper_model();
-  p.reverse.ratio = ratio;
-  p.reverse.memory_strain = memory;
-  return p;
+  return testing::paper_model_with(1.0, 1.0, ratio, memory);
 }
 
 Vector6 unit_deviator(double a, double b, double c) {
@@ -96,12 +93,7 @@ TEST_CASE("reverse loading: the fabric is made by compaction, loading does not s
 }
 
 TEST_CASE("reverse loading: uniaxial unloading loses its lateral stress and springs back further", "[reverse]") {
-  ModelParameters soft = testing::paper_model();
-  soft.elastic.unload_g0 = 0.05;
-  soft.elastic.unload_m = 0.3;
-  ModelParameters soft_rev = soft;
-  soft_rev.reverse.ratio = 0.05;
-  const NanopowderMaterial plain(soft), rev(soft_rev);
+  const NanopowderMaterial plain(testing::paper_model_with(0.05, 0.3)), rev(testing::paper_model_with(0.05, 0.3, 0.05));
   const MaterialState a = unload(plain, testing::process_state(plain, 0, 0, 3.0), 0, 0);
   const MaterialState b = unload(rev, testing::process_state(rev, 0, 0, 3.0), 0, 0);
   INFO("without: rho " << a.density << " p_x " << -a.stress(0, 0) << "; with: rho " << b.density << " p_x "
@@ -151,11 +143,7 @@ TEST_CASE("reverse loading: tangent exact on reversed plastic returns, fuzz clea
 }
 
 TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of a material", "[reverse][calibration]") {
-  ModelParameters truth = testing::paper_model();
-  truth.elastic.unload_g0 = 0.05;
-  truth.elastic.unload_m = 0.3;
-  truth.reverse.ratio = 0.15;
-  truth.reverse.memory_strain = 0.1;
+  const ModelParameters truth = testing::paper_model_with(0.05, 0.3, 0.15, 0.1);
   const NanopowderMaterial mat(truth);
   std::vector<calibration::ProcessCurve> curves;
   for (auto [kx, ky] : {std::pair{0.0, 0.0}, std::pair{0.0, 1.0}, std::pair{1.0, 1.0}}) {

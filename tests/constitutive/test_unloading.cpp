@@ -14,12 +14,7 @@ using namespace nanopress::constitutive;
 
 namespace {
 
-ModelParameters softened_model(double g0 = 0.3, double m = 0.45) {
-  ModelParameters p = testing::paper_model();
-  p.elastic.unload_g0 = g0;
-  p.elastic.unload_m = m;
-  return p;
-}
+ModelParameters softened_model(double g0 = 0.3, double m = 0.45) { return testing::paper_model_with(g0, m); }
 
 }  // namespace
 
