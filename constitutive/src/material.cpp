@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <type_traits>
 
 #include "local_problem.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
@@ -274,6 +275,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // in the Newton system, so it must not enter the convergence test and the merit either (it
     // did: with a flow direction that has a deviatoric part the return could never converge).
     if (t.isotropic) r.R[1] = D3(0.0);
+    // in reverse loading R1 is in the scaled tau / h: back to the units of R0 for the merit and
+    // the convergence test (a row scaling, the Newton step is the same)
+    else if (hs != 1.0) r.R[1] = r.R[1] * hs;
     return r;
   };
   auto merit = [](const detail::LocalOut<D3>& r) {
@@ -531,17 +535,27 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
 
   if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.
-    using D9 = Dual<9>;
-    const detail::LocalOut<D9> o8 = detail::residual<D9>(
-        c, h, D9::variable(p, 0), D9::variable(x[1], 1), D9::variable(lam, 2), D9::variable(t.p, 3),
-        D9::variable(tau_s, 4), D9::variable(K, 5), D9::variable(G2, 6), D9::variable(rho_new, 7),
-        D9::variable(h.tau_n, 8));
+    // tau_n depends on the increment only through h, and enters only the implicit rule's path
+    // direction: a ninth dual slot for it only then (the tangent's duals are a third of its cost)
     Eigen::Matrix3d J;
-    Eigen::Matrix<double, 3, 6> B;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) J(i, j) = o8.R[i].d[j];
-      for (int j = 0; j < 6; ++j) B(i, j) = o8.R[i].d[3 + j];
-    }
+    Eigen::Matrix<double, 3, 6> B = Eigen::Matrix<double, 3, 6>::Zero();
+    auto sensitivities = [&](auto zero) {
+      using DN = decltype(zero);
+      constexpr bool tau_n_slot = std::is_same_v<DN, Dual<9>>;
+      DN tau_n(h.tau_n);
+      if constexpr (tau_n_slot) tau_n = DN::variable(h.tau_n, 8);
+      const detail::LocalOut<DN> oN = detail::residual<DN>(
+          c, h, DN::variable(p, 0), DN::variable(x[1], 1), DN::variable(lam, 2), DN::variable(t.p, 3),
+          DN::variable(tau_s, 4), DN::variable(K, 5), DN::variable(G2, 6), DN::variable(rho_new, 7), tau_n);
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) J(i, j) = oN.R[i].d[j];
+        for (int j = 0; j < (tau_n_slot ? 6 : 5); ++j) B(i, j) = oN.R[i].d[3 + j];
+      }
+    };
+    if (rs.dh_dc != 0.0 && !secant_rule) sensitivities(Dual<9>{});
+    else sensitivities(Dual<8>{});
+    const Eigen::Matrix3d J_free = J;  // tau free (the isotropic case below needs it)
+    const Eigen::Matrix<double, 3, 6> B_free = B;
     if (t.isotropic) {
       J.row(1).setZero();
       J(1, 1) = 1.0;
@@ -562,13 +576,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const Eigen::Matrix<double, 1, 6> dp = dxdy.row(0) * Y, dtau = hs * (dxdy.row(1) * Y) + x[1] * dh;
     if (t.isotropic) {
       // tau = r tau_tr near the axis with r = d tau / d tau_tr, evaluated with tau free
-      Eigen::Matrix3d Jf;
-      Eigen::Vector3d Bf;
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) Jf(i, j) = o8.R[i].d[j];
-        Bf[i] = o8.R[i].d[4];
-      }
-      const double ratio = -Eigen::PartialPivLU<Eigen::Matrix3d>(Jf).solve(Bf)[1];
+      const double ratio = -Eigen::PartialPivLU<Eigen::Matrix3d>(J_free).solve(Eigen::Vector3d(B_free.col(1)))[1];
       *D = -I1() * dp + ratio * Pdev() * A;
     } else {
       *D = -I1() * dp + t.s_hat * dtau + (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A;

@@ -142,6 +142,19 @@ TEST_CASE("reverse loading: tangent exact on reversed plastic returns, fuzz clea
   }
 }
 
+TEST_CASE("reverse loading with a small ratio and the calibrated model: fuzz clean, tangent exact", "[reverse][fuzz]") {
+  // data/models/calibrated.json (ratio 0.036): its scaled return runs with 2G / h^2 up to ~800 x
+  // 2G; a compaction with a reversed deviator at low density did not converge (101 of 10^6 fuzz
+  // increments) until R1 was measured in the units of R0
+  for (FlowDirection dir : {FlowDirection::implicit, FlowDirection::secant}) {
+    UpdateOptions o;
+    o.flow_direction = dir;
+    const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"), o);
+    REQUIRE(mat.parameters().reverse.active());
+    testing::check_fuzz_clean(mat, 100000, 400);
+  }
+}
+
 TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of a material", "[reverse][calibration]") {
   const ModelParameters truth = testing::paper_model_with(0.05, 0.3, 0.15, 0.1);
   const NanopowderMaterial mat(truth);
