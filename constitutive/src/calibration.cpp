@@ -177,13 +177,18 @@ UnloadingFit fit_unloading(const ProcessCurve& c, const ProcessAnalysis& a, cons
     if (ph[i] != 0.0 && p[i] < a.p.back()) pu.push_back(std::max(0.0, p[i])), ru.push_back(rho[i]);
   const double rho0 = a.density.back(), p0 = a.p.back();
   if (pu.size() < 4 || !(p0 > 0.0)) return f;  // (the caller warns: nothing to fit)
-  auto rms = [&](double g0, double m) {
+  // objective (branch_only = false) or the plain RMS over the branch (reported)
+  auto rms = [&](double g0, double m, bool branch_only = false) {
     ElasticParameters e = law;
     e.unload_g0 = g0, e.unload_m = m;
     const std::vector<double> r = unloading_densities(e, rho0, p0, pu);
     double ss = 0;
     for (std::size_t i = 0; i < r.size(); ++i) ss += (r[i] - ru[i]) * (r[i] - ru[i]);
-    return std::sqrt(ss / double(r.size()));
+    // half the weight on the branch, half on its end (the rows are equally spaced in p, so the
+    // low-pressure end, where g bends most, is sampled sparsely), as in the reverse-loading fit
+    const double end = r.back() - ru.back();
+    if (branch_only) return std::sqrt(ss / double(r.size()));
+    return std::sqrt(0.5 * ss / double(r.size()) + 0.5 * end * end);
   };
   // grid in (g0, ln m), then two zooms around the best cell: the misfit is smooth but not
   // convex far from its minimum (g0 and m trade off near s = 0)
@@ -205,8 +210,8 @@ UnloadingFit fit_unloading(const ProcessCurve& c, const ProcessAnalysis& a, cons
   f.fitted = bg < 1.0;
   f.g0 = bg;
   f.m = bm;
-  f.rms_rho = best;
-  f.rms_rho_probe = rms(1.0, 1.0);
+  f.rms_rho = rms(bg, bm, true);
+  f.rms_rho_probe = rms(1.0, 1.0, true);
   f.points = int(pu.size());
   f.rho_unloaded_dem = ru.back();
   ElasticParameters e = law;
@@ -329,6 +334,9 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   apex_table(ua->density, ua->p, law, s, r.pa_rho_plast, r.pa_GPa);
   if (s.unloading_softening) {
     r.unloading = fit_unloading(*uniform, *ua, law);
+    if (r.unloading.fitted && r.unloading.g0 <= 0.01 + 1e-9)
+      r.warnings.push_back("elastic.unloading: g0 at its lower bound 0.01 (the relaxed 1:1 unloading would take a softer "
+                           "start; the bound keeps the first increment from a stress-free state away from zero stiffness)");
     if (!r.unloading.fitted)
       r.warnings.push_back("process 1:1: fewer than 4 unloading rows, p <= 0 at p_max, or no softening that fits "
                            "better than the probe moduli: no elastic.unloading, the model unloads with the probe moduli");
