@@ -465,6 +465,51 @@ TEST_CASE("nanopowder adapter: the reverse-loading fabric survives the history r
   CHECK(s.density < rho_loaded - 0.06);
 }
 
+TEST_CASE("FE with the calibrated model: unloaded densities of the DEM point-test paths", "[fem][dem]") {
+  // data/models/calibrated.json (softening inside the surface, reverse loading) along "1;1",
+  // "0;0.5" and "0;0", homogeneous block, load to 5 GPa and unload: the FE end density against
+  // the DEM's (last row of data/dem/<process>.csv). Stated tolerance 0.002 (the point driver at
+  // this increment: +0.0008, +0.0003, -0.0010; the DEM's 2 SEM is 0.0009-0.0011); without
+  // reverse loading "0;0" ended 0.048 too dense, without the softening "1;1" 0.032.
+  if (!nanopowder_material_available()) return;
+  // the implicit flow rule, the one the calibration's point runs use (the pressing scenes' default,
+  // the secant rule, unloads "0;0" and "0;0.5" 0.0034 and 0.0033 denser: docs/material.md)
+  const KV model = {{"Material/Model", "nanopowder"},
+                    {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"},
+                    {"Material/Flow direction", "implicit"}};
+  for (const auto& [process, file] : std::vector<std::pair<std::string, std::string>>{
+           {"1;1", "kx1_ky1.csv"}, {"0;0.5", "kx0_ky0.5.csv"}, {"0;0", "kx0_ky0.csv"}}) {
+    std::ifstream in(std::string(NANOPRESS_SOURCE_DIR) + "/data/dem/" + file);
+    REQUIRE(in);
+    std::string line, last;
+    std::getline(in, line);
+    std::vector<std::string> head;
+    {
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) head.push_back(c);
+    }
+    while (std::getline(in, line))
+      if (!line.empty()) last = line;
+    std::vector<std::string> v;
+    {
+      std::stringstream ss(last);
+      for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
+    }
+    const auto col = std::size_t(std::find(head.begin(), head.end(), "density") - head.begin());
+    REQUIRE(col < v.size());
+    const double rho_dem = std::stod(v[col]);
+    const SceneResult r = run_scene_text(prm(quiet() + model + KV{
+        {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+        {"Loading/Process", process}, {"Loading/Strain increment", "0.0005"}, {"Loading/Target pressure", "5"},
+        {"Loading/Unload", "true"}, {"Mesh/Cells radial", "1"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}}));
+    REQUIRE(r.success);
+    const double rho_fe = r.curve.back().mean_density;
+    INFO(process << ": FE unloaded density " << rho_fe << ", DEM " << rho_dem);
+    CHECK(r.curve.back().phase == "unload");
+    CHECK(std::abs(rho_fe - rho_dem) < 0.002);
+  }
+}
+
 TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data/dem", "[fem][dem]") {
   // data/dem/<process>.csv: averaged DEM curves (columns phase, density, p_z, p_z_sem), made by
   // `nanopress dem campaign`. Until that data set exists the check has nothing to compare with.
