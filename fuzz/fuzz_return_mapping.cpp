@@ -194,9 +194,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const double f = mat.yield_function(n);
     // (a substepped update may end with an elastic substep: only "inside" is certain then; a
     // return is on the surface of the fabric of its start, material.hpp)
+    const double f_return = mat.yield_function(n, s.fabric);
     if (r.plastic && !r.tension_cutoff && r.substeps == 1)
-      FUZZ_CHECK(std::fabs(mat.yield_function(n, s.fabric)) <= 1e-9, "plastic return off the surface: f = %g (p = %g, tau = %g, substeps %d)", f,
-                 pressure(n.stress), tau_norm(n.stress), r.substeps);
+      FUZZ_CHECK(std::fabs(f_return) <= 1e-9, "plastic return off the surface: f = %g (p = %g, tau = %g, substeps %d)",
+                 f_return, pressure(n.stress), tau_norm(n.stress), r.substeps);
     else
       FUZZ_CHECK(f <= 1e-9, "result outside the surface: f = %g (p = %g, tau = %g, tension %d, substeps %d)", f,
                  pressure(n.stress), tau_norm(n.stress), int(r.tension_cutoff), r.substeps);

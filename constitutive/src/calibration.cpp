@@ -224,6 +224,8 @@ UnloadingFit fit_unloading(const ProcessCurve& c, const ProcessAnalysis& a, cons
 
 }  // namespace
 
+bool ProcessCurve::uniform() const { return is_uniform(kx, ky); }
+
 bool ProcessCurve::three_distinct() const {
   return std::abs(kx - ky) > 1e-9 && std::abs(kx - 1) > 1e-9 && std::abs(ky - 1) > 1e-9;
 }

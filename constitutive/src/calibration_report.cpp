@@ -237,7 +237,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << " sheared processes, least squares in ρ at the DEM's p_z: ratio = " << num(v.ratio)
         << ", memory strain = " << num(v.memory_strain) << " (grid); RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
-        << "). No bootstrap interval: the replicates leave this fit out (it takes about 40 s).\n\n"
+        << "). No bootstrap interval: the replicates leave this fit out (0.6 s each, doubling a replicate's time).\n\n"
            "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";
       for (const ReverseFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rho_unloaded_dem) << " | " << num(q.rho_unloaded_model) << " | "

@@ -8,13 +8,12 @@
 #include <limits>
 
 #include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/curve_compare.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
 
 namespace nanopress::constitutive::calibration {
 
 namespace {
-
-bool sheared(const ProcessCurve& c) { return !(std::abs(c.kx - 1) < 1e-9 && std::abs(c.ky - 1) < 1e-9); }
 
 struct Target {
   const ProcessCurve* curve = nullptr;
@@ -27,15 +26,12 @@ struct Loaded {
   Eigen::Vector3d eps = Eigen::Vector3d::Zero();
 };
 
-/// rho of the model's unloading rows at p_z (rows run from p_max down to about 0; ends held).
-double rho_at(const std::vector<PointRow>& rows, double pz) {
-  if (pz >= rows.front().p_z) return rows.front().density;
-  for (std::size_t i = 1; i < rows.size(); ++i) {
-    const PointRow &a = rows[i - 1], &b = rows[i];
-    if ((a.p_z - pz) * (b.p_z - pz) <= 0.0 && a.p_z != b.p_z)
-      return a.density + (b.density - a.density) * (pz - a.p_z) / (b.p_z - a.p_z);
-  }
-  return rows.back().density;
+/// (p_z, rho) of the model's unloading rows, sorted by p_z for interp.
+std::vector<std::pair<double, double>> rho_of_pz(const std::vector<PointRow>& rows) {
+  std::vector<std::pair<double, double>> xy;
+  for (const PointRow& r : rows) xy.emplace_back(r.p_z, r.density);
+  std::sort(xy.begin(), xy.end());
+  return xy;
 }
 
 }  // namespace
@@ -45,7 +41,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
   fit.strain_step = strain_step;
   std::vector<Target> targets;
   for (const ProcessCurve& c : curves) {
-    if (!sheared(c)) continue;
+    if (c.uniform()) continue;
     const Table& t = c.avg;
     const auto &ph = t.at("phase"), &pz = t.at("p_z"), &rho = t.at("density");
     Target tg;
@@ -75,8 +71,10 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
     long n = 0;
     for (std::size_t k = 0; k < targets.size(); ++k) {
       const std::vector<PointRow> rows = run_point_unloading(mat, targets[k].settings, loaded[k].state, loaded[k].eps);
+      const std::vector<std::pair<double, double>> xy = rho_of_pz(rows);
       for (std::size_t i = 0; i < targets[k].p_z.size(); ++i) {
-        const double d = rho_at(rows, targets[k].p_z[i]) - targets[k].rho[i];
+        // the DEM's rows from p_max to about 0; the model's branch ends are held beyond its range
+        const double d = interp(xy, std::clamp(targets[k].p_z[i], xy.front().first, xy.back().first)) - targets[k].rho[i];
         ss += d * d, ++n;
       }
       const double d_end = rows.back().density - targets[k].rho.back();

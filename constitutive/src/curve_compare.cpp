@@ -87,17 +87,6 @@ double model_value(const PointRow& r, const std::string& q) {
   return r.tau;
 }
 
-/// Linear interpolation of y(x) on a branch sorted by x; NaN outside.
-double interp(const std::vector<std::pair<double, double>>& xy, double x) {
-  if (xy.size() < 2 || x < xy.front().first || x > xy.back().first) return std::numeric_limits<double>::quiet_NaN();
-  auto it = std::lower_bound(xy.begin(), xy.end(), std::make_pair(x, -std::numeric_limits<double>::infinity()));
-  if (it == xy.begin()) return it->second;
-  const auto& b = *it;
-  const auto& a = *(it - 1);
-  if (b.first == a.first) return b.second;
-  return a.second + (b.second - a.second) * (x - a.first) / (b.first - a.first);
-}
-
 std::vector<std::pair<double, double>> branch(const std::vector<PointRow>& m, int phase, const std::string& q) {
   std::vector<std::pair<double, double>> xy;
   for (const PointRow& r : m)
@@ -107,6 +96,16 @@ std::vector<std::pair<double, double>> branch(const std::vector<PointRow>& m, in
 }
 
 }  // namespace
+
+double interp(const std::vector<std::pair<double, double>>& xy, double x) {
+  if (xy.size() < 2 || x < xy.front().first || x > xy.back().first) return std::numeric_limits<double>::quiet_NaN();
+  auto it = std::lower_bound(xy.begin(), xy.end(), std::make_pair(x, -std::numeric_limits<double>::infinity()));
+  if (it == xy.begin()) return it->second;
+  const auto& b = *it;
+  const auto& a = *(it - 1);
+  if (b.first == a.first) return b.second;
+  return a.second + (b.second - a.second) * (x - a.first) / (b.first - a.first);
+}
 
 CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow>& model) {
   CurveComparison c;

@@ -536,7 +536,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.
     // tau_n depends on the increment only through h, and enters only the implicit rule's path
-    // direction: a ninth dual slot for it only then (the tangent's duals are a third of its cost)
+    // direction: a ninth dual slot for it only then (with it always, `bench material` gave
+    // 6.5-7.2e5 plastic updates/s with the tangent against 7.5e5, secant rule, no reverse loading)
     Eigen::Matrix3d J;
     Eigen::Matrix<double, 3, 6> B = Eigen::Matrix<double, 3, 6>::Zero();
     auto sensitivities = [&](auto zero) {

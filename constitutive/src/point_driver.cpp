@@ -102,6 +102,11 @@ UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState&
   return r;
 }
 
+[[noreturn]] void throw_point_failure(long step, const MaterialState& s, const UpdateResult& r) {
+  throw std::runtime_error("material point failed at step " + std::to_string(step) + " (p_z = " +
+                           std::to_string(-s.stress(2, 2)) + " GPa): " + r.reason);
+}
+
 /// One branch of a strain-controlled path (phase 0 loading to p_max, 1 unloading to p_z = 0),
 /// appending to `rows` from state `s` at total strain `eps`.
 void strain_branch(const NanopowderMaterial& mat, const PointSettings& st, int phase, MaterialState& s,
@@ -123,9 +128,7 @@ void strain_branch(const NanopowderMaterial& mat, const PointSettings& st, int p
     v.head<3>() = de;
     const UpdateResult r = mat.update(s, v, next, nullptr);
     ++step;
-    if (!r.success)
-      throw std::runtime_error("material point failed at step " + std::to_string(step) + " (p_z = " +
-                               std::to_string(-s.stress(2, 2)) + " GPa): " + r.reason);
+    if (!r.success) throw_point_failure(step, s, r);
     s = next;
     eps += de;
     rows.push_back(make_row(step, phase, eps, s, r));
@@ -157,10 +160,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   Eigen::Vector3d eps = Eigen::Vector3d::Zero();
   rows.push_back(make_row(0, 0, eps, s, UpdateResult{}));
   long step = 0;
-  auto fail = [&](const UpdateResult& r) {
-    throw std::runtime_error("material point failed at step " + std::to_string(step) + " (p_z = " +
-                             std::to_string(-s.stress(2, 2)) + " GPa): " + r.reason);
-  };
+  auto fail = [&](const UpdateResult& r) { throw_point_failure(step, s, r); };
   const double lateral_sign = 1.0;
   if (st.control == PointControl::strain) {
     for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) strain_branch(mat, st, phase, s, eps, rows, step);

@@ -68,6 +68,8 @@ struct ProcessCurve {
   bool extension() const { return kx < 0 || ky < 0; }
   /// Three distinct strain rates: Eq. (16) is a check, not a symmetry.
   bool three_distinct() const;
+  /// "1:1", uniform compression: the p_a table's process, no deviator, no reverse loading.
+  bool uniform() const;
 };
 
 /// Everything derived along one loading curve (rows of its averaged table with phase load).

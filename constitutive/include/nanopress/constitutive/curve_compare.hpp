@@ -39,6 +39,9 @@ struct CurveComparison {
   double unloaded_density_dem = 0, unloaded_density_model = 0;
 };
 
+/// Linear interpolation of y(x) on points sorted by x; NaN outside them.
+double interp(const std::vector<std::pair<double, double>>& xy, double x);
+
 CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow>& model);
 
 /// Long table for plots: density, quantity, phase, dem, model.
