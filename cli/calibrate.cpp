@@ -26,6 +26,7 @@ struct CalibrateOptions {
   bool quiet = false;
   bool no_unloading_softening = false;
   bool no_reverse_loading = false;
+  bool no_apex_steepness = false;
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -58,6 +59,7 @@ void run(CalibrateOptions& o, const std::string& command) {
   const cal::CampaignData data = cal::read_campaign(o.data);
   o.settings.unloading_softening = !o.no_unloading_softening;
   o.settings.reverse_loading = !o.no_reverse_loading;
+  o.settings.apex_steepness = !o.no_apex_steepness;
   const std::vector<cal::ProcessCurve> curves = cal::average_campaign(data, o.settings.average);
   const cal::Result r = cal::calibrate(curves, o.settings);
   if (!o.quiet)
@@ -135,12 +137,19 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_flag("--no-unloading-softening", o->no_unloading_softening,
                "leave elastic.unloading out: the model unloads with the probe moduli (the paper's model)");
+  cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
+                "fit Eq. (14) as the paper writes it (1 - x at the apex) instead of the cap phi(x; k), k(rho_plast) "
+                "fitted with tau1, tau2 (yield.apex_steepness, docs/material.md)");
   cmd->add_flag("--no-reverse-loading", o->no_reverse_loading,
                 "do not fit yield.reverse (reverse loading, docs/material.md) to the unloading branches of the sheared "
                 "processes: the surface is the same in every deviator direction, as in the paper");
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();
+  cmd->add_option("--omega-level-min", o->settings.omega_level_min,
+                  "only levels at or above this rho_plast enter Eq. (22) (below, on the cap, omega > 1)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   cmd->add_option("--omega-min-angle", o->settings.omega_min_angle_deg,
                   "intersections where n and t are closer than this [degrees] stay out of Eq. (22)")->check(CLI::Range(0.0, 90.0))->capture_default_str();
   cmd->add_option("--validation-step", o->validation_step, "strain step of the material runs along the DEM processes")

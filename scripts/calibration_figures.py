@@ -89,10 +89,17 @@ def main(d):
     fig.tight_layout(); fig.savefig(os.path.join(d, "fig6_rho_plast.png"), dpi=110); plt.close(fig)
 
     # Fig. 7: tau(p) curves, level points, iso-lines of Eq. (14) with the laws
+    def shape(x, k):
+        # phi(x; k) = (1 - x) E(k (x - 1)) / E(-k), E(z) = (e^z - 1)/z: Eq. (14)'s 1 - x at k = 0
+        # (yield.apex_steepness, docs/material.md)
+        E = lambda z: 1.0 if abs(z) < 1e-12 else math.expm1(z) / z
+        return max(0.0, (1 - x) * E(k * (x - 1)) / E(-k))
+
     def isoline(lv):
         pa_, t1, t2 = num(lv, "p_a"), num(lv, "tau1_law"), num(lv, "tau2_law")
-        ps = [pa_ * (i / 100.0) for i in range(101)]
-        return ps, [pa_ * (t1 + t2 * p / pa_) * math.sqrt(max(0.0, 1 - p / pa_)) for p in ps]
+        k = num(lv, "apex_k") if "apex_k" in lv else 0.0
+        ps = [pa_ * (i / 200.0) for i in range(201)]
+        return ps, [pa_ * (t1 + t2 * p / pa_) * math.sqrt(shape(p / pa_, k)) for p in ps]
 
     def fig7(ax):
         for n in names:

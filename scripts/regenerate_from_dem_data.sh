@@ -10,7 +10,7 @@ np=${1:-build/cli/nanopress}
 py=/usr/bin/python3
 # The paper's seven iso-lines, the top one lowered from 0.627 to 0.626: our "1;1" reaches
 # rho_plast = 0.6267 at 5 GPa (docs/calibration.md), and p_a must cover every level.
-levels="0.55 0.58 0.60 0.61 0.617 0.622 0.626"
+levels="0.50 0.53 0.55 0.58 0.60 0.61 0.617 0.622 0.626"
 [ -f data/dem/README.md ] || { echo "data/dem has no averaged data set yet (nanopress dem campaign)"; exit 1; }
 
 "$np" calibrate --data data/dem --out data/models/calibrated.json --report docs/calibration.md \

@@ -76,6 +76,7 @@ add_executable(test_constitutive
   constitutive/test_robustness.cpp
   constitutive/test_unloading.cpp
   constitutive/test_reverse.cpp
+  constitutive/test_apex.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

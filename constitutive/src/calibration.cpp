@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -362,6 +363,12 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
                                 fmt(r.pa_rho_plast.front(), "%.4f") + " to " + fmt(r.pa_rho_plast.back(), "%.4f") +
                                 " up to p_max): choose --levels inside that range");
   }
+  // Points: every process where it crosses each level; the usable ones (sheared, p < p_a) enter
+  // the fits of the surface's shape.
+  struct ShapeRow {
+    double level, x, y;  // y = tau / p_a
+  };
+  std::vector<ShapeRow> shape_rows;
   for (double L : levels) {
     LevelFit lf;
     lf.level = L;
@@ -371,7 +378,6 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       double w;
       lf.p_a_raw = crossing(ua->rho_plast, L, i, w) ? lerp(ua->p, i, w) : nan_value;
     }
-    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
     for (std::size_t k = 0; k < r.processes.size(); ++k) {
       const ProcessAnalysis& a = r.processes[k];
       std::size_t i;
@@ -400,72 +406,151 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
                              " GPa >= p_a = " + fmt(lf.p_a, "%.4f") + " GPa, outside Eq. (14); not fitted");
         continue;
       }
-      const double f1 = std::sqrt(1 - x), f2 = x * f1, y = pt.tau / lf.p_a;
-      a11 += f1 * f1, a12 += f1 * f2, a22 += f2 * f2, b1 += f1 * y, b2 += f2 * y;
+      shape_rows.push_back({L, x, pt.tau / lf.p_a});
       ++lf.points;
     }
-    const double det = a11 * a22 - a12 * a12;
-    if (lf.points < 2 || !(std::abs(det) > 1e-14 * (a11 * a22 + 1e-300)))
+    if (lf.points < 2)
       throw std::invalid_argument("rho_plast level " + fmt(L) + ": " + std::to_string(lf.points) +
+                                  " usable point(s) off the p axis; Eq. (14) needs 2 at different p/p_a");
+    r.levels.push_back(lf);
+  }
+
+  // The laws tau_i = c0 + c1 rho_plast by one (bounded) least-squares fit of the surface to all
+  // points at once, in tau/p_a: the same as fitting the per-level (tau1, tau2) with their full covariance.
+  // Within a level the two are strongly anticorrelated where its points sit near the apex
+  // (p/p_a -> 1), so a plain fit through the per-level values is dragged by such a level
+  // (rho_plast = 0.55 at N = 400). With the apex steepness, ln k is linear in rho_plast through
+  // its values at the lowest and highest level: for given k the surface is linear in the four
+  // coefficients (a separable least-squares problem), so the two values of ln k are found by
+  // Nelder-Mead on the residual of that linear fit (variable projection).
+  const double L_lo = levels.front(), L_hi = levels.back();
+  auto k_law = [&](double lnk_lo, double lnk_hi) {
+    LinearLaw law;
+    law.c1 = (lnk_hi - lnk_lo) / (L_hi - L_lo);
+    law.c0 = lnk_lo - law.c1 * L_lo;
+    return law;
+  };
+  // The four coefficients are the laws' values at the lowest and highest level, each >= tau_min:
+  // tau1 > 0 keeps the stress-free state inside the surface, tau2 > 0 closes it on the tension
+  // side (both are required by the material). The DEM's points sit near the apex at low density
+  // and say little about the cohesion there: unbounded, the fit trades tau1 < 0 against tau2.
+  // Bounded least squares in 4 unknowns, exactly: the best feasible solution over the 16 sets of
+  // active bounds.
+  constexpr double tau_min = 0.05;
+  const double D = L_hi - L_lo;
+  auto joint_fit = [&](bool with_k, const LinearLaw& lnk, Eigen::Vector4d& c) {
+    Eigen::MatrixXd A(long(shape_rows.size()), 4);
+    Eigen::VectorXd y(long(shape_rows.size()));
+    for (std::size_t i = 0; i < shape_rows.size(); ++i) {
+      const ShapeRow& row = shape_rows[i];
+      const double f1 = yield_shape_sqrt(row.x, with_k ? std::exp(lnk.at(row.level)) : 0.0), f2 = row.x * f1;
+      const double w_lo = (L_hi - row.level) / D, w_hi = (row.level - L_lo) / D;
+      A.row(long(i)) << f1 * w_lo, f1 * w_hi, f2 * w_lo, f2 * w_hi;
+      y(long(i)) = row.y;
+    }
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector4d v_best = Eigen::Vector4d::Constant(tau_min);
+    for (int active = 0; active < 16; ++active) {
+      std::vector<int> free;
+      Eigen::VectorXd rhs = y;
+      for (int j = 0; j < 4; ++j)
+        if (active & (1 << j)) rhs -= tau_min * A.col(j);
+        else free.push_back(j);
+      Eigen::Vector4d v = Eigen::Vector4d::Constant(tau_min);
+      if (!free.empty()) {
+        Eigen::MatrixXd Af(A.rows(), long(free.size()));
+        for (std::size_t j = 0; j < free.size(); ++j) Af.col(long(j)) = A.col(free[j]);
+        const Eigen::VectorXd vf = Af.colPivHouseholderQr().solve(rhs);
+        bool feasible = true;
+        for (std::size_t j = 0; j < free.size(); ++j) feasible = feasible && vf(long(j)) >= tau_min;
+        if (!feasible) continue;
+        for (std::size_t j = 0; j < free.size(); ++j) v(free[j]) = vf(long(j));
+      }
+      const double e = (A * v - y).squaredNorm();
+      if (e < best) best = e, v_best = v;
+    }
+    // back to tau_i = c0 + c1 rho_plast
+    const double c1_1 = (v_best(1) - v_best(0)) / D, c1_2 = (v_best(3) - v_best(2)) / D;
+    c << v_best(0) - c1_1 * L_lo, c1_1, v_best(2) - c1_2 * L_lo, c1_2;
+    return best;
+  };
+  {
+    Eigen::Vector4d c;
+    const double n_rows = double(std::max<std::size_t>(1, shape_rows.size()));
+    r.law_rms_tau_over_pa_eq14 = std::sqrt(joint_fit(false, {}, c) / n_rows);
+    r.has_apex_steepness = s.apex_steepness;
+    if (s.apex_steepness) {
+      // ln k within [-8, ln 200]: k = e^-8 is Eq. (14) to 1e-4 in phi, 200 the model file's bound
+      const double lo_b = -8.0, hi_b = std::log(200.0) * (1 - 1e-12);
+      auto ssr = [&](const Eigen::Vector2d& v) {
+        Eigen::Vector4d cc;
+        return joint_fit(true, k_law(std::clamp(v(0), lo_b, hi_b), std::clamp(v(1), lo_b, hi_b)), cc);
+      };
+      Eigen::Vector2d best(lo_b, lo_b);
+      double best_v = ssr(best);
+      for (double a0 = lo_b; a0 <= hi_b + 1e-9; a0 += (hi_b - lo_b) / 8)
+        for (double a1 = lo_b; a1 <= hi_b + 1e-9; a1 += (hi_b - lo_b) / 8) {
+          const Eigen::Vector2d v(a0, a1);
+          const double e = ssr(v);
+          if (e < best_v) best_v = e, best = v;
+        }
+      best = nelder_mead_2d(ssr, best, 0.5, 400);
+      best(0) = std::clamp(best(0), lo_b, hi_b);
+      best(1) = std::clamp(best(1), lo_b, hi_b);
+      r.ln_apex_law = k_law(best(0), best(1));
+      for (int e = 0; e < 2; ++e)
+        if (best(e) >= hi_b - 1e-6)
+          r.warnings.push_back("apex steepness: k at its bound 200 at rho_plast = " + fmt(e ? L_hi : L_lo) +
+                               " (the points there lie on a cap steeper than the form can draw, or too few to say)");
+    }
+    r.law_rms_tau_over_pa = std::sqrt(joint_fit(s.apex_steepness, r.ln_apex_law, c) / n_rows);
+    r.tau1_law.c0 = c(0), r.tau1_law.c1 = c(1), r.tau2_law.c0 = c(2), r.tau2_law.c1 = c(3);
+  }
+
+  // Per level: (tau1, tau2) with the level's k from the law (a linear fit), for the table and
+  // for the spread of the per-level values about the laws.
+  for (LevelFit& lf : r.levels) {
+    const double kL = r.apex_k(lf.level);
+    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
+    for (const ShapeRow& row : shape_rows) {
+      if (row.level != lf.level) continue;
+      const double f1 = yield_shape_sqrt(row.x, kL), f2 = row.x * f1;
+      a11 += f1 * f1, a12 += f1 * f2, a22 += f2 * f2, b1 += f1 * row.y, b2 += f2 * row.y;
+    }
+    const double det = a11 * a22 - a12 * a12;
+    if (!(std::abs(det) > 1e-14 * (a11 * a22 + 1e-300)))
+      throw std::invalid_argument("rho_plast level " + fmt(lf.level) + ": " + std::to_string(lf.points) +
                                   " usable point(s) off the p axis; Eq. (14) needs 2 at different p/p_a");
     lf.tau1 = (a22 * b1 - a12 * b2) / det;
     lf.tau2 = (a11 * b2 - a12 * b1) / det;
     lf.inv11 = a22 / det;
     lf.inv22 = a11 / det;
-    r.levels.push_back(lf);
   }
   // Residual variance of tau/p_a pooled over the levels (a level with 2 points has none of its
   // own); each level's tau1, tau2 then get the standard error its geometry (spread of p/p_a) allows.
   double ssr = 0, dof = 0;
   for (LevelFit& lf : r.levels) {
-    for (const LevelPoint& pt : r.points) {
-      if (pt.level != lf.level || is_uniform_name(pt.process)) continue;
-      const double x = pt.p / lf.p_a;
-      if (x >= 1) continue;
-      ssr += std::pow(pt.tau / lf.p_a - (lf.tau1 + lf.tau2 * x) * std::sqrt(1 - x), 2);
-    }
+    const double kL = r.apex_k(lf.level);
+    for (const ShapeRow& row : shape_rows)
+      if (row.level == lf.level)
+        ssr += std::pow(row.y - (lf.tau1 + lf.tau2 * row.x) * yield_shape_sqrt(row.x, kL), 2);
     dof += lf.points - 2;
   }
   const double s2 = dof > 0 ? ssr / dof : 1.0;
-  std::vector<double> lv, t1, t2, w1, w2;
+  std::vector<double> lv, t1, t2;
   for (LevelFit& lf : r.levels) {
     lf.tau1_se = std::sqrt(s2 * lf.inv11);
     lf.tau2_se = std::sqrt(s2 * lf.inv22);
     lv.push_back(lf.level), t1.push_back(lf.tau1), t2.push_back(lf.tau2);
-    w1.push_back(1.0 / std::max(1e-300, s2 * lf.inv11));
-    w2.push_back(1.0 / std::max(1e-300, s2 * lf.inv22));
   }
-  (void)w1;
-  (void)w2;
-  // The laws tau_i = c0 + c1 rho_plast by one least-squares fit of Eq. (14) to all points at once:
-  // the same as fitting the per-level (tau1, tau2) with their full covariance. Within a level the
-  // two are strongly anticorrelated where its points sit near the apex (p/p_a -> 1), so a plain
-  // fit through the per-level values is dragged by such a level (rho_plast = 0.55 at N = 400).
   {
-    Eigen::MatrixXd A(0, 4);
-    Eigen::VectorXd y(0);
-    std::vector<std::array<double, 5>> rows;
-    for (const LevelFit& lf : r.levels)
-      for (const LevelPoint& pt : r.points) {
-        if (pt.level != lf.level || is_uniform_name(pt.process)) continue;
-        const double x = pt.p / lf.p_a;
-        if (x >= 1) continue;
-        const double f1 = std::sqrt(1 - x), f2 = x * f1;
-        rows.push_back({f1, f1 * lf.level, f2, f2 * lf.level, pt.tau / lf.p_a});
-      }
-    A.resize(long(rows.size()), 4);
-    y.resize(long(rows.size()));
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      for (int k = 0; k < 4; ++k) A(long(i), k) = rows[i][std::size_t(k)];
-      y(long(i)) = rows[i][4];
-    }
-    const Eigen::Vector4d c = A.colPivHouseholderQr().solve(y);
+    const LineFit joint1 = r.tau1_law, joint2 = r.tau2_law;
     r.tau1_law = fit_line(lv, t1, "tau1(rho_plast)");  // for rms of the per-level values about the law
     r.tau2_law = fit_line(lv, t2, "tau2(rho_plast)");
-    r.tau1_law.c0 = c(0), r.tau1_law.c1 = c(1), r.tau2_law.c0 = c(2), r.tau2_law.c1 = c(3);
+    r.tau1_law.c0 = joint1.c0, r.tau1_law.c1 = joint1.c1, r.tau2_law.c0 = joint2.c0, r.tau2_law.c1 = joint2.c1;
     double e1 = 0, e2 = 0;
     for (std::size_t i = 0; i < lv.size(); ++i)
-      e1 += std::pow(t1[i] - c(0) - c(1) * lv[i], 2), e2 += std::pow(t2[i] - c(2) - c(3) * lv[i], 2);
+      e1 += std::pow(t1[i] - joint1.c0 - joint1.c1 * lv[i], 2), e2 += std::pow(t2[i] - joint2.c0 - joint2.c1 * lv[i], 2);
     r.tau1_law.rms = std::sqrt(e1 / double(lv.size()));
     r.tau2_law.rms = std::sqrt(e2 / double(lv.size()));
   }
@@ -473,9 +558,10 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
     double ss = 0;
     for (LevelPoint& pt : r.points) {
       if (pt.level != lf.level) continue;
-      pt.residual_level = pt.tau - yield_tau_GPa(pt.p, lf.p_a, lf.tau1, lf.tau2);
+      const double kL = r.apex_k(lf.level);
+      pt.residual_level = pt.tau - yield_tau_GPa(pt.p, lf.p_a, lf.tau1, lf.tau2, kL);
       pt.residual_law = pt.tau - yield_tau_GPa(pt.p, lf.p_a, r.tau1_law.c0 + r.tau1_law.c1 * lf.level,
-                                               r.tau2_law.c0 + r.tau2_law.c1 * lf.level);
+                                               r.tau2_law.c0 + r.tau2_law.c1 * lf.level, kL);
       ss += pt.residual_level * pt.residual_level;
     }
     int n = 0;
@@ -484,7 +570,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   }
 
   // 4. Flow rule at every intersection; Eq. (16) along three-rate processes.
-  std::vector<double> taup, om;
+  std::vector<double> taup, om, omw;
   for (LevelPoint& pt : r.points) {
     const auto it = std::find_if(r.processes.begin(), r.processes.end(), [&](auto& a) { return a.name == pt.process; });
     const ProcessAnalysis& a = *it;
@@ -506,21 +592,34 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       continue;
     }
     const double t1L = r.tau1_law.c0 + r.tau1_law.c1 * pt.level, t2L = r.tau2_law.c0 + r.tau2_law.c1 * pt.level;
-    const double tau_s = pt.p < pt.p_a ? yield_tau_GPa(pt.p, pt.p_a, t1L, t2L) : pt.tau;
+    const double kL = r.apex_k(pt.level);
+    const double tau_s = pt.p < pt.p_a ? yield_tau_GPa(pt.p, pt.p_a, t1L, t2L, kL) : pt.tau;
     pt.v = {e[0] / ne, e[1] / ne};
-    pt.n = yield_normal(pt.p, tau_s, pt.p_a, t1L, t2L);
+    pt.n = yield_normal(pt.p, tau_s, pt.p_a, t1L, t2L, kL);
     pt.t = {sl[0] / nt, sl[1] / nt};
     pt.tau_p = sl[1] / sl[0];
     pt.omega = omega_eq21(pt.v, pt.n, pt.t);
     // Near the apex n and t both point along p and Eq. (21) is 0/0: omega is not measurable there.
     const double angle_deg = std::acos(std::min(1.0, pt.n[0] * pt.t[0] + pt.n[1] * pt.t[1])) * 180.0 / 3.14159265358979;
-    pt.has_flow = std::isfinite(pt.omega) && angle_deg >= s.omega_min_angle_deg;
-    if (std::isfinite(pt.omega) && !pt.has_flow)
+    pt.has_flow = std::isfinite(pt.omega) && angle_deg >= s.omega_min_angle_deg && pt.level >= s.omega_level_min;
+    if (std::isfinite(pt.omega) && angle_deg < s.omega_min_angle_deg && pt.level >= s.omega_level_min)
       r.warnings.push_back("process " + a.name + " at rho_plast = " + fmt(pt.level) + ": normal and path direction only " +
                            fmt(angle_deg, "%.2g") + " degrees apart, omega (Eq. 21) not measurable; left out of Eq. (22)");
-    if (pt.has_flow) taup.push_back(pt.tau_p), om.push_back(pt.omega);
+    if (pt.has_flow) {
+      // Weight by how well Eq. (21) determines omega here: its sensitivity to the direction of v
+      // (the plastic strain rate, the noisiest of the three) is large where n and t nearly
+      // coincide, as on the steep cap at low density, where single points gave omega = -3 ... 5.
+      const double d = 1e-4, c = std::cos(d), sn = std::sin(d);
+      const std::array<double, 2> vp{pt.v[0] * c - pt.v[1] * sn, pt.v[0] * sn + pt.v[1] * c},
+          vm{pt.v[0] * c + pt.v[1] * sn, -pt.v[0] * sn + pt.v[1] * c};
+      const double sens = std::fabs(omega_eq21(vp, pt.n, pt.t) - omega_eq21(vm, pt.n, pt.t)) / (2 * d);
+      // one degree of scatter in v's direction: weight 1 / (variance of omega it gives + 0.1^2)
+      const double sd = sens * 3.14159265358979 / 180.0;
+      pt.omega_weight = 1.0 / (sd * sd + 0.01);
+      taup.push_back(pt.tau_p), om.push_back(pt.omega), omw.push_back(pt.omega_weight);
+    }
   }
-  r.omega_law = fit_line(taup, om, "omega(tau_p), Eq. (22)");
+  r.omega_law = fit_line_weighted(taup, om, omw, "omega(tau_p), Eq. (22)");
   for (std::size_t k = 0; k < curves.size(); ++k) {
     ProcessAnalysis& a = r.processes[k];
     a.p_y_coaxial.assign(a.density.size(), nan_value);
@@ -558,6 +657,10 @@ std::vector<std::pair<std::string, double>> Result::scalars() const {
       {"k1_GPa", K.k1_GPa},     {"k2_GPa", K.k2_GPa},     {"k3", K.k3},
       {"tau1.c0", tau1_law.c0}, {"tau1.c1", tau1_law.c1}, {"tau2.c0", tau2_law.c0},
       {"tau2.c1", tau2_law.c1}, {"omega1", omega_law.c0}, {"omega2", -omega_law.c1}};
+  if (has_apex_steepness) {
+    s.push_back({"apex_steepness.ln_k.c0", ln_apex_law.c0});
+    s.push_back({"apex_steepness.ln_k.c1", ln_apex_law.c1});
+  }
   if (unloading.fitted) {
     s.push_back({"unloading.g0", unloading.g0});
     s.push_back({"unloading.m", unloading.m});
@@ -566,6 +669,7 @@ std::vector<std::pair<std::string, double>> Result::scalars() const {
     s.push_back({"level " + fmt(l.level) + " tau1", l.tau1});
     s.push_back({"level " + fmt(l.level) + " tau2", l.tau2});
     s.push_back({"level " + fmt(l.level) + " p_a_GPa", l.p_a});
+    if (has_apex_steepness) s.push_back({"level " + fmt(l.level) + " k", apex_k(l.level)});
   }
   for (const ProcessAnalysis& a : processes) {
     if (std::isfinite(a.rho_inf.c0)) {
@@ -644,6 +748,8 @@ ModelParameters Result::model() const {
   m.yield.p_a_GPa = pa_GPa;
   m.yield.tau1 = {tau1_law.c0, tau1_law.c1};
   m.yield.tau2 = {tau2_law.c0, tau2_law.c1};
+  m.yield.has_apex_steepness = has_apex_steepness;
+  m.yield.ln_apex_steepness = ln_apex_law;
   const auto [lo, hi] = admissible_range();
   m.yield.rho_plast_min = lo;
   m.yield.rho_plast_max = hi;

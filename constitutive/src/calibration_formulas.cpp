@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "apex_shape.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
 
 namespace nanopress::constitutive::calibration {
@@ -59,17 +60,65 @@ double coaxial_p_y(const Vec3& d, double p_x, double p_z) {
   return (d[2] - d[1]) / den * p_x + (d[1] - d[0]) / den * p_z;
 }
 
-std::array<double, 2> yield_normal(double p, double tau, double p_a, double t1, double t2) {
-  const double x = p / p_a, g = t1 + t2 * x, h = 1.0 - x, q = tau / p_a;
-  const double gp = g * (g - 2.0 * t2 * h), gt = 2.0 * q;
+std::array<double, 2> yield_normal(double p, double tau, double p_a, double t1, double t2, double k) {
+  const double x = p / p_a, g = t1 + t2 * x, q = tau / p_a;
+  double dphi;
+  const double phi = detail::apex_phi(x, k, dphi);
+  const double gp = -g * (2.0 * t2 * phi + g * dphi), gt = 2.0 * q;
   const double n = std::hypot(gp, gt);
   return {gp / n, gt / n};
 }
 
-double yield_tau_GPa(double p, double p_a, double t1, double t2) {
-  const double x = p / p_a;
+double yield_shape_sqrt(double x, double k) {
   if (x >= 1.0) return 0.0;
-  return p_a * (t1 + t2 * x) * std::sqrt(1.0 - x);
+  double dphi;
+  return std::sqrt(detail::apex_phi(x, k, dphi));
+}
+
+double yield_tau_GPa(double p, double p_a, double t1, double t2, double k) {
+  const double x = p / p_a;
+  return p_a * (t1 + t2 * x) * yield_shape_sqrt(x, k);
+}
+
+Eigen::Vector2d nelder_mead_2d(const std::function<double(const Eigen::Vector2d&)>& f, Eigen::Vector2d start,
+                               double step, int max_evaluations) {
+  std::array<Eigen::Vector2d, 3> x{start, start + Eigen::Vector2d(step, 0), start + Eigen::Vector2d(0, step)};
+  std::array<double, 3> v{f(x[0]), f(x[1]), f(x[2])};
+  int evals = 3;
+  while (evals < max_evaluations) {
+    // order: x[0] best, x[2] worst
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2 - i; ++j)
+        if (v[std::size_t(j + 1)] < v[std::size_t(j)]) std::swap(v[std::size_t(j)], v[std::size_t(j + 1)]), std::swap(x[std::size_t(j)], x[std::size_t(j + 1)]);
+    if (std::fabs(v[2] - v[0]) <= 1e-14 * (std::fabs(v[0]) + 1e-300) && (x[2] - x[0]).norm() < 1e-9) break;
+    const Eigen::Vector2d c = 0.5 * (x[0] + x[1]);
+    const Eigen::Vector2d xr = c + (c - x[2]);
+    const double vr = f(xr);
+    ++evals;
+    if (vr < v[0]) {
+      const Eigen::Vector2d xe = c + 2.0 * (c - x[2]);
+      const double ve = f(xe);
+      ++evals;
+      if (ve < vr) x[2] = xe, v[2] = ve;
+      else x[2] = xr, v[2] = vr;
+      continue;
+    }
+    if (vr < v[1]) {
+      x[2] = xr, v[2] = vr;
+      continue;
+    }
+    const bool outside = vr < v[2];
+    const Eigen::Vector2d xc = outside ? Eigen::Vector2d(c + 0.5 * (xr - c)) : Eigen::Vector2d(c + 0.5 * (x[2] - c));
+    const double vc = f(xc);
+    ++evals;
+    if (vc < (outside ? vr : v[2])) {
+      x[2] = xc, v[2] = vc;
+      continue;
+    }
+    for (std::size_t i = 1; i < 3; ++i) x[i] = x[0] + 0.5 * (x[i] - x[0]), v[i] = f(x[i]);
+    evals += 2;
+  }
+  return v[0] <= v[1] && v[0] <= v[2] ? x[0] : (v[1] <= v[2] ? x[1] : x[2]);
 }
 
 double omega_eq21(const std::array<double, 2>& v, const std::array<double, 2>& n, const std::array<double, 2>& t) {

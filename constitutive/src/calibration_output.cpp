@@ -65,6 +65,9 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                 {"tau1", {{"c0", m.yield.tau1.c0}, {"c1", m.yield.tau1.c1}}},
                 {"tau2", {{"c0", m.yield.tau2.c0}, {"c1", m.yield.tau2.c1}}},
                 {"rho_plast_range", {m.yield.rho_plast_min, m.yield.rho_plast_max}}};
+  if (m.yield.has_apex_steepness)
+    j["yield"]["apex_steepness"] = {
+        {"ln_k", {{"c0", m.yield.ln_apex_steepness.c0}, {"c1", m.yield.ln_apex_steepness.c1}}}};
   if (m.reverse.active())
     j["yield"]["reverse"] = {{"ratio", m.reverse.ratio}, {"memory_strain", m.reverse.memory_strain}};
   j["flow"] = {{"omega1", m.flow.omega1},
@@ -171,7 +174,7 @@ void write_tables(const Result& r, const BootstrapResult& b, const std::string& 
   write_file(dir + "/points.csv", po.str());
 
   std::ostringstream lo;
-  lo << "rho_plast,p_a,tau1,tau1_lo,tau1_hi,tau2,tau2_lo,tau2_hi,tau1_law,tau2_law,points,rms\n";
+  lo << "rho_plast,p_a,tau1,tau1_lo,tau1_hi,tau2,tau2_lo,tau2_hi,tau1_law,tau2_law,points,rms,apex_k\n";
   for (const LevelFit& l : r.levels) {
     char lv[32];
     std::snprintf(lv, sizeof lv, "%g", l.level);
@@ -181,7 +184,7 @@ void write_tables(const Result& r, const BootstrapResult& b, const std::string& 
     lo << ',' << num(l.tau2);
     ci(k + " tau2", lo);
     lo << ',' << num(r.tau1_law.c0 + r.tau1_law.c1 * l.level) << ',' << num(r.tau2_law.c0 + r.tau2_law.c1 * l.level)
-       << ',' << l.points << ',' << num(l.rms_GPa) << '\n';
+       << ',' << l.points << ',' << num(l.rms_GPa) << ',' << num(r.apex_k(l.level)) << '\n';
   }
   write_file(dir + "/levels.csv", lo.str());
 

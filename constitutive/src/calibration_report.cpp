@@ -145,11 +145,11 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
        "(pool-adjacent-violators) and written as a " << r.pa_rho_plast.size() << "-node table from ρ_plast = "
     << num(r.pa_rho_plast.front()) << " to " << num(r.pa_rho_plast.back()) << " (p_a = " << num(r.pa_GPa.front())
     << " to " << num(r.pa_GPa.back()) << " GPa); the material interpolates it by PCHIP in ln p_a.\n\n"
-    << "| ρ_plast | p_a [GPa] | 1:1 raw p [GPa] | τ1 ± se | interval | τ2 ± se | interval | τ1 law | τ2 law | points | RMS τ residual [GPa] |\n"
-       "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    << "| ρ_plast | p_a [GPa] | 1:1 raw p [GPa] | k | τ1 ± se | interval | τ2 ± se | interval | τ1 law | τ2 law | points | RMS τ residual [GPa] |\n"
+       "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const LevelFit& l : r.levels) {
     const std::string k = "level " + lvl(l.level);
-    o << "| " << lvl(l.level) << " | " << num(l.p_a) << " | " << num(l.p_a_raw) << " | " << num(l.tau1) << " ± " << num(l.tau1_se, "%.2g") << " | "
+    o << "| " << lvl(l.level) << " | " << num(l.p_a) << " | " << num(l.p_a_raw) << " | " << num(r.apex_k(l.level)) << " | " << num(l.tau1) << " ± " << num(l.tau1_se, "%.2g") << " | "
       << row.interval(k + " tau1") << " | " << num(l.tau2) << " ± " << num(l.tau2_se, "%.2g") << " | " << row.interval(k + " tau2") << " | "
       << num(r.tau1_law.c0 + r.tau1_law.c1 * l.level) << " | " << num(r.tau2_law.c0 + r.tau2_law.c1 * l.level) << " | "
       << l.points << " | " << num(l.rms_GPa) << " |\n";
@@ -159,8 +159,20 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
        "τ2 are strongly anticorrelated where its points sit near the apex, so a plain line through the per-level "
        "values would follow the worst-determined level). RMS below is that of the per-level values about the laws. τ1 = " << num(r.tau1_law.c0) << " + (" << num(r.tau1_law.c1) << ") ρ_plast (RMS "
     << num(r.tau1_law.rms) << "), τ2 = " << num(r.tau2_law.c0) << " + (" << num(r.tau2_law.c1) << ") ρ_plast (RMS "
-    << num(r.tau2_law.rms) << "). Paper: τ1 = 2.40 − 3.62 ρ_plast, τ2 = 0.51 − 0.42 ρ_plast.\n\n"
-    << "Every point (residual = τ − τ of Eq. (14), with the level's own τ1, τ2 and with the linear laws):\n\n"
+    << num(r.tau2_law.rms) << "). Paper: τ1 = 2.40 − 3.62 ρ_plast, τ2 = 0.51 − 0.42 ρ_plast.\n\n";
+  if (r.has_apex_steepness)
+    o << "Apex steepness (`yield.apex_steepness`, not in the paper; docs/material.md): Eq. (14)'s 1 − x is "
+         "φ(x; k) = (1 − x) E(k (x − 1)) / E(−k), E(z) = (e^z − 1)/z, a cap at the apex for large k and Eq. (14) "
+         "for k → 0, with ln k = " << num(r.ln_apex_law.c0) << " + (" << num(r.ln_apex_law.c1)
+      << ") ρ_plast (column k), fitted jointly with the laws (for given k the surface is linear in the four "
+         "coefficients; ln k at the lowest and highest level by Nelder–Mead on that fit's residual). RMS of τ/p_a over "
+         "the fitted points: " << num(r.law_rms_tau_over_pa) << ", against " << num(r.law_rms_tau_over_pa_eq14)
+      << " with Eq. (14) (k = 0) and the same laws refitted.\n\n";
+  else
+    o << "Eq. (14) as the paper writes it (`--no-apex-steepness`). RMS of τ/p_a over the fitted points: "
+      << num(r.law_rms_tau_over_pa) << ".\n\n";
+  o
+    << "Every point (residual = τ − τ of the surface, with the level's own τ1, τ2 and with the linear laws):\n\n"
     << "| process | ρ_plast | p [GPa] | τ [GPa] | τ interval | residual (level) | residual (laws) |\n"
        "|---|---|---|---|---|---|---|\n";
   for (const LevelPoint& q : r.points)
@@ -210,12 +222,16 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << num(info.settings.slope_window) << " in density), n = ∇f of the squared form of Eq. (14) with the linear laws, "
        "t = unit (dp, dτ) of the loading path, τ_p = dτ/dp — the same v, n, t and τ_p as the material's return "
        "(constitutive/src/local_problem.hpp, `implicit_step_angle`). \"1:1\" is left out (n = t there: Eq. 21 is 0/0).\n\n"
-    << "| process | ρ_plast | τ_p | ω | interval |\n|---|---|---|---|---|\n";
+    << "| process | ρ_plast | τ_p | ω | interval | weight |\n|---|---|---|---|---|---|\n";
   for (const LevelPoint& q : r.points)
     if (q.has_flow)
       o << "| " << q.process << " | " << lvl(q.level) << " | " << num(q.tau_p) << " | " << num(q.omega) << " | "
-        << row.interval(q.process + " @" + lvl(q.level) + " omega") << " |\n";
-  o << "\nEq. (22) by least squares over " << r.omega_law.points << " points: ω = " << num(r.omega_law.c0) << " − ("
+        << row.interval(q.process + " @" + lvl(q.level) + " omega") << " | " << num(q.omega_weight, "%.3g") << " |\n";
+  o << "\nEq. (22) by weighted least squares over " << r.omega_law.points << " points of the levels ρ_plast ≥ "
+    << lvl(info.settings.omega_level_min)
+    << " (`--omega-level-min`: below, on the steep cap, the DEM's plastic strain rate lies beyond t, ω > 1, and rises "
+       "with τ_p; the clamp ω ≤ 1 holds there). Weight 1/(σ_ω² + 0.1²), σ_ω the change of ω that one degree in the "
+       "direction of v gives (Eq. 21 is ill-conditioned where n and t nearly coincide): ω = " << num(r.omega_law.c0) << " − ("
     << num(-r.omega_law.c1) << ") τ_p, RMS " << num(r.omega_law.rms) << ". Paper: ω1 = 0.9, ω2 = 1.0.\n\n"
     << "![coaxiality](" << fig << "/fig8_coaxiality.png)\n![flow directions](" << fig << "/fig9_flow_directions.png)\n!["
     << "omega](" << fig << "/fig10_omega.png)\n\n";
@@ -300,7 +316,12 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << "| `yield.p_a_table.rho_plast`, `p_a_GPa` | 1, GPa | p_a(ρ_plast), strictly increasing | 1:1, §3 |\n"
     << "| `yield.interpolation` | – | `pchip_log_p_a` | – |\n"
     << "| `yield.tau1`, `tau2` {c0, c1} | 1 | τ_i = c0 + c1 ρ_plast in Eq. (14) | §3 |\n"
-    << "| `yield.rho_plast_range` | 1 | levels' range; τ1, τ2 held at its ends outside | levels |\n"
+    << "| `yield.apex_steepness.ln_k` {c0, c1} | 1 | ln k = c0 + c1 ρ_plast, φ(x; k) in place of Eq. (14)'s 1 − x; "
+       "absent: k = 0 | §3 |\n"
+    << "| `yield.rho_plast_range` | 1 | levels' range; τ1, τ2, k held at its ends outside | levels |\n"
+    << "| `yield.reverse.ratio`, `memory_strain` | 1, 1 | reverse loading: the surface against the fabric at ratio × "
+       "Eq. (14), the fabric following the deviator over ln ρ_plast = memory_strain; absent: none | sheared unloadings, "
+       "§4 |\n"
     << "| `flow.omega1`, `omega2` | 1 | ω = ω1 − ω2 τ_p, Eq. (22) | §4 |\n"
     << "| `flow.clamp` | 1 | ω clamped to [0, 1] | model notes |\n"
     << "| `flow.tau_p_definition` | – | `implicit_step_angle`: τ_p = Δτ/Δp of the step (as Eq. 21 here) | material |\n"

@@ -5,7 +5,7 @@
 // (p_n, tau_n, rho_plast_n). With the deviator direction fixed to the trial one,
 //   R0 = (p_tr - p - K lambda m_p) / s           (volumetric elastic relation)
 //   R1 = (tau_tr - tau - 2G lambda m_tau) / s     (deviatoric elastic relation)
-//   R2 = f(p, tau; rho_plast)                     (consistency, squared form of Eq. 14)
+//   R2 = f(p, tau; rho_plast)                     (consistency, squared form of Eq. 14, yield_surface.hpp)
 // m = (1 - omega) n + omega t: n the unit normal of the iso-level in (p, tau) at the end of
 // the step, t and omega from the stress-path direction (p - p_n, tau - tau_n) of this very
 // step (implicit, as Eq. 21 measures it; material.cpp finds that fixed point by Newton on
@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "apex_shape.hpp"
 #include "dual.hpp"
 #include "nanopress/constitutive/model_parameters.hpp"
 #include "nanopress/constitutive/yield_surface.hpp"
@@ -39,6 +40,8 @@ struct History {
 struct Context {
   const ApexTable* apex = nullptr;
   LinearLaw tau1, tau2;
+  bool has_apex_steepness = false;
+  LinearLaw ln_apex_steepness;  ///< ln k(rho_plast), apex_shape.hpp
   double rho_min = 0, rho_max = 1;
   FlowParameters flow;
   double scale = 1;  ///< residual scale [GPa]
@@ -138,18 +141,23 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   double ln_pa, dln_pa;
   c.apex->evaluate(rp, ln_pa, dln_pa);
   const T pa = exp(lift(o.rho_plast, ln_pa, dln_pa));
-  T t1, t2;
+  T t1, t2, k(0.0);
   if (rp >= c.rho_min && rp <= c.rho_max) {
     t1 = c.tau1.c0 + c.tau1.c1 * o.rho_plast;
     t2 = c.tau2.c0 + c.tau2.c1 * o.rho_plast;
+    if (c.has_apex_steepness) k = exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * o.rho_plast);
   } else {
     const double r = rp < c.rho_min ? c.rho_min : c.rho_max;
     t1 = c.tau1.at(r);
     t2 = c.tau2.at(r);
+    if (c.has_apex_steepness) k = T(std::exp(c.ln_apex_steepness.at(r)));
   }
-  const T x = p / pa, g = t1 + t2 * x, h1 = 1.0 - x, q = tau / pa;
-  const T f = q * q - g * g * h1;
-  const T gp = g * (g - 2.0 * t2 * h1), gt = 2.0 * q;
+  const T x = p / pa, g = t1 + t2 * x, q = tau / pa;
+  T dphi;
+  const T phi = apex_phi(x, k, dphi);
+  const T f = q * q - g * g * phi;
+  // gp = df/dx, gt = df/dq: the normal in (p, tau) up to the common factor 1/p_a
+  const T gp = -g * (2.0 * t2 * phi + g * dphi), gt = 2.0 * q;
   const T gn = sqrt(gp * gp + gt * gt);
   const T np = gp / gn, nt = gt / gn;
   T tp, tt;

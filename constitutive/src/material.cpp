@@ -256,6 +256,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   c.apex = &surface_.apex();
   c.tau1 = params_.yield.tau1;
   c.tau2 = params_.yield.tau2;
+  c.has_apex_steepness = params_.yield.has_apex_steepness;
+  c.ln_apex_steepness = params_.yield.ln_apex_steepness;
   c.rho_min = params_.yield.rho_plast_min;
   c.rho_max = params_.yield.rho_plast_max;
   c.set_flow(params_.flow);

@@ -94,6 +94,8 @@ void ModelParameters::validate() const {
     if (!(y.tau1.at(rp) > 0.0))
       r.fail("yield.tau1", "must be > 0 over yield.rho_plast_range (Eq. 14 would exclude the stress-free state)");
     if (!(y.tau2.at(rp) > 0.0)) r.fail("yield.tau2", "must be > 0 over yield.rho_plast_range");
+    if (y.has_apex_steepness && !(y.apex_steepness(rp) <= 200.0))
+      r.fail("yield.apex_steepness.ln_k", "must give k = exp(c0 + c1 rho_plast) <= 200 over yield.rho_plast_range");
   }
   if (!(flow.omega_min >= 0.0 && flow.omega_min < flow.omega_max && flow.omega_max <= 1.0))
     r.fail("flow.clamp", "must be [lo, hi] with 0 <= lo < hi <= 1");
@@ -157,7 +159,7 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
 
   const json& y = r.need(j, "", "yield");
-  r.only_keys(y, "yield", {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation", "reverse"});
+  r.only_keys(y, "yield", {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation", "reverse", "apex_steepness"});
   if (y.contains("interpolation") && y.at("interpolation") != "pchip_log_p_a")
     r.fail("yield.interpolation", "must be \"pchip_log_p_a\" (the only one implemented)");
   const json& tab = r.need(y, "yield", "p_a_table");
@@ -170,6 +172,12 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   if (range.size() != 2) r.fail("yield.rho_plast_range", "must be [min, max]");
   m.yield.rho_plast_min = range[0];
   m.yield.rho_plast_max = range[1];
+  if (y.contains("apex_steepness")) {
+    const json& as = y.at("apex_steepness");
+    r.only_keys(as, "yield.apex_steepness", {"ln_k"});
+    m.yield.has_apex_steepness = true;
+    m.yield.ln_apex_steepness = r.linear(as, "yield.apex_steepness", "ln_k");
+  }
   if (y.contains("reverse")) {
     const json& rv = y.at("reverse");
     r.only_keys(rv, "yield.reverse", {"ratio", "memory_strain"});

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "apex_shape.hpp"
+
 namespace nanopress::constitutive {
 
 ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
@@ -87,7 +89,9 @@ YieldSurface::YieldSurface(const ModelParameters& m)
       tau2_(m.yield.tau2),
       rho_min_(m.yield.rho_plast_min),
       rho_max_(m.yield.rho_plast_max),
-      cutoff_(m.tension.cutoff_fraction_of_tip) {}
+      cutoff_(m.tension.cutoff_fraction_of_tip),
+      has_k_(m.yield.has_apex_steepness),
+      ln_k_(m.yield.ln_apex_steepness) {}
 
 double YieldSurface::clamp_rho(double r) const { return std::clamp(r, rho_min_, rho_max_); }
 
@@ -96,6 +100,7 @@ YieldPoint YieldSurface::at(double r) const {
   y.p_a = apex_.p_a_GPa(r);
   y.tau1 = tau1_.at(clamp_rho(r));
   y.tau2 = tau2_.at(clamp_rho(r));
+  y.k = has_k_ ? std::exp(ln_k_.at(clamp_rho(r))) : 0.0;
   y.p_tip = -y.tau1 * y.p_a / y.tau2;
   y.p_cut = cutoff_ * y.p_tip;
   return y;
@@ -103,13 +108,15 @@ YieldPoint YieldSurface::at(double r) const {
 
 double YieldSurface::f(double p, double tau, const YieldPoint& y) {
   const double x = p / y.p_a, g = y.tau1 + y.tau2 * x, q = tau / y.p_a;
-  return q * q - g * g * (1 - x);
+  double dphi;
+  return q * q - g * g * detail::apex_phi(x, y.k, dphi);
 }
 
 double YieldSurface::tau_on_surface(double p, double r) const {
   const YieldPoint y = at(r);
   if (p <= y.p_tip || p >= y.p_a) return 0.0;
-  return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(1 - p / y.p_a);
+  double dphi;
+  return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(detail::apex_phi(p / y.p_a, y.k, dphi));
 }
 
 double YieldSurface::level_ratio(double p, double tau, const YieldPoint& y) {
@@ -117,23 +124,27 @@ double YieldSurface::level_ratio(double p, double tau, const YieldPoint& y) {
   tau = std::fabs(tau);
   if (p == 0.0) return std::min(1.0, tau / (t1 * y.p_a));  // the limit from either side
   if (tau == 0.0) return std::min(1.0, p > 0.0 ? p / y.p_a : -p * t2 / (t1 * y.p_a));  // apex or tip
-  // On the level of apex P = p / u (u = p / P): tau u = p (tau1 + tau2 u) sqrt(1 - u). With
-  // w = sqrt(1 - u) this is the cubic q(w) = -p t2 w^3 + tau w^2 + p (t1 + t2) w - tau = 0, smooth
-  // where the form in u has an infinite slope (u -> 1). Compression (p > 0): q(0) = -tau < 0 <
-  // q(1) = p t1, root in (0, 1). Tension (p < 0, between the tips of the family): q(1) = p t1 < 0 <
-  // q(w_tip) = tau t1 / t2 with w_tip^2 = 1 + t1 / t2, root in (1, w_tip). One root in each
+  // On the level of apex P = p / u (u = p / P): tau u = p (tau1 + tau2 u) sqrt(phi(u)). With
+  // w = sqrt(1 - u) and phi = w^2 psi (psi smooth and > 0, apex_shape.hpp) this is
+  // G(w) = tau (1 - w^2) - p (t1 + t2 (1 - w^2)) w sqrt(psi) = 0, smooth where the form in u has
+  // an infinite slope (u -> 1); for k = 0 a cubic. Compression (p > 0): G(0) = tau > 0 >
+  // G(1) = -p t1, root in (0, 1). Tension (p < 0, between the tips of the family): G(1) = -p t1 >
+  // 0 > G(w_tip) = -tau t1 / t2 with w_tip^2 = 1 + t1 / t2, root in (1, w_tip). One root in each
   // bracket (tau u / p is monotone along the level); Newton, kept inside the shrinking bracket.
   double lo = p > 0.0 ? 0.0 : 1.0, hi = p > 0.0 ? 1.0 : std::sqrt(1.0 + t1 / t2);
-  auto q = [&](double w, double& d) {
-    d = -3.0 * p * t2 * w * w + 2.0 * tau * w + p * (t1 + t2);
-    return ((-p * t2 * w + tau) * w + p * (t1 + t2)) * w - tau;
+  const double k = y.k;
+  auto G = [&](double w, double& d) {
+    const Dual<1> W = Dual<1>::variable(w, 0), u = 1.0 - W * W;
+    const Dual<1> g = tau * u - p * (t1 + t2 * u) * W * sqrt(detail::apex_psi_of_w(W, k));
+    d = g.d[0];
+    return g.v;
   };
   double w = 0.5 * (lo + hi);
   for (int it = 0; it < 100; ++it) {
     double d;
-    const double v = q(w, d);
+    const double v = G(w, d);
     if (v == 0.0) break;
-    if (v < 0.0) lo = w;
+    if (v > 0.0) lo = w;
     else hi = w;
     const double step = d != 0.0 ? -v / d : 0.0;
     double next = w + step;

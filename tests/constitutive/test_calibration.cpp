@@ -137,6 +137,7 @@ Settings synthetic_settings() {
   s.levels = synthetic_levels;
   s.average.density_spacing = 0.0025;
   s.pa_p_min_GPa = 1e-3;
+  s.omega_level_min = 0.0;  // the synthetic levels start at 0.5; the material has one omega law at all
   return s;
 }
 
@@ -151,7 +152,11 @@ double value(const Result& r, const std::string& name) {
 
 TEST_CASE("synthetic data without scatter: the model's own coefficients come back", "[calibration]") {
   const CampaignData data = campaign_from_files(exact_files());
-  const Settings s = synthetic_settings();
+  // Eq. (14) as the truth has it: near the apex, where the levels' points lie, a small apex
+  // steepness trades against tau2 (k = 0.3 with tau2 0.06 lower fits these points to 3e-5 GPa),
+  // so the coefficients are only identifiable with k held at 0 (the capped truth is the next case)
+  Settings s = synthetic_settings();
+  s.apex_steepness = false;
   const Result r = calibrate(average_campaign(data, s.average), s);
   const ModelParameters& truth = testing::paper_model();
   CHECK(r.K.k1_GPa == Approx(truth.elastic.k1_GPa).epsilon(1e-3));
@@ -169,10 +174,37 @@ TEST_CASE("synthetic data without scatter: the model's own coefficients come bac
     for (const LevelPoint& q : r.points)
       if (q.level == l.level) CHECK(std::abs(q.residual_law) < 0.01 * ys.apex().p_a_GPa(l.level) + 1e-4);
   }
+  CHECK_FALSE(r.has_apex_steepness);
   // omega: the material's implicit step direction against slopes along the averaged curve
   CHECK(r.omega_law.c0 == Approx(truth.flow.omega1).margin(0.08));
   CHECK(-r.omega_law.c1 == Approx(truth.flow.omega2).margin(0.15));
   // and the calibrated file is one the material accepts
+  REQUIRE_NOTHROW(r.model().validate());
+}
+
+TEST_CASE("synthetic data from a capped surface: the apex steepness comes back with tau1, tau2", "[calibration][apex]") {
+  ModelParameters truth = testing::paper_model();
+  truth.yield.has_apex_steepness = true;
+  // k = 12 at rho_plast = 0.5 falling to 1 at 0.58
+  truth.yield.ln_apex_steepness.c1 = (std::log(1.0) - std::log(12.0)) / 0.08;
+  truth.yield.ln_apex_steepness.c0 = std::log(12.0) - truth.yield.ln_apex_steepness.c1 * 0.5;
+  truth.yield.rho_plast_min = 0.45;  // k(0.45) = 57; the fixture's 0.31 would give k > 200
+  const std::vector<std::string> files = make_synthetic(0.0, "capped", truth);
+  const Settings s = synthetic_settings();
+  const Result r = calibrate(average_campaign(campaign_from_files(files), s.average), s);
+  REQUIRE(r.has_apex_steepness);
+  const YieldSurface ys(truth);
+  for (const LevelFit& l : r.levels) {
+    const double k_true = truth.yield.apex_steepness(l.level);
+    INFO("rho_plast = " << l.level << ": k " << r.apex_k(l.level) << " against " << k_true);
+    CHECK(r.apex_k(l.level) == Approx(k_true).epsilon(0.25));
+    CHECK(r.tau1_law.c0 + r.tau1_law.c1 * l.level == Approx(truth.yield.tau1.at(l.level)).margin(0.05));
+    CHECK(r.tau2_law.c0 + r.tau2_law.c1 * l.level == Approx(truth.yield.tau2.at(l.level)).margin(0.08));
+    for (const LevelPoint& q : r.points)
+      if (q.level == l.level) CHECK(std::abs(q.residual_law) < 0.01 * ys.apex().p_a_GPa(l.level) + 1e-4);
+  }
+  // Eq. (14) alone cannot draw the cap: its best fit leaves a residual several times larger
+  CHECK(r.law_rms_tau_over_pa_eq14 > 3 * r.law_rms_tau_over_pa);
   REQUIRE_NOTHROW(r.model().validate());
 }
 

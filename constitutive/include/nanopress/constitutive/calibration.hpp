@@ -21,10 +21,15 @@ struct Settings {
   double k_fit_rho_min = 0.0;       ///< probe rows with density >= this enter Eq. (12)
   int pa_nodes = 40;                ///< nodes of the p_a(rho_plast) table
   double omega_min_angle_deg = 3.0; ///< points where n and t are closer than this leave Eq. (22) out
+  /// Eq. (22) from the levels at and above this (the paper's Fig. 7 levels start at 0.55). Below,
+  /// on the cap of the steep apex, the DEM's plastic strain rate lies beyond t (omega > 1, which
+  /// the clamp cannot follow) and rises with tau_p, the opposite of the trend above.
+  double omega_level_min = 0.55;
   double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
   bool reverse_loading = true;      ///< fit yield.reverse (ratio, memory strain) to the sheared unloadings
+  bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
   double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
 };
 
@@ -98,6 +103,7 @@ struct LevelPoint {
   bool has_flow = false;     ///< not uniform compression, slopes defined
   std::array<double, 2> v{}, n{}, t{};  ///< unit plastic strain (e, gamma), normal, path direction
   double tau_p = 0, omega = 0;
+  double omega_weight = 0;  ///< weight in the fit of Eq. (22): 1 / (omega's variance from 1 degree in v + 0.1^2)
   double p_y_coaxial = 0;    ///< Eq. (16) at the point (NaN unless three distinct rates)
 };
 
@@ -118,6 +124,10 @@ struct Result {
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"
   std::vector<LevelFit> levels;
   LineFit tau1_law, tau2_law;  ///< against rho_plast, one joint fit of Eq. (14) to all points
+  bool has_apex_steepness = false;
+  LinearLaw ln_apex_law;       ///< ln k(rho_plast), fitted jointly with the laws (Settings::apex_steepness)
+  double law_rms_tau_over_pa = 0, law_rms_tau_over_pa_eq14 = 0;  ///< RMS of tau/p_a about the joint fit; the same with k = 0
+  double apex_k(double level) const { return has_apex_steepness ? std::exp(ln_apex_law.at(level)) : 0.0; }
   std::vector<LevelPoint> points;
   LineFit omega_law;  ///< omega = c0 + c1 tau_p: omega1 = c0, omega2 = -c1
   std::vector<std::string> warnings;

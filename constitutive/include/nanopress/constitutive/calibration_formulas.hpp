@@ -3,7 +3,9 @@
 // can be checked against a hand-computed case (tests/constitutive/test_calibration_formulas.cpp).
 // Signs: pressures compression positive, strains logarithmic and compression negative,
 // volumetric plastic strain e^p = -tr(d eps^p) compaction positive (docs/calibration.md).
+#include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <vector>
 
 #include "nanopress/constitutive/model_parameters.hpp"
@@ -38,12 +40,17 @@ std::array<double, 2> plastic_invariants(const Vec3& deps_p);
 /// Eq. (16): p_y that coaxiality of stress and plastic strain-rate deviators implies.
 double coaxial_p_y(const Vec3& deps_p, double p_x_GPa, double p_z_GPa);
 
-/// Unit normal (d f/dp, d f/dtau)/|.| of the squared yield form f = (tau/p_a)^2 - (tau1 + tau2 x)^2 (1-x),
-/// x = p/p_a, as the material evaluates it (constitutive/src/local_problem.hpp).
-std::array<double, 2> yield_normal(double p_GPa, double tau_GPa, double p_a_GPa, double tau1, double tau2);
+/// Unit normal (d f/dp, d f/dtau)/|.| of the squared yield form f = (tau/p_a)^2 - (tau1 + tau2 x)^2 phi(x),
+/// x = p/p_a, phi = 1 - x for apex steepness k = 0 (Eq. 14), as the material evaluates it
+/// (constitutive/src/local_problem.hpp, apex_shape.hpp).
+std::array<double, 2> yield_normal(double p_GPa, double tau_GPa, double p_a_GPa, double tau1, double tau2,
+                                   double apex_k = 0.0);
 
-/// tau on Eq. (14) at p: p_a (tau1 + tau2 x) sqrt(1 - x), 0 for x >= 1.
-double yield_tau_GPa(double p_GPa, double p_a_GPa, double tau1, double tau2);
+/// tau on the surface at p: p_a (tau1 + tau2 x) sqrt(phi(x)), 0 for x >= 1.
+double yield_tau_GPa(double p_GPa, double p_a_GPa, double tau1, double tau2, double apex_k = 0.0);
+
+/// sqrt(phi(x; k)) for x < 1 (0 beyond): the shape factor that multiplies p_a (tau1 + tau2 x).
+double yield_shape_sqrt(double x, double apex_k);
 
 /// Eq. (21): omega such that v is parallel to (1-omega) n + omega t (unit vectors in the
 /// (e, gamma) / (p, tau) plane). NaN where n and t are parallel (uniform compression).
@@ -56,6 +63,12 @@ struct LineFit {
 };
 /// Least squares straight line; throws std::invalid_argument naming `what` with fewer than 2 points.
 LineFit fit_line(const std::vector<double>& x, const std::vector<double>& y, const char* what);
+
+/// Minimum of a function of two variables by Nelder-Mead from `start` with an initial simplex of
+/// edge `step`, at most `max_evaluations` calls; stops when the simplex's values agree to 1e-14
+/// relative (the functions it is used on are smooth sums of squares).
+Eigen::Vector2d nelder_mead_2d(const std::function<double(const Eigen::Vector2d&)>& f, Eigen::Vector2d start,
+                               double step, int max_evaluations);
 
 /// Weighted least squares line (weights w_i > 0); rms is the unweighted residual RMS.
 LineFit fit_line_weighted(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& w,

@@ -64,7 +64,9 @@ enum class FlowDirection {
 struct UpdateOptions {
   FlowDirection flow_direction = FlowDirection::implicit;
   int max_iterations = 40;
-  int max_substeps = 64;        ///< substeps are tried as 2, 4, ... up to this
+  /// Substeps are tried as 2, 4, ... up to this. 256: on the steep cap at low density with a
+  /// reversed fabric (rho_plast 0.36-0.39, k = 20) increments of 5-9 % needed 128-256 (fuzz).
+  int max_substeps = 256;
   double tolerance = 1e-11;     ///< on the scaled local residuals and on f
 };
 

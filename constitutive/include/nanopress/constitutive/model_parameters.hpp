@@ -2,6 +2,7 @@
 // The calibrated material: every coefficient of the continuum model and where it came from.
 // Read from a JSON model file (docs/material.md, "Model file"); validated on reading so that
 // the stress update never meets an inadmissible parameter.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,15 @@ struct YieldParameters {
   std::vector<double> p_a_GPa;    ///< apex pressure p_a(rho_plast), strictly increasing, > 0
   LinearLaw tau1{2.40, -3.62}, tau2{0.51, -0.42};  ///< Eq. (14) coefficients
   double rho_plast_min = 0.0, rho_plast_max = 0.0;  ///< valid range of the calibration
+  /// Apex steepness k(rho_plast) = exp(c0 + c1 rho_plast) (`yield.apex_steepness`, optional; not
+  /// in the paper): Eq. (14)'s 1 - x becomes phi(x; k) = (1 - x) E(k (x - 1)) / E(-k),
+  /// E(z) = (e^z - 1)/z, a cap at the apex for large k (the DEM's low-density iso-levels) and
+  /// Eq. (14) for k -> 0. Frozen at the ends of the range like tau1, tau2. Absent: k = 0.
+  bool has_apex_steepness = false;
+  LinearLaw ln_apex_steepness;
+  double apex_steepness(double rho_plast_clamped) const {
+    return has_apex_steepness ? std::exp(ln_apex_steepness.at(rho_plast_clamped)) : 0.0;
+  }
 };
 
 struct FlowParameters {

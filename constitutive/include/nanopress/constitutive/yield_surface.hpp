@@ -1,8 +1,10 @@
 #pragma once
 // Yield surface, Eq. (14), in the squared form that is smooth at the apex:
-//   f = (tau/p_a)^2 - (tau1 + tau2 x)^2 (1 - x),   x = p / p_a,
+//   f = (tau/p_a)^2 - (tau1 + tau2 x)^2 phi(x),   x = p / p_a,   phi = 1 - x in Eq. (14),
 // f <= 0 admissible. Its zero set is Eq. (14) for p_tip <= p <= p_a; beyond the apex f > 0
-// and its gradient there is (along p) nonzero, so the normal is defined at tau = 0.
+// and its gradient there is (along p) nonzero, so the normal is defined at tau = 0. With
+// `yield.apex_steepness` phi(x; k) = (1 - x) E(k (x - 1)) / E(-k) (apex_shape.hpp): a cap at
+// the apex for large k, Eq. (14) at k = 0.
 #include <vector>
 
 #include "nanopress/constitutive/model_parameters.hpp"
@@ -29,6 +31,7 @@ class ApexTable {
 /// Scalar view of the surface at given rho_plast, for drivers, tests and reports.
 struct YieldPoint {
   double p_a = 0, tau1 = 0, tau2 = 0;
+  double k = 0;      ///< apex steepness (0: Eq. 14's 1 - x)
   double p_tip = 0;  ///< where Eq. (14) closes on the tension side: -tau1 p_a / tau2
   double p_cut = 0;  ///< tension cut-off pressure
 };
@@ -42,10 +45,10 @@ class YieldSurface {
   double f(double p, double tau, double rho_plast) const { return f(p, tau, at(rho_plast)); }
   /// Same at a surface already evaluated (one p_a lookup for several stresses).
   static double f(double p, double tau, const YieldPoint& y);
-  /// tau on Eq. (14) at p (0 outside [p_tip, p_a]).
+  /// tau on the surface at p (0 outside [p_tip, p_a]).
   double tau_on_surface(double p, double rho_plast) const;
   /// How far inside the surface a stress lies: s = P / p_a, where P is the apex of the surface
-  /// scaled about the origin (same tau1, tau2) that passes through (p, tau). The scaled family
+  /// scaled about the origin (same tau1, tau2, k) that passes through (p, tau). The scaled family
   /// is self-similar, so s(c p, c tau) = c s(p, tau); s = p / p_a at tau = 0, 1 on Eq. (14) (its
   /// tension side included), continuous across p = 0 (tau / (tau1 p_a) there), 0 only at zero
   /// stress, capped at 1 outside.
@@ -58,6 +61,8 @@ class YieldSurface {
  private:
   ApexTable apex_;
   LinearLaw tau1_, tau2_;
+  bool has_k_ = false;
+  LinearLaw ln_k_;
   double rho_min_ = 0, rho_max_ = 1, cutoff_ = 0.5;
 };
 

@@ -1,0 +1,64 @@
+#pragma once
+// The apex shape of the yield surface (`yield.apex_steepness`; docs/material.md). Eq. (14) reads
+// tau = p_a (tau1 + tau2 x) sqrt(phi(x)) with phi = 1 - x. The DEM's low-density iso-levels are
+// caps: the sheared processes reach a rho_plast level at nearly the apex pressure of "1:1" with a
+// large tau, which sqrt(1 - x) cannot draw. The generalisation
+//     phi(x; k) = (1 - x) E(k (x - 1)) / E(-k),   E(z) = (e^z - 1) / z,  E(0) = 1,
+// keeps phi(0) = 1 (the cohesion tau1 p_a) and phi(1) = 0 (the apex at p_a), and its slope at
+// the apex, -1/E(-k) = -k/(1 - e^-k), steepens with k: k = 0 is Eq. (14) exactly, k = 20 puts
+// 95 % of tau_max within 10 % of p_a. Beyond the apex (x > 1, where only Newton iterates go) phi
+// continues by its second-order Taylor polynomial, so nothing overflows and f stays C2 at x = 1.
+// Written once for double and dual numbers (the return's Jacobian and tangent differentiate it).
+#include <cmath>
+
+#include "dual.hpp"
+
+namespace nanopress::constitutive::detail {
+
+/// E(z) = (e^z - 1)/z; the series near 0 where the quotient cancels.
+template <class T>
+T expm1_ratio(const T& z) {
+  if (std::fabs(value_of(z)) < 1e-3) return 1.0 + z * (0.5 + z * (1.0 / 6.0 + z * (1.0 / 24.0 + z * (1.0 / 120.0))));
+  return (exp(z) - 1.0) / z;
+}
+/// E(z) and E'(z) from one exponential (the return evaluates both at every residual).
+template <class T>
+void expm1_ratio_and_slope(const T& z, T& e, T& de) {
+  if (std::fabs(value_of(z)) < 1e-3) {
+    e = 1.0 + z * (0.5 + z * (1.0 / 6.0 + z * (1.0 / 24.0 + z * (1.0 / 120.0))));
+    de = 0.5 + z * (1.0 / 3.0 + z * (1.0 / 8.0 + z * (1.0 / 30.0)));
+    return;
+  }
+  const T ez = exp(z), inv = 1.0 / z;
+  e = (ez - 1.0) * inv;
+  de = (ez - e) * inv;  // (z e^z - (e^z - 1)) / z^2
+}
+
+/// phi(x; k) and d phi / dx. k = 0 (exactly) is Eq. (14)'s 1 - x without any exp.
+template <class T>
+T apex_phi(const T& x, const T& k, T& dphi) {
+  if (value_of(k) == 0.0) {
+    dphi = T(-1.0);
+    return 1.0 - x;
+  }
+  const T inv_ek = 1.0 / expm1_ratio(T(-k)), u = x - 1.0;
+  if (value_of(u) > 0.0) {
+    dphi = -(1.0 + k * u) * inv_ek;
+    return -(u + 0.5 * k * u * u) * inv_ek;
+  }
+  const T z = k * u;
+  T e, de;
+  expm1_ratio_and_slope(z, e, de);
+  dphi = -(e + z * de) * inv_ek;
+  return -u * e * inv_ek;
+}
+
+/// psi = phi(x) / (1 - x) for x = 1 - w^2 (w >= 0): smooth at the apex, where phi's square root is
+/// not (the level-ratio search runs in w for that reason).
+template <class T>
+T apex_psi_of_w(const T& w, double k) {
+  if (k == 0.0) return T(1.0);
+  return expm1_ratio(T(-k * (w * w))) / expm1_ratio(-k);
+}
+
+}  // namespace nanopress::constitutive::detail

@@ -1,0 +1,151 @@
+// The apex steepness of the yield surface (yield.apex_steepness): the shape phi(x; k) that
+// replaces Eq. (14)'s 1 - x, the level ratio on that family, and a material that uses it.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "nanopress/constitutive/calibration_formulas.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
+#include "nanopress/constitutive/stress_tests.hpp"
+#include "nanopress/constitutive/yield_surface.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+
+namespace {
+
+/// The paper model with a cap at low density: k = 30 at rho_plast = 0.35, 0.5 at 0.58.
+ModelParameters steep_model() {
+  ModelParameters m = testing::paper_model();
+  m.yield.has_apex_steepness = true;
+  const double k_lo = std::log(30.0), k_hi = std::log(0.5), r_lo = 0.35, r_hi = 0.58;
+  m.yield.ln_apex_steepness.c1 = (k_hi - k_lo) / (r_hi - r_lo);
+  m.yield.ln_apex_steepness.c0 = k_lo - m.yield.ln_apex_steepness.c1 * r_lo;
+  return m;
+}
+
+double E(double z) { return z == 0.0 ? 1.0 : std::expm1(z) / z; }
+
+}  // namespace
+
+TEST_CASE("apex shape: k = 0 is Eq. (14); tau1 p_a at p = 0, p_a at the apex, the slope there", "[apex]") {
+  const double pa = 2.0, t1 = 0.3, t2 = 0.4;
+  for (double x : {-0.5, 0.0, 0.3, 0.9, 0.999})
+    CHECK(calibration::yield_tau_GPa(x * pa, pa, t1, t2, 0.0) == Approx(pa * (t1 + t2 * x) * std::sqrt(1 - x)).epsilon(1e-15));
+  for (double k : {1e-7, 0.5, 5.0, 30.0, 200.0}) {
+    INFO("k = " << k);
+    CHECK(calibration::yield_tau_GPa(0.0, pa, t1, t2, k) == Approx(t1 * pa).epsilon(1e-13));
+    CHECK(calibration::yield_tau_GPa(pa, pa, t1, t2, k) == 0.0);
+    // closed form phi = (1 - x) E(k (x - 1)) / E(-k) at a few points, against std::expm1
+    for (double x : {-1.0, 0.2, 0.7, 0.95, 0.9999}) {
+      const double phi = (1 - x) * E(k * (x - 1)) / E(-k);
+      CHECK(calibration::yield_shape_sqrt(x, k) == Approx(std::sqrt(phi)).epsilon(1e-11));
+    }
+  }
+  // k -> 0 joins Eq. (14) continuously
+  CHECK(calibration::yield_shape_sqrt(0.6, 1e-9) == Approx(std::sqrt(0.4)).epsilon(1e-9));
+  // a cap: at k = 20 the shape at x = 0.9 is sqrt(0.1 E(-2) / E(-20)) = 0.93 of its value at p = 0
+  CHECK(calibration::yield_shape_sqrt(0.9, 20.0) == Approx(0.9300).margin(5e-4));
+}
+
+TEST_CASE("apex shape: the normal is normal to the surface, f is C1 through the apex", "[apex]") {
+  const ModelParameters m = steep_model();
+  const YieldSurface ys(m);
+  for (double rp : {0.35, 0.45, 0.55}) {
+    const YieldPoint y = ys.at(rp);
+    INFO("rho_plast = " << rp << ", k = " << y.k);
+    REQUIRE(y.k > 0.4);
+    for (double x : {-0.3, 0.2, 0.6, 0.9, 0.97}) {
+      INFO("x = " << x);
+      const double p = x * y.p_a, h = 1e-6 * y.p_a;
+      const double tau = ys.tau_on_surface(p, rp);
+      CHECK(std::fabs(YieldSurface::f(p, tau, y)) < 1e-12);
+      const double dtau = (ys.tau_on_surface(p + h, rp) - ys.tau_on_surface(p - h, rp)) / (2 * h);
+      const auto n = calibration::yield_normal(p, tau, y.p_a, y.tau1, y.tau2, y.k);
+      // the tangent (1, dtau/dp) of the surface is orthogonal to its normal
+      CHECK(std::fabs(n[0] + n[1] * dtau) / std::hypot(1.0, dtau) < 1e-6);
+    }
+    // through the apex along the axis: one-sided slopes of f agree (the continuation beyond it)
+    const double h = 1e-5;
+    const double f0 = YieldSurface::f(y.p_a, 0.0, y);
+    const double right = (YieldSurface::f(y.p_a * (1 + h), 0.0, y) - f0) / h;
+    const double left = (f0 - YieldSurface::f(y.p_a * (1 - h), 0.0, y)) / h;
+    const double g = y.tau1 + y.tau2;
+    CHECK(f0 == Approx(0.0).margin(1e-15));
+    CHECK(right == Approx(g * g * y.k / -std::expm1(-y.k)).epsilon(1e-3));
+    CHECK(left == Approx(right).epsilon(1e-3));
+  }
+}
+
+TEST_CASE("level ratio on the steep family: 1 on the surface, self-similar, continuous through p = 0", "[apex][unloading]") {
+  const YieldSurface ys(steep_model());
+  for (double rp : {0.35, 0.45, 0.55}) {
+    const YieldPoint y = ys.at(rp);
+    INFO("rho_plast = " << rp << ", k = " << y.k);
+    const double pa = y.p_a;
+    CHECK(ys.level_ratio(0.37 * pa, 0.0, rp) == Approx(0.37).epsilon(1e-14));
+    const double tau0 = 0.02 * pa, s0 = tau0 / (y.tau1 * pa);
+    CHECK(ys.level_ratio(0.0, tau0, rp) == Approx(s0).epsilon(1e-14));
+    CHECK(ys.level_ratio(1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
+    CHECK(ys.level_ratio(-1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
+    for (double x : {0.2, 0.5, 0.9}) {
+      const double p = x * y.p_tip;
+      CHECK(ys.level_ratio(p, ys.tau_on_surface(p, rp), rp) == Approx(1.0).epsilon(1e-10));
+      CHECK(ys.level_ratio(0.3 * p, 0.3 * ys.tau_on_surface(p, rp), rp) == Approx(0.3).epsilon(1e-10));
+    }
+    for (double x : {0.05, 0.3, 0.6, 0.9, 0.99, 0.9999}) {
+      const double p = x * pa, tau = ys.tau_on_surface(p, rp);
+      INFO("x = " << x);
+      CHECK(ys.level_ratio(p, tau, rp) == Approx(1.0).epsilon(1e-10));
+      for (double c : {0.8, 0.31, 0.02}) CHECK(ys.level_ratio(c * p, c * tau, rp) == Approx(c).epsilon(1e-10));
+    }
+  }
+}
+
+TEST_CASE("steep apex: 1:1 is untouched, a sheared path compacts later, tangent exact, fuzz clean", "[apex][tangent][fuzz]") {
+  const NanopowderMaterial paper(testing::paper_model()), steep(steep_model());
+  // the apex itself does not move: uniform compression gives the same curve
+  const MaterialState a = testing::process_state(paper, 1, 1, 1.0), b = testing::process_state(steep, 1, 1, 1.0);
+  CHECK(b.density == Approx(a.density).epsilon(1e-12));
+  // "0:0" at low pressure: with the cap the sheared state needs nearly p_a, so it is less dense
+  const MaterialState c = testing::process_state(paper, 0, 0, 0.05), d = testing::process_state(steep, 0, 0, 0.05);
+  CHECK(d.density < c.density - 0.01);
+  for (FlowDirection dir : {FlowDirection::implicit, FlowDirection::secant}) {
+    UpdateOptions o;
+    o.flow_direction = dir;
+    const NanopowderMaterial mat(steep_model(), o);
+    const TangentCheck t = check_tangent(mat, 300, 11, 1e-4);
+    INFO("direction " << int(dir) << ": checked " << t.checked << ", skipped " << t.skipped_branch_change
+                      << ", max relative error " << t.max_relative_error);
+    CHECK(t.failed == 0);
+    CHECK(t.checked > 200);
+    testing::check_fuzz_clean(mat, 5000, 41);
+  }
+}
+
+TEST_CASE("apex_steepness in a model file: read, written back, out of range refused by key", "[apex][model]") {
+  const std::string base = R"({"format": "nanopress-model", "version": 1,
+    "elastic": {"law": "K_rho_eq15", "k1_GPa": 10.987, "k2_GPa": 0.638, "k3": 5.744},
+    "yield": {"p_a_table": {"rho_plast": [0.3, 0.6], "p_a_GPa": [0.01, 2.0]},
+              "tau1": {"c0": 2.4, "c1": -3.62}, "tau2": {"c0": 0.51, "c1": -0.42},
+              "rho_plast_range": [0.35, 0.58], "apex_steepness": {"ln_k": {"c0": LNK0, "c1": -20.0}}},
+    "flow": {"omega1": 0.9, "omega2": 1.0}})";
+  auto with = [&](const std::string& c0) {
+    std::string s = base;
+    s.replace(s.find("LNK0"), 4, c0);
+    return s;
+  };
+  const ModelParameters m = parse_model_json(with("10.0"), "steep.json");
+  CHECK(m.yield.has_apex_steepness);
+  CHECK(m.yield.apex_steepness(0.4) == Approx(std::exp(10.0 - 8.0)).epsilon(1e-14));
+  // k(0.35) = exp(12 - 7) = 148 is allowed, exp(13 - 7) = 403 is not
+  CHECK_NOTHROW(parse_model_json(with("12.0"), "steep.json"));
+  try {
+    parse_model_json(with("13.0"), "steep.json");
+    FAIL("accepted k = 403");
+  } catch (const std::invalid_argument& e) {
+    const std::string w = e.what();
+    CHECK(w.find("steep.json") != std::string::npos);
+    CHECK(w.find("yield.apex_steepness.ln_k") != std::string::npos);
+    CHECK(w.find("200") != std::string::npos);
+  }
+}
