@@ -41,9 +41,11 @@ struct PipelineSpec {
   // calibrate
   int bootstrap = 100;
   int bootstrap_seed = 1;
-  /// The paper's seven iso-lines with the top one at 0.626 instead of 0.627: the committed data
-  /// set's "1;1" ends at rho_plast = 0.6267, and p_a must cover every level.
-  std::string levels = "0.55, 0.58, 0.60, 0.61, 0.617, 0.622, 0.626";
+  /// The paper's seven iso-lines with the top one at 0.626 instead of 0.627 (the committed data
+  /// set's "1;1" ends at rho_plast = 0.6267, and p_a must cover every level), and 0.50, 0.53 below
+  /// them, where the apex steepness is calibrated (docs/material.md); as
+  /// scripts/regenerate_from_dem_data.sh.
+  std::string levels = "0.50, 0.53, 0.55, 0.58, 0.60, 0.61, 0.617, 0.622, 0.626";
   // point
   std::vector<std::string> point_processes;  ///< empty: every averaged process of the data set
   std::string point_model = "calibrated";

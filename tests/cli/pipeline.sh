@@ -38,6 +38,8 @@ subsection dem
 end
 subsection calibrate
   set bootstrap = 10
+  # the small data set (N = 400) has one usable point at rho_plast 0.50: the paper's levels
+  set levels    = 0.55, 0.58, 0.60, 0.61, 0.617, 0.622, 0.626
 end
 subsection point
   set processes = 0:0
