@@ -79,25 +79,8 @@ TEST_CASE("apex shape: the normal is normal to the surface, f is C1 through the 
 TEST_CASE("level ratio on the steep family: 1 on the surface, self-similar, continuous through p = 0", "[apex][unloading]") {
   const YieldSurface ys(steep_model());
   for (double rp : {0.35, 0.45, 0.55}) {
-    const YieldPoint y = ys.at(rp);
-    INFO("rho_plast = " << rp << ", k = " << y.k);
-    const double pa = y.p_a;
-    CHECK(ys.level_ratio(0.37 * pa, 0.0, rp) == Approx(0.37).epsilon(1e-14));
-    const double tau0 = 0.02 * pa, s0 = tau0 / (y.tau1 * pa);
-    CHECK(ys.level_ratio(0.0, tau0, rp) == Approx(s0).epsilon(1e-14));
-    CHECK(ys.level_ratio(1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
-    CHECK(ys.level_ratio(-1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
-    for (double x : {0.2, 0.5, 0.9}) {
-      const double p = x * y.p_tip;
-      CHECK(ys.level_ratio(p, ys.tau_on_surface(p, rp), rp) == Approx(1.0).epsilon(1e-10));
-      CHECK(ys.level_ratio(0.3 * p, 0.3 * ys.tau_on_surface(p, rp), rp) == Approx(0.3).epsilon(1e-10));
-    }
-    for (double x : {0.05, 0.3, 0.6, 0.9, 0.99, 0.9999}) {
-      const double p = x * pa, tau = ys.tau_on_surface(p, rp);
-      INFO("x = " << x);
-      CHECK(ys.level_ratio(p, tau, rp) == Approx(1.0).epsilon(1e-10));
-      for (double c : {0.8, 0.31, 0.02}) CHECK(ys.level_ratio(c * p, c * tau, rp) == Approx(c).epsilon(1e-10));
-    }
+    REQUIRE(ys.at(rp).k > 0.4);
+    testing::check_level_ratio(ys, rp);
   }
 }
 
@@ -109,17 +92,7 @@ TEST_CASE("steep apex: 1:1 is untouched, a sheared path compacts later, tangent 
   // "0:0" at low pressure: with the cap the sheared state needs nearly p_a, so it is less dense
   const MaterialState c = testing::process_state(paper, 0, 0, 0.05), d = testing::process_state(steep, 0, 0, 0.05);
   CHECK(d.density < c.density - 0.01);
-  for (FlowDirection dir : {FlowDirection::implicit, FlowDirection::secant}) {
-    UpdateOptions o;
-    o.flow_direction = dir;
-    const NanopowderMaterial mat(steep_model(), o);
-    const TangentCheck t = check_tangent(mat, 300, 11, 1e-4);
-    INFO("direction " << int(dir) << ": checked " << t.checked << ", skipped " << t.skipped_branch_change
-                      << ", max relative error " << t.max_relative_error);
-    CHECK(t.failed == 0);
-    CHECK(t.checked > 200);
-    testing::check_fuzz_clean(mat, 5000, 41);
-  }
+  testing::check_tangent_and_fuzz_both_rules(steep_model(), 300, 11, 200, 5000, 41);
 }
 
 TEST_CASE("apex_steepness in a model file: read, written back, out of range refused by key", "[apex][model]") {

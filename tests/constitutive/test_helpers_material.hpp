@@ -7,6 +7,7 @@
 #include "nanopress/constitutive/material.hpp"
 #include "nanopress/constitutive/model_parameters.hpp"
 #include "nanopress/constitutive/stress_tests.hpp"
+#include "nanopress/constitutive/yield_surface.hpp"
 
 namespace nanopress::constitutive::testing {
 
@@ -100,6 +101,51 @@ inline FuzzReport check_fuzz_clean(const NanopowderMaterial& mat, long increment
   CHECK(r.negative_lambda == 0);
   CHECK(r.rho_plast_decrease_in_compression == 0);
   return r;
+}
+
+/// For both flow rules: the consistent tangent against central differences at `samples` random
+/// states (tolerance 1e-4, at least `min_checked` checked) and a clean fuzz of `increments`.
+inline void check_tangent_and_fuzz_both_rules(const ModelParameters& model, long samples, std::uint64_t seed,
+                                               long min_checked, long increments, long states) {
+  for (FlowDirection d : {FlowDirection::implicit, FlowDirection::secant}) {
+    UpdateOptions o;
+    o.flow_direction = d;
+    const NanopowderMaterial mat(model, o);
+    const TangentCheck c = check_tangent(mat, samples, seed, 1e-4);
+    INFO("direction " << int(d) << ": checked " << c.checked << ", skipped " << c.skipped_branch_change
+                      << ", max relative error " << c.max_relative_error);
+    CHECK(c.failed == 0);
+    CHECK(c.checked > min_checked);
+    check_fuzz_clean(mat, increments, states);
+  }
+}
+
+
+/// The level ratio s of the softening at rho_plast: p / p_a on the axis, 0 only at zero stress,
+/// continuous through p = 0 (tau / (tau1 p_a) from both sides), 1 on the surface (its tension side
+/// p_tip < p < 0 included), self-similar (c p, c tau) -> c, capped at 1 outside.
+inline void check_level_ratio(const YieldSurface& ys, double rp) {
+  const YieldPoint y = ys.at(rp);
+  INFO("rho_plast = " << rp << ", k = " << y.k);
+  const double pa = y.p_a;
+  CHECK(ys.level_ratio(0.37 * pa, 0.0, rp) == Approx(0.37).epsilon(1e-14));
+  CHECK(ys.level_ratio(0.0, 0.0, rp) == 0.0);
+  const double tau0 = 0.02 * pa, s0 = tau0 / (y.tau1 * pa);
+  CHECK(ys.level_ratio(0.0, tau0, rp) == Approx(s0).epsilon(1e-14));
+  CHECK(ys.level_ratio(1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
+  CHECK(ys.level_ratio(-1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
+  for (double x : {0.2, 0.5, 0.9}) {
+    const double p = x * y.p_tip;
+    CHECK(ys.level_ratio(p, ys.tau_on_surface(p, rp), rp) == Approx(1.0).epsilon(1e-10));
+    CHECK(ys.level_ratio(0.3 * p, 0.3 * ys.tau_on_surface(p, rp), rp) == Approx(0.3).epsilon(1e-10));
+  }
+  for (double x : {0.05, 0.3, 0.6, 0.9, 0.99, 0.9999}) {
+    const double p = x * pa, tau = ys.tau_on_surface(p, rp);
+    INFO("x = " << x);
+    CHECK(ys.level_ratio(p, tau, rp) == Approx(1.0).epsilon(1e-10));
+    for (double c : {0.8, 0.31, 0.02}) CHECK(ys.level_ratio(c * p, c * tau, rp) == Approx(c).epsilon(1e-10));
+  }
+  CHECK(ys.level_ratio(1.5 * pa, 0.0, rp) == 1.0);
 }
 
 }  // namespace nanopress::constitutive::testing

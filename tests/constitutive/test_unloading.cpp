@@ -20,33 +20,7 @@ ModelParameters softened_model(double g0 = 0.3, double m = 0.45) { return testin
 
 TEST_CASE("level ratio: p / p_a on the axis, 1 on Eq. (14), continuous through p = 0, self-similar", "[unloading]") {
   const YieldSurface ys(testing::paper_model());
-  for (double rp : {0.45, 0.55, 0.6}) {
-    INFO("rho_plast = " << rp);
-    const YieldPoint y = ys.at(rp);
-    const double pa = y.p_a;
-    CHECK(ys.level_ratio(0.37 * pa, 0.0, rp) == Approx(0.37).epsilon(1e-14));
-    CHECK(ys.level_ratio(0.0, 0.0, rp) == 0.0);  // zero only at zero stress
-    // across p = 0 (where sheared unloading paths pass): tau / (tau1 p_a) from both sides
-    const double tau0 = 0.02 * pa, s0 = tau0 / (y.tau1 * pa);
-    CHECK(ys.level_ratio(0.0, tau0, rp) == Approx(s0).epsilon(1e-14));
-    CHECK(ys.level_ratio(1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
-    CHECK(ys.level_ratio(-1e-9 * pa, tau0, rp) == Approx(s0).epsilon(1e-6));
-    // the tension side of Eq. (14), p_tip < p < 0, is on the surface too
-    for (double x : {0.2, 0.5, 0.9}) {
-      const double p = x * y.p_tip;
-      CHECK(ys.level_ratio(p, ys.tau_on_surface(p, rp), rp) == Approx(1.0).epsilon(1e-10));
-      CHECK(ys.level_ratio(0.3 * p, 0.3 * ys.tau_on_surface(p, rp), rp) == Approx(0.3).epsilon(1e-10));
-    }
-    for (double x : {0.05, 0.3, 0.6, 0.9, 0.99}) {
-      const double p = x * pa, tau = ys.tau_on_surface(p, rp);
-      INFO("x = " << x);
-      CHECK(ys.level_ratio(p, tau, rp) == Approx(1.0).epsilon(1e-10));
-      // the scaled family: (c p, c tau) lies on the level of apex c p_a
-      for (double c : {0.8, 0.31, 0.02})
-        CHECK(ys.level_ratio(c * p, c * tau, rp) == Approx(c).epsilon(1e-10));
-    }
-    CHECK(ys.level_ratio(1.5 * pa, 0.0, rp) == 1.0);  // outside: capped
-  }
+  for (double rp : {0.45, 0.55, 0.6}) testing::check_level_ratio(ys, rp);
 }
 
 TEST_CASE("softening factor: g0 at zero stress, 1 on the surface, g0 = 1 switches it off", "[unloading]") {
@@ -101,17 +75,7 @@ TEST_CASE("softened unloading: more springback, tangent exact, fuzz clean", "[un
     return s.density;
   };
   CHECK(unloaded_density(soft_mat) < unloaded_density(stiff_mat) - 0.005);
-  for (FlowDirection d : {FlowDirection::implicit, FlowDirection::secant}) {
-    UpdateOptions o;
-    o.flow_direction = d;
-    const NanopowderMaterial mat(softened_model(), o);
-    const TangentCheck c = check_tangent(mat, 200, 3, 1e-4);
-    INFO("direction " << int(d) << ": checked " << c.checked << ", skipped " << c.skipped_branch_change
-                      << ", max relative error " << c.max_relative_error);
-    CHECK(c.failed == 0);
-    CHECK(c.checked > 150);
-    testing::check_fuzz_clean(mat, 5000, 40);
-  }
+  testing::check_tangent_and_fuzz_both_rules(softened_model(), 200, 3, 150, 5000, 40);
 }
 
 TEST_CASE("point driver: the unloading lands on p_z = 0, so the unloaded density converges in the step", "[unloading][point]") {
