@@ -55,10 +55,11 @@ T apex_phi(const T& x, const T& k, T& dphi) {
 
 /// psi = phi(x) / (1 - x) for x = 1 - w^2 (w >= 0): smooth at the apex, where phi's square root is
 /// not (the level-ratio search runs in w for that reason).
+/// `inv_e_k` = 1 / E(-k), constant along a search at fixed k (the caller computes it once).
 template <class T>
-T apex_psi_of_w(const T& w, double k) {
+T apex_psi_of_w(const T& w, double k, double inv_e_k) {
   if (k == 0.0) return T(1.0);
-  return expm1_ratio(T(-k * (w * w))) / expm1_ratio(-k);
+  return expm1_ratio(T(-k * (w * w))) * inv_e_k;
 }
 
 }  // namespace nanopress::constitutive::detail

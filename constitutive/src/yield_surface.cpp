@@ -132,10 +132,10 @@ double YieldSurface::level_ratio(double p, double tau, const YieldPoint& y) {
   // 0 > G(w_tip) = -tau t1 / t2 with w_tip^2 = 1 + t1 / t2, root in (1, w_tip). One root in each
   // bracket (tau u / p is monotone along the level); Newton, kept inside the shrinking bracket.
   double lo = p > 0.0 ? 0.0 : 1.0, hi = p > 0.0 ? 1.0 : std::sqrt(1.0 + t1 / t2);
-  const double k = y.k;
+  const double k = y.k, inv_e_k = k == 0.0 ? 1.0 : 1.0 / detail::expm1_ratio(-k);
   auto G = [&](double w, double& d) {
     const Dual<1> W = Dual<1>::variable(w, 0), u = 1.0 - W * W;
-    const Dual<1> g = tau * u - p * (t1 + t2 * u) * W * sqrt(detail::apex_psi_of_w(W, k));
+    const Dual<1> g = tau * u - p * (t1 + t2 * u) * W * sqrt(detail::apex_psi_of_w(W, k, inv_e_k));
     d = g.d[0];
     return g.v;
   };
