@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "nanopress/constitutive/calibration_formulas.hpp"
+#include "nanopress/constitutive/curve_compare.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/constitutive/stress_tests.hpp"
 #include "nanopress/constitutive/yield_surface.hpp"
@@ -120,5 +121,38 @@ TEST_CASE("apex_steepness in a model file: read, written back, out of range refu
     CHECK(w.find("steep.json") != std::string::npos);
     CHECK(w.find("yield.apex_steepness.ln_k") != std::string::npos);
     CHECK(w.find("200") != std::string::npos);
+  }
+}
+
+TEST_CASE("the calibrated model against data/dem: the cap brings sheared loading at 0.1 GPa to the DEM", "[apex][calibrated]") {
+  // point driver, step 0.001, loading density at p_z = 0.1 and 1 GPa, model - DEM. Measured with
+  // the apex steepness (2026-12-17): "0;0" +0.0126 / -0.0009, "0;0.5" +0.0035 / +0.0005,
+  // "0.196;0.196" +0.0045 / +0.0003; the same model without it +0.027, +0.016, +0.018 at 0.1 GPa.
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  ModelParameters with = read_model_file(src + "/data/models/calibrated.json");
+  REQUIRE(with.yield.has_apex_steepness);
+  ModelParameters without = with;
+  without.yield.has_apex_steepness = false;
+  auto errors = [&](const ModelParameters& m, const std::string& process) {
+    const CurveTable dem = read_curve_csv(src + "/data/dem/" + process + ".csv");
+    PointSettings s = settings_from_curve(dem);
+    s.strain_step = 0.001;
+    const CurveComparison c = compare_curves(dem, run_point(NanopowderMaterial(m), s));
+    double at01 = std::nan(""), at1 = std::nan("");
+    for (const auto& [pz, e] : c.density_error_at_pz) {
+      if (pz == 0.1) at01 = e;
+      if (pz == 1.0) at1 = e;
+    }
+    return std::pair{at01, at1};
+  };
+  const std::pair<std::string, double> cases[] = {{"kx0_ky0", 0.016}, {"kx0_ky0.5", 0.006}, {"kx0.196152_ky0.196152", 0.007}};
+  for (const auto& [process, bound] : cases) {
+    INFO(process);
+    const auto [e01, e1] = errors(with, process);
+    CHECK(std::fabs(e01) < bound);
+    CHECK(std::fabs(e1) < 0.002);
+    const auto [f01, f1] = errors(without, process);
+    CHECK(f01 > e01 + 0.01);  // Eq. (14) alone compacts the sheared paths too early
+    (void)f1;
   }
 }
