@@ -5,8 +5,8 @@
 // large tau, which sqrt(1 - x) cannot draw. The generalisation
 //     phi(x; k) = (1 - x) E(k (x - 1)) / E(-k),   E(z) = (e^z - 1) / z,  E(0) = 1,
 // keeps phi(0) = 1 (the cohesion tau1 p_a) and phi(1) = 0 (the apex at p_a), and its slope at
-// the apex, -1/E(-k) = -k/(1 - e^-k), steepens with k: k = 0 is Eq. (14) exactly, k = 20 puts
-// 95 % of tau_max within 10 % of p_a. Beyond the apex (x > 1, where only Newton iterates go) phi
+// the apex, -1/E(-k) = -k/(1 - e^-k), steepens with k: k = 0 is Eq. (14) exactly, at k = 20
+// sqrt(phi(0.9)) = 0.93 (tests/constitutive/test_apex.cpp). Beyond the apex (x > 1, where only Newton iterates go) phi
 // continues by its second-order Taylor polynomial, so nothing overflows and f stays C2 at x = 1.
 // Written once for double and dual numbers (the return's Jacobian and tangent differentiate it).
 #include <cmath>
@@ -51,6 +51,13 @@ T apex_phi(const T& x, const T& k, T& dphi) {
   expm1_ratio_and_slope(z, e, de);
   dphi = -(e + z * de) * inv_ek;
   return -u * e * inv_ek;
+}
+
+/// df/dx of the squared form f = q^2 - g^2 phi(x), g = tau1 + tau2 x: the p-part of the normal
+/// (its tau-part is df/dq = 2 q), shared by the return and the calibration's normals.
+template <class T, class U>
+T yield_df_dx(const T& g, const U& tau2, const T& phi, const T& dphi) {
+  return -g * (2.0 * tau2 * phi + g * dphi);
 }
 
 /// psi = phi(x) / (1 - x) for x = 1 - w^2 (w >= 0): smooth at the apex, where phi's square root is

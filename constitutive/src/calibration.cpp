@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -27,7 +26,6 @@ std::string fmt(double v, const char* f = "%g") {
 }
 
 bool is_uniform(double kx, double ky) { return std::abs(kx - 1) < 1e-9 && std::abs(ky - 1) < 1e-9; }
-bool is_uniform_name(const std::string& n) { return n == "1:1"; }
 
 /// Slopes d y / d density of each y by least squares over rows with |density - d0| <= w.
 bool local_slopes(const std::vector<double>& d, const std::vector<const std::vector<double>*>& ys, double d0, double w,
@@ -425,10 +423,10 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   // Nelder-Mead on the residual of that linear fit (variable projection).
   const double L_lo = levels.front(), L_hi = levels.back();
   auto k_law = [&](double lnk_lo, double lnk_hi) {
-    LinearLaw law;
-    law.c1 = (lnk_hi - lnk_lo) / (L_hi - L_lo);
-    law.c0 = lnk_lo - law.c1 * L_lo;
-    return law;
+    LinearLaw lnk;
+    lnk.c1 = (lnk_hi - lnk_lo) / (L_hi - L_lo);
+    lnk.c0 = lnk_lo - lnk.c1 * L_lo;
+    return lnk;
   };
   // The four coefficients are the laws' values at the lowest and highest level, each >= tau_min:
   // tau1 > 0 keeps the stress-free state inside the surface, tau2 > 0 closes it on the tension
@@ -468,6 +466,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       }
       const double e = (A * v - y).squaredNorm();
       if (e < best) best = e, v_best = v;
+      if (active == 0) break;  // the unconstrained fit is feasible, so it is the optimum
     }
     // back to tau_i = c0 + c1 rho_plast
     const double c1_1 = (v_best(1) - v_best(0)) / D, c1_2 = (v_best(3) - v_best(2)) / D;
@@ -543,16 +542,12 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
     lf.tau2_se = std::sqrt(s2 * lf.inv22);
     lv.push_back(lf.level), t1.push_back(lf.tau1), t2.push_back(lf.tau2);
   }
-  {
-    const LineFit joint1 = r.tau1_law, joint2 = r.tau2_law;
-    r.tau1_law = fit_line(lv, t1, "tau1(rho_plast)");  // for rms of the per-level values about the law
-    r.tau2_law = fit_line(lv, t2, "tau2(rho_plast)");
-    r.tau1_law.c0 = joint1.c0, r.tau1_law.c1 = joint1.c1, r.tau2_law.c0 = joint2.c0, r.tau2_law.c1 = joint2.c1;
-    double e1 = 0, e2 = 0;
-    for (std::size_t i = 0; i < lv.size(); ++i)
-      e1 += std::pow(t1[i] - joint1.c0 - joint1.c1 * lv[i], 2), e2 += std::pow(t2[i] - joint2.c0 - joint2.c1 * lv[i], 2);
-    r.tau1_law.rms = std::sqrt(e1 / double(lv.size()));
-    r.tau2_law.rms = std::sqrt(e2 / double(lv.size()));
+  // rms of the per-level values about the laws
+  for (auto [fit, values] : {std::pair{&r.tau1_law, &t1}, std::pair{&r.tau2_law, &t2}}) {
+    double e = 0;
+    for (std::size_t i = 0; i < lv.size(); ++i) e += std::pow((*values)[i] - fit->c0 - fit->c1 * lv[i], 2);
+    fit->rms = std::sqrt(e / double(lv.size()));
+    fit->points = int(lv.size());
   }
   for (LevelFit& lf : r.levels) {
     double ss = 0;
@@ -601,8 +596,9 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
     pt.omega = omega_eq21(pt.v, pt.n, pt.t);
     // Near the apex n and t both point along p and Eq. (21) is 0/0: omega is not measurable there.
     const double angle_deg = std::acos(std::min(1.0, pt.n[0] * pt.t[0] + pt.n[1] * pt.t[1])) * 180.0 / 3.14159265358979;
-    pt.has_flow = std::isfinite(pt.omega) && angle_deg >= s.omega_min_angle_deg && pt.level >= s.omega_level_min;
-    if (std::isfinite(pt.omega) && angle_deg < s.omega_min_angle_deg && pt.level >= s.omega_level_min)
+    const bool fitted_level = pt.level >= s.omega_level_min, measurable = angle_deg >= s.omega_min_angle_deg;
+    pt.has_flow = std::isfinite(pt.omega) && measurable && fitted_level;
+    if (std::isfinite(pt.omega) && !measurable && fitted_level)
       r.warnings.push_back("process " + a.name + " at rho_plast = " + fmt(pt.level) + ": normal and path direction only " +
                            fmt(angle_deg, "%.2g") + " degrees apart, omega (Eq. 21) not measurable; left out of Eq. (22)");
     if (pt.has_flow) {

@@ -35,9 +35,9 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
   out.requested = n;
   std::map<std::string, std::vector<double>> samples;
   std::set<std::string> messages;
-  // The reverse-loading fit runs the point driver on every sheared process (0.6 s, as long as
-  // the rest of a replicate): the replicates leave it out, so yield.reverse has no interval
-  // (docs/calibration.md).
+  // The reverse-loading fit runs the point driver on every sheared process (0.7 s; the rest of a
+  // replicate, apex-steepness fit included, 1.1 s): the replicates leave it out, so yield.reverse
+  // has no interval (docs/calibration.md).
   Settings replicate_settings = s;
   replicate_settings.reverse_loading = false;
   for (int b = 0; b < n; ++b) {

@@ -64,7 +64,7 @@ std::array<double, 2> yield_normal(double p, double tau, double p_a, double t1, 
   const double x = p / p_a, g = t1 + t2 * x, q = tau / p_a;
   double dphi;
   const double phi = detail::apex_phi(x, k, dphi);
-  const double gp = -g * (2.0 * t2 * phi + g * dphi), gt = 2.0 * q;
+  const double gp = detail::yield_df_dx(g, t2, phi, dphi), gt = 2.0 * q;
   const double n = std::hypot(gp, gt);
   return {gp / n, gt / n};
 }

@@ -165,7 +165,8 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
          "φ(x; k) = (1 − x) E(k (x − 1)) / E(−k), E(z) = (e^z − 1)/z, a cap at the apex for large k and Eq. (14) "
          "for k → 0, with ln k = " << num(r.ln_apex_law.c0) << " + (" << num(r.ln_apex_law.c1)
       << ") ρ_plast (column k), fitted jointly with the laws (for given k the surface is linear in the four "
-         "coefficients; ln k at the lowest and highest level by Nelder–Mead on that fit's residual). RMS of τ/p_a over "
+         "coefficients, fitted with τ1, τ2 ≥ 0.05 at the ends of the range; ln k at the lowest and highest level by "
+         "Nelder–Mead on that fit's residual). RMS of τ/p_a over "
          "the fitted points: " << num(r.law_rms_tau_over_pa) << ", against " << num(r.law_rms_tau_over_pa_eq14)
       << " with Eq. (14) (k = 0) and the same laws refitted.\n\n";
   else
@@ -253,7 +254,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << " sheared processes, least squares in ρ at the DEM's p_z: ratio = " << num(v.ratio)
         << ", memory strain = " << num(v.memory_strain) << " (grid); RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
-        << "). No bootstrap interval: the replicates leave this fit out (0.6 s each, doubling a replicate's time).\n\n"
+        << "). No bootstrap interval: the replicates leave this fit out (0.7 s each, on top of 1.1 s for the rest of a replicate).\n\n"
            "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";
       for (const ReverseFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rho_unloaded_dem) << " | " << num(q.rho_unloaded_model) << " | "

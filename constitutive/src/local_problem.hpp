@@ -157,7 +157,7 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   const T phi = apex_phi(x, k, dphi);
   const T f = q * q - g * g * phi;
   // gp = df/dx, gt = df/dq: the normal in (p, tau) up to the common factor 1/p_a
-  const T gp = -g * (2.0 * t2 * phi + g * dphi), gt = 2.0 * q;
+  const T gp = yield_df_dx(g, t2, phi, dphi), gt = 2.0 * q;
   const T gn = sqrt(gp * gp + gt * gt);
   const T np = gp / gn, nt = gt / gn;
   T tp, tt;

@@ -90,7 +90,7 @@ namespace nanopress::constitutive::testing {
 inline FuzzReport check_fuzz_clean(const NanopowderMaterial& mat, long increments, long states) {
   FuzzSettings fs;
   fs.increments = increments;
-  fs.states = states;
+  fs.states = int(states);
   const FuzzReport r = run_fuzz(mat, fs);
   INFO("elastic " << r.elastic << " plastic " << r.plastic << " tension " << r.tension << " substepped "
                   << r.substepped << " failed " << r.failed << " max|f| " << r.max_abs_f << " mean it "

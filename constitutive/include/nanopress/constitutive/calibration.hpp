@@ -123,7 +123,7 @@ struct Result {
   std::vector<ProcessAnalysis> processes;  ///< sorted by name
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"
   std::vector<LevelFit> levels;
-  LineFit tau1_law, tau2_law;  ///< against rho_plast, one joint fit of Eq. (14) to all points
+  LineFit tau1_law, tau2_law;  ///< against rho_plast, one joint (bounded) fit of the surface to all points; rms: of the per-level values about them
   bool has_apex_steepness = false;
   LinearLaw ln_apex_law;       ///< ln k(rho_plast), fitted jointly with the laws (Settings::apex_steepness)
   double law_rms_tau_over_pa = 0, law_rms_tau_over_pa_eq14 = 0;  ///< RMS of tau/p_a about the joint fit; the same with k = 0

@@ -61,9 +61,9 @@ class YieldSurface {
  private:
   ApexTable apex_;
   LinearLaw tau1_, tau2_;
-  bool has_k_ = false;
-  LinearLaw ln_k_;
   double rho_min_ = 0, rho_max_ = 1, cutoff_ = 0.5;
+  bool has_k_ = false;  ///< apex steepness: k = exp(ln_k_(rho_plast)), else 0
+  LinearLaw ln_k_;
 };
 
 }  // namespace nanopress::constitutive
