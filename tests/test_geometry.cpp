@@ -60,14 +60,38 @@ TEST_CASE("the Verlet list holds every pair within the cutoff through deformatio
       for (std::size_t j = i + 1; j < x.size(); ++j) {
         const Vec3 r = sys.cell.minimum_image({p.sx[i], p.sy[i], p.sz[i]}, {p.sx[j], p.sy[j], p.sz[j]});
         if (norm(r) >= rc) continue;
+        const bool row_i = NeighborList::row_holds(i, j, x.size());
+        const std::size_t owner = row_i ? i : j, partner = row_i ? j : i;
         bool found = false;
-        for (int e = sys.list.row_begin[i]; e < sys.list.row_begin[i + 1]; ++e) found |= sys.list.second[e] == int(j);
+        for (int e = sys.list.row_begin[owner]; e < sys.list.row_begin[owner + 1]; ++e)
+          found |= sys.list.second[e] == int(partner);
         missing += !found;
       }
     REQUIRE(missing == 0);
   }
   CHECK(rebuilds > 3);    // the criterion does trigger
   CHECK(rebuilds < 150);  // but not at every step
+}
+
+TEST_CASE("each pair has exactly one row, and a cell-ordered chain puts half of every particle's pairs in its row",
+          "[cell][list]") {
+  for (std::size_t n : {2u, 3u, 4u, 7u, 8u, 4000u}) {
+    INFO("n = " << n);
+    for (std::size_t i = 0; i < std::min<std::size_t>(n, 64); ++i)
+      for (std::size_t j = 0; j < n; ++j)
+        if (i != j) REQUIRE(NeighborList::row_holds(i, j, n) != NeighborList::row_holds(j, i, n));
+  }
+  // A periodic chain, each particle touching the three next labels on both sides: with the rule
+  // "row min(i, j)" the first three rows held 6, 5 and 4 pairs and the last three none.
+  const std::size_t n = 4000;
+  for (std::size_t i = 0; i < n; ++i) {
+    int held = 0;
+    for (std::size_t d = 1; d <= 3; ++d) {
+      held += NeighborList::row_holds(i, (i + d) % n, n);
+      held += NeighborList::row_holds(i, (i + n - d) % n, n);
+    }
+    REQUIRE(held == 3);
+  }
 }
 
 TEST_CASE("Love stress of a compressed simple cubic lattice is f/a^2 on each axis", "[stress]") {

@@ -2,6 +2,8 @@
 // third law, balance of angular momentum, history rotation, sliding and moment caps.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+
 #include "nanopress/dem/random.hpp"
 #include "test_helpers.hpp"
 
@@ -72,6 +74,72 @@ TEST_CASE("three particles: Newton's third law and balance of angular momentum",
     }
     CHECK(norm(total_force) < 1e-12 * scale);
     CHECK(norm(total_moment) < 1e-10 * scale * 80.0);
+  }
+}
+
+namespace {
+/// The list of `sys` with every entry held by the other member, its history seen from there.
+NeighborList swapped_list(const System& sys) {
+  struct Entry {
+    std::int32_t i, j;
+    ContactHistory h;
+  };
+  std::vector<Entry> entries;
+  for (std::size_t e = 0; e < sys.list.size(); ++e)
+    entries.push_back({sys.list.second[e], sys.list.first[e], sys.list.history[e].reversed()});
+  std::sort(entries.begin(), entries.end(),
+            [](const Entry& a, const Entry& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+  const std::size_t n = sys.size();
+  NeighborList l;
+  l.row_begin.assign(n + 1, 0);
+  l.as_second_begin.assign(n + 1, 0);
+  for (const Entry& en : entries) {
+    ++l.row_begin[std::size_t(en.i) + 1];
+    ++l.as_second_begin[std::size_t(en.j) + 1];
+    l.first.push_back(en.i);
+    l.second.push_back(en.j);
+    l.history.push_back(en.h);
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    l.row_begin[k + 1] += l.row_begin[k];
+    l.as_second_begin[k + 1] += l.as_second_begin[k];
+  }
+  l.as_second_entry.resize(entries.size());
+  std::vector<std::int32_t> fill(l.as_second_begin.begin(), l.as_second_begin.end() - 1);
+  for (std::size_t e = 0; e < entries.size(); ++e) l.as_second_entry[std::size_t(fill[std::size_t(l.second[e])]++)] = std::int32_t(e);
+  return l;
+}
+}  // namespace
+
+TEST_CASE("a pair held by the other member, with its history reversed, gives the same forces to the bit",
+          "[pair][history]") {
+  // What lets a run file written with another ownership rule resume exactly (run_file.cpp).
+  for (std::uint64_t seed : {1u, 2u}) {
+    System a = loaded_triplet(Material{}, seed);  // tangential, twisting and rolling history set
+    NeighborList flipped = swapped_list(a);
+    System b = a;
+    Random rng(seed + 10);
+    for (std::size_t k = 0; k < a.size(); ++k) {  // one more increment on the stored history
+      const double d[4] = {0.004 * (rng.uniform() - 0.5), 0.004 * (rng.uniform() - 0.5), 0.004 * (rng.uniform() - 0.5),
+                           0.002 * (rng.uniform() - 0.5) / 80.0};
+      for (System* s : {&a, &b}) {
+        s->particles.dphix[k] = d[0];
+        s->particles.dphiy[k] = d[1];
+        s->particles.dphiz[k] = d[2];
+        s->particles.sz[k] += d[3];
+      }
+    }
+    const EvaluationSummary ea = a.field().evaluate(a.particles, a.cell, a.list);
+    const EvaluationSummary eb = b.field().evaluate(b.particles, b.cell, flipped);
+    REQUIRE(ea.contacts == 3);
+    CHECK(eb.contacts == 3);
+    for (std::size_t k = 0; k < a.size(); ++k)
+      for (int c = 0; c < 3; ++c) {
+        CHECK(force(a, k)[c] == force(b, k)[c]);
+        CHECK(torque(a, k)[c] == torque(b, k)[c]);
+        CHECK(std::fabs(torque(a, k)[c]) > 0.0);
+      }
+    for (int c = 0; c < 9; ++c) CHECK(eb.stress[c] == Approx(ea.stress[c]).epsilon(1e-14).margin(1e-18));
   }
 }
 

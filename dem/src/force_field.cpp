@@ -99,7 +99,8 @@ struct PairBlock {
 
 }  // namespace
 
-EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list) {
+EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list,
+                                      const GatheredChunk& after_gather) {
   const std::size_t m = list.size();
   pair_forces_.resize(m);
   const Material& mat = material_;
@@ -288,37 +289,44 @@ EvaluationSummary ForceField::evaluate(Particles& p, const PeriodicCell& cell, N
   });
 
   // Gather in a fixed order: first the entries where the particle is second (sorted by partner),
-  // then its own row (sorted by partner).
+  // then its own row (sorted by partner). By reduction chunks, statically: the same particles per
+  // thread as the pair pass above, so each thread reads the pair forces it has just written.
   const PairForce* __restrict pf = pair_forces_.data();
   const std::array<double, 3>* __restrict ti = moments ? torque_i_.data() : nullptr;
+  const std::size_t chunks = chunk_count(n_particles);
 #pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < n_particles; ++k) {
-    double f[3] = {0, 0, 0}, t[3] = {0, 0, 0};
-    for (int q = list.as_second_begin[k]; q < list.as_second_begin[k + 1]; ++q) {
-      const PairForce& o = pf[list.as_second_entry[q]];
-      for (int a = 0; a < 3; ++a) {
-        f[a] -= o.force[a];
-        t[a] += o.torque_j[a];
-      }
-    }
-    if (moments) {
-      for (int e = list.row_begin[k]; e < list.row_begin[k + 1]; ++e) {
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const std::size_t chunk_begin = c * reduction_chunk;
+    const std::size_t chunk_end = std::min(n_particles, chunk_begin + reduction_chunk);
+    for (std::size_t k = chunk_begin; k < chunk_end; ++k) {
+      double f[3] = {0, 0, 0}, t[3] = {0, 0, 0};
+      for (int q = list.as_second_begin[k]; q < list.as_second_begin[k + 1]; ++q) {
+        const PairForce& o = pf[list.as_second_entry[q]];
         for (int a = 0; a < 3; ++a) {
-          f[a] += pf[e].force[a];
-          t[a] += ti[e][a];
+          f[a] -= o.force[a];
+          t[a] += o.torque_j[a];
         }
       }
-    } else {
-      for (int e = list.row_begin[k]; e < list.row_begin[k + 1]; ++e) {
-        for (int a = 0; a < 3; ++a) {
-          f[a] += pf[e].force[a];
-          t[a] += pf[e].torque_j[a];
+      if (moments) {
+        for (int e = list.row_begin[k]; e < list.row_begin[k + 1]; ++e) {
+          for (int a = 0; a < 3; ++a) {
+            f[a] += pf[e].force[a];
+            t[a] += ti[e][a];
+          }
+        }
+      } else {
+        for (int e = list.row_begin[k]; e < list.row_begin[k + 1]; ++e) {
+          for (int a = 0; a < 3; ++a) {
+            f[a] += pf[e].force[a];
+            t[a] += pf[e].torque_j[a];
+          }
         }
       }
+      p.fx[k] = f[0]; p.fy[k] = f[1]; p.fz[k] = f[2];
+      p.tx[k] = t[0]; p.ty[k] = t[1]; p.tz[k] = t[2];
+      p.dphix[k] = p.dphiy[k] = p.dphiz[k] = 0.0;
     }
-    p.fx[k] = f[0]; p.fy[k] = f[1]; p.fz[k] = f[2];
-    p.tx[k] = t[0]; p.ty[k] = t[1]; p.tz[k] = t[2];
-    p.dphix[k] = p.dphiy[k] = p.dphiz[k] = 0.0;
+    if (after_gather) after_gather(chunk_begin, chunk_end);
   }
   return summary;
 }

@@ -83,7 +83,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, double cu
                                    (cz + dz + grid.n[2]) % grid.n[2]);
           for (int k = grid.cell_begin[c]; k < grid.cell_begin[c + 1]; ++k) {
             const std::int32_t j = grid.cell_particles[k];
-            if (static_cast<std::size_t>(j) <= i) continue;
+            if (static_cast<std::size_t>(j) == i || !row_holds(i, std::size_t(j), n)) continue;
             const Vec3 r = cell.minimum_image(si, {p.sx[j], p.sy[j], p.sz[j]});
             if (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] < reach2) row.push_back(j);
           }
@@ -134,22 +134,29 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, double cu
   ++builds_;
 }
 
-bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell) const {
-  if (ref_sx_.size() != p.size()) return true;
+NeighborList::DisplacementLimit NeighborList::displacement_limit(const Particles& p, const PeriodicCell& cell) const {
+  DisplacementLimit lim;
+  if (ref_sx_.size() != p.size()) return lim;
   double lambda_min = 1.0;
   for (int a = 0; a < 3; ++a) lambda_min = std::min(lambda_min, cell.length[a] / ref_length_[a]);
   const double allowed = 0.5 * (lambda_min * (cutoff_ + skin_) - cutoff_);
-  if (allowed <= 0.0) return true;
-  const double allowed2 = allowed * allowed;
+  if (allowed <= 0.0) return lim;
+  lim.always = false;
+  lim.allowed2 = allowed * allowed;
+  for (int a = 0; a < 3; ++a) lim.length[a] = cell.length[a];
+  lim.ref[0] = ref_sx_.data();
+  lim.ref[1] = ref_sy_.data();
+  lim.ref[2] = ref_sz_.data();
+  return lim;
+}
+
+bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell) const {
+  const DisplacementLimit lim = displacement_limit(p, cell);
+  if (lim.always) return true;
   const std::size_t n = p.size();
-  const double lx = cell.length[0], ly = cell.length[1], lz = cell.length[2];
   int bad = 0;
 #pragma omp parallel for reduction(| : bad) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = (p.sx[i] - ref_sx_[i]) * lx, dy = (p.sy[i] - ref_sy_[i]) * ly,
-                 dz = (p.sz[i] - ref_sz_[i]) * lz;
-    bad |= (dx * dx + dy * dy + dz * dz > allowed2) ? 1 : 0;
-  }
+  for (std::size_t i = 0; i < n; ++i) bad |= lim.exceeded(i, p.sx[i], p.sy[i], p.sz[i]) ? 1 : 0;
   return bad != 0;
 }
 

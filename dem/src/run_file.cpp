@@ -1,5 +1,6 @@
 #include "nanopress/dem/run_file.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "nanopress/dem/atomic_file.hpp"
@@ -215,14 +216,18 @@ void read_run_file(const std::string& path, CompactionRun& run) {
     p.phiy[i] = phi[3 * i + 1];
     p.phiz[i] = phi[3 * i + 2];
   }
-  NeighborList saved;  // contact pairs only, in list order (sorted by i, then j)
-  saved.row_begin.assign(n + 1, 0);
+  // Contact pairs only, each in the row that holds it now: files written before the cyclic
+  // ownership rule (NeighborList::row_holds) hold every pair in row min(i, j).
+  struct SavedPair {
+    std::int32_t i, j;
+    ContactHistory h;
+  };
+  std::vector<SavedPair> saved_pairs;
+  saved_pairs.reserve(flags.size());
   for (std::size_t c = 0; c < flags.size(); ++c) {
     const int i = pairs[2 * c], j = pairs[2 * c + 1];
-    if (i < 0 || j <= i || std::size_t(j) >= n) throw std::runtime_error("'" + path + "': bad contact pair");
-    ++saved.row_begin[i + 1];
-    saved.first.push_back(i);
-    saved.second.push_back(j);
+    if (i < 0 || j < 0 || i == j || std::size_t(i) >= n || std::size_t(j) >= n)
+      throw std::runtime_error("'" + path + "': bad contact pair");
     ContactHistory h{};
     const double* v = &hist[11 * c];
     for (int a = 0; a < 3; ++a) {
@@ -233,7 +238,18 @@ void read_run_file(const std::string& path, CompactionRun& run) {
     h.twist = v[9];
     h.r_min = v[10];
     h.flags = flags[c];
-    saved.history.push_back(h);
+    if (NeighborList::row_holds(std::size_t(i), std::size_t(j), n)) saved_pairs.push_back({i, j, h});
+    else saved_pairs.push_back({j, i, h.reversed()});
+  }
+  std::sort(saved_pairs.begin(), saved_pairs.end(),
+            [](const SavedPair& a, const SavedPair& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+  NeighborList saved;
+  saved.row_begin.assign(n + 1, 0);
+  for (const SavedPair& sp : saved_pairs) {
+    ++saved.row_begin[std::size_t(sp.i) + 1];
+    saved.first.push_back(sp.i);
+    saved.second.push_back(sp.j);
+    saved.history.push_back(sp.h);
   }
   for (std::size_t i = 0; i < n; ++i) saved.row_begin[i + 1] += saved.row_begin[i];
   run.restore(st, std::move(curve), {len[0], len[1], len[2]}, std::move(p), std::move(saved));

@@ -17,6 +17,18 @@ struct ContactHistory {
   bool is_touching() const { return flags & touching; }
   bool is_bonded() const { return flags & bonded; }
   void reset() { *this = ContactHistory{}; }
+  /// The same memory seen from the other member (i and j swapped): the pair vector, the slide
+  /// and the rolling angle change sign; the twist does not (relative rotation and normal both
+  /// flip). Exact, so a swapped pair evaluates to the same forces.
+  ContactHistory reversed() const {
+    ContactHistory h = *this;
+    for (int a = 0; a < 3; ++a) {
+      h.r_prev[a] = -r_prev[a];
+      h.slide[a] = -slide[a];
+      h.roll[a] = -roll[a];
+    }
+    return h;
+  }
 };
 
 /// Force and torque of one pair as the gather reads them for particle j (the second member);

@@ -3,6 +3,8 @@
 // contact histories, and gathers forces and torques per particle in a fixed order (so results
 // do not depend on the thread count). Also returns the Love-formula stress of the evaluated state.
 #include <array>
+#include <cstddef>
+#include <functional>
 #include <vector>
 
 #include "nanopress/dem/contact_laws.hpp"
@@ -41,8 +43,14 @@ class ForceField {
   double cutoff() const { return attraction_.cutoff(); }
   const laws::Attraction& attraction() const { return attraction_; }
 
+  /// Called from inside the gather's parallel loop for each reduction chunk [begin, end) of
+  /// particles (deterministic_sum.hpp) once their forces and torques are final, so that a caller's
+  /// per-particle pass (the relaxation's sums) needs no parallel region and barrier of its own.
+  using GatheredChunk = std::function<void(std::size_t begin, std::size_t end)>;
+
   /// Computes pair forces, updates histories, fills p.f* and p.t*, zeroes p.dphi*.
-  EvaluationSummary evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list);
+  EvaluationSummary evaluate(Particles& p, const PeriodicCell& cell, NeighborList& list,
+                             const GatheredChunk& after_gather = {});
 
   /// Largest contact stiffness (normal or tangential) for an overlap h [nN/nm]; sets the time step.
   double max_stiffness(double h) const;

@@ -24,6 +24,10 @@ class System {
 
   /// Rebuilds the list if needed, then evaluates forces, torques and stress.
   EvaluationSummary evaluate();
+  /// The same after a move whose displacements the caller has checked itself against
+  /// list.displacement_limit() (the relaxation does it inside its update loop): rebuilds only
+  /// if `moved_too_far`. `after_gather` as in ForceField::evaluate.
+  EvaluationSummary evaluate_checked(bool moved_too_far, const ForceField::GatheredChunk& after_gather = {});
   void rebuild_list() { list.build(particles, cell, field_.cutoff(), skin_); }
   /// Diagonal affine step of cell and coordinates (reduced coordinates do not change).
   void deform(const Vec3& d_eps) { cell.deform(d_eps); }
