@@ -566,6 +566,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
 
   // 4. Flow rule at every intersection; Eq. (16) along three-rate processes.
   std::vector<double> taup, om, omw;
+  std::vector<FlowDirectionPoint> flow_points;
   for (LevelPoint& pt : r.points) {
     const auto it = std::find_if(r.processes.begin(), r.processes.end(), [&](auto& a) { return a.name == pt.process; });
     const ProcessAnalysis& a = *it;
@@ -613,9 +614,24 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       const double sd = sens * 3.14159265358979 / 180.0;
       pt.omega_weight = 1.0 / (sd * sd + 0.01);
       taup.push_back(pt.tau_p), om.push_back(pt.omega), omw.push_back(pt.omega_weight);
+      flow_points.push_back({pt.tau_p, pt.v, pt.n, pt.t});
     }
   }
-  r.omega_law = fit_line_weighted(taup, om, omw, "omega(tau_p), Eq. (22)");
+  // Eq. (22) is the line through the measured omega, weighted by its conditioning. Where that
+  // line is not admissible (omega2 below its bound: on data/dem_defaults it came out
+  // omega = -0.32 + 2.24 tau_p, pulled by points of omega = -5 ... -1 whose v lies outside the
+  // cone between n and t), it is fitted to the flow directions themselves instead
+  // (calibration_formulas.hpp), which weighs each point by what omega changes there.
+  r.omega_line = fit_line_weighted(taup, om, omw, "omega(tau_p), Eq. (22)");
+  r.omega_directions = fit_omega_to_flow_directions(flow_points, r.omega_line, s.omega2_min);
+  r.omega_from_directions = -r.omega_line.c1 < s.omega2_min;
+  r.omega_law = r.omega_from_directions ? r.omega_directions : r.omega_line;
+  r.omega_law_rms = 0.0;
+  for (std::size_t i = 0; i < taup.size(); ++i) {
+    const double e = std::clamp(r.omega_law.c0 + r.omega_law.c1 * taup[i], 0.0, 1.0) - om[i];
+    r.omega_law_rms += e * e;
+  }
+  r.omega_law_rms = std::sqrt(r.omega_law_rms / double(std::max<std::size_t>(1, taup.size())));
   for (std::size_t k = 0; k < curves.size(); ++k) {
     ProcessAnalysis& a = r.processes[k];
     a.p_y_coaxial.assign(a.density.size(), nan_value);

@@ -1,6 +1,7 @@
 #include "nanopress/constitutive/calibration_formulas.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -78,6 +79,45 @@ double yield_shape_sqrt(double x, double k) {
 double yield_tau_GPa(double p, double p_a, double t1, double t2, double k) {
   const double x = p / p_a;
   return p_a * (t1 + t2 * x) * yield_shape_sqrt(x, k);
+}
+
+double flow_direction_misfit(const FlowDirectionPoint& pt, double omega1, double omega2) {
+  const double omega = std::clamp(omega1 - omega2 * pt.tau_p, 0.0, 1.0);
+  const double m0 = (1.0 - omega) * pt.n[0] + omega * pt.t[0], m1 = (1.0 - omega) * pt.n[1] + omega * pt.t[1];
+  return std::atan2(pt.v[0] * m1 - pt.v[1] * m0, pt.v[0] * m0 + pt.v[1] * m1);
+}
+
+LineFit fit_omega_to_flow_directions(const std::vector<FlowDirectionPoint>& points, const LineFit& start,
+                                     double omega2_min) {
+  if (points.size() < 2)
+    throw std::invalid_argument("omega(tau_p), Eq. (22): the flow-direction fit needs at least 2 points, got " +
+                                std::to_string(points.size()));
+  auto cost = [&](const Eigen::Vector2d& w) {
+    const double omega2 = std::max(w[1], omega2_min);
+    double s = 0.0;
+    for (const FlowDirectionPoint& pt : points) {
+      const double a = flow_direction_misfit(pt, w[0], omega2);
+      s += a * a;
+    }
+    return s;
+  };
+  std::vector<Eigen::Vector2d> starts{{0.9, 1.0}, {0.5, 0.5}, {0.6, 1.5}};
+  if (std::isfinite(start.c0) && std::isfinite(start.c1)) starts.insert(starts.begin(), Eigen::Vector2d(start.c0, -start.c1));
+  Eigen::Vector2d best = starts.front();
+  double best_cost = cost(best);
+  for (const Eigen::Vector2d& s0 : starts) {
+    // two rounds: a restart from the first minimum leaves the flat regions the clamp makes
+    Eigen::Vector2d w = nelder_mead_2d(cost, s0, 0.1, 600);
+    w = nelder_mead_2d(cost, w, 0.02, 600);
+    const double c = cost(w);
+    if (c < best_cost) best = w, best_cost = c;
+  }
+  LineFit f;
+  f.c0 = best[0];
+  f.c1 = -std::max(best[1], omega2_min);
+  f.points = int(points.size());
+  f.rms = std::sqrt(best_cost / double(points.size())) * 180.0 / 3.14159265358979323846;
+  return f;
 }
 
 Eigen::Vector2d nelder_mead_2d(const std::function<double(const Eigen::Vector2d&)>& f, Eigen::Vector2d start,

@@ -102,7 +102,10 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
   res["yield_levels"] = lev;
   res["tau1_law_rms"] = r.tau1_law.rms;
   res["tau2_law_rms"] = r.tau2_law.rms;
-  res["omega_law_rms"] = r.omega_law.rms;
+  res["omega_law_rms"] = r.omega_law_rms;
+  res["omega_law_from"] = r.omega_from_directions ? "flow directions" : "omega line";
+  res["omega_from_flow_directions"] = {{"omega1", r.omega_directions.c0}, {"omega2", -r.omega_directions.c1},
+                                       {"angle_rms_deg", r.omega_directions.rms}};
   res["omega_law_points"] = r.omega_law.points;
   json pts = json::array();
   for (const LevelPoint& q : r.points)

@@ -228,12 +228,21 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     if (q.has_flow)
       o << "| " << q.process << " | " << lvl(q.level) << " | " << num(q.tau_p) << " | " << num(q.omega) << " | "
         << row.interval(q.process + " @" + lvl(q.level) + " omega") << " | " << num(q.omega_weight, "%.3g") << " |\n";
-  o << "\nEq. (22) by weighted least squares over " << r.omega_law.points << " points of the levels ρ_plast ≥ "
+  o << "\nEq. (22) by weighted least squares over " << r.omega_line.points << " points of the levels ρ_plast ≥ "
     << lvl(info.settings.omega_level_min)
     << " (`--omega-level-min`: below, on the steep cap, the DEM's plastic strain rate lies beyond t, ω > 1, and rises "
        "with τ_p; the clamp ω ≤ 1 holds there). Weight 1/(σ_ω² + 0.1²), σ_ω the change of ω that one degree in the "
-       "direction of v gives (Eq. 21 is ill-conditioned where n and t nearly coincide): ω = " << num(r.omega_law.c0) << " − ("
-    << num(-r.omega_law.c1) << ") τ_p, RMS " << num(r.omega_law.rms) << ". Paper: ω1 = 0.9, ω2 = 1.0.\n\n"
+       "direction of v gives (Eq. 21 is ill-conditioned where n and t nearly coincide): ω = " << num(r.omega_line.c0)
+    << " − (" << num(-r.omega_line.c1) << ") τ_p, RMS " << num(r.omega_line.rms) << ". Fitted to the flow directions "
+       "instead (ω1, ω2 minimising the squared angles between v and the material's m = (1 − ω) n + ω t with "
+       "ω = clamp(ω1 − ω2 τ_p, 0, 1), ω2 ≥ " << num(info.settings.omega2_min) << "): ω = " << num(r.omega_directions.c0)
+    << " − (" << num(-r.omega_directions.c1) << ") τ_p, RMS angle " << num(r.omega_directions.rms, "%.3g") << "°. "
+    << (r.omega_from_directions ? "**The model uses the flow-direction fit**: the line's ω2 is below its bound "
+                                : "The model uses the line; the flow-direction fit replaces it where the line's ω2 "
+                                  "falls below its bound ")
+    << num(info.settings.omega2_min) << " (a v outside the cone between n and t gives an ω far outside [0, 1], "
+       "which drags the line; the angle counts such a point by its distance to the nearer edge). RMS of the clamped "
+       "law against the ω column " << num(r.omega_law_rms) << ". Paper: ω1 = 0.9, ω2 = 1.0.\n\n"
     << "![coaxiality](" << fig << "/fig8_coaxiality.png)\n![flow directions](" << fig << "/fig9_flow_directions.png)\n!["
     << "omega](" << fig << "/fig10_omega.png)\n\n";
 

@@ -323,3 +323,27 @@ TEST_CASE("bad or incomplete input is named, never a silent NaN", "[calibration]
     CHECK_THROWS_WITH(read_campaign((dir / "nonexistent").string()), Contains("does not exist"));
   }
 }
+
+TEST_CASE("the default-accuracy campaign calibrates: Eq. (22) from the flow directions where the omega line fails",
+          "[calibration][omega]") {
+  // data/dem_defaults (examples/campaign_defaults.prm): the weighted line through the measured
+  // omega comes out omega = -0.32 + 2.24 tau_p there (omega2 < 0, a model the material refuses),
+  // pulled by points whose v lies outside the cone between n and t; data/dem keeps its line.
+  Settings s;
+  s.levels = {0.50, 0.53, 0.55, 0.58, 0.60, 0.61, 0.617, 0.622, 0.626};
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  const Result d = calibrate(average_campaign(read_campaign(src + "/data/dem_defaults"), s.average), s);
+  CHECK(-d.omega_line.c1 < 0.0);
+  CHECK(d.omega_from_directions);
+  CHECK(-d.omega_law.c1 >= s.omega2_min);
+  CHECK(d.omega_law.c0 > 0.2);
+  CHECK(d.omega_law.c0 < 0.9);
+  CHECK(d.omega_directions.rms < 10.0);  // degrees
+  REQUIRE_NOTHROW(d.model().validate());
+  const Result c = calibrate(average_campaign(read_campaign(src + "/data/dem"), s.average), s);
+  CHECK_FALSE(c.omega_from_directions);
+  CHECK(c.omega_law.c0 == c.omega_line.c0);
+  // the two fits agree where the line is well posed
+  CHECK(c.omega_directions.c0 == Approx(c.omega_line.c0).margin(0.05));
+  CHECK(-c.omega_directions.c1 == Approx(-c.omega_line.c1).margin(0.1));
+}

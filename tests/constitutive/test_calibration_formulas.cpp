@@ -1,6 +1,8 @@
 // Each formula of the calibration against a hand-computed case.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "nanopress/constitutive/calibration_formulas.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
@@ -83,6 +85,56 @@ TEST_CASE("Eq. (21): omega from v, n, t", "[calibration][formula]") {
   const double vx = 0.3 * n[0] + 0.7 * t[0], vy = 0.3 * n[1] + 0.7 * t[1], h = std::hypot(vx, vy);
   CHECK(omega_eq21({vx / h, vy / h}, n, t) == Approx(0.7));
   CHECK(std::isnan(omega_eq21({1, 0}, {1, 0}, {1, 0})));  // uniform compression: 0/0
+}
+
+TEST_CASE("Eq. (22) from flow directions: exact recovery, and an outside-the-cone point does not drag it",
+          "[calibration][formula]") {
+  // Points made by the material's rule from omega = 0.7 - 0.8 tau_p (inside the clamp), with
+  // n and t at 10 to 40 degrees apart, as on the DEM's iso-levels.
+  std::vector<FlowDirectionPoint> pts;
+  for (int k = 0; k < 12; ++k) {
+    FlowDirectionPoint q;
+    q.tau_p = 0.05 + 0.05 * k;
+    const double an = 0.9 + 0.04 * k, at = std::atan(q.tau_p);  // normal steeper than the path
+    q.n = {std::cos(an), std::sin(an)};
+    q.t = {std::cos(at), std::sin(at)};
+    const double w = 0.7 - 0.8 * q.tau_p;
+    const double m0 = (1 - w) * q.n[0] + w * q.t[0], m1 = (1 - w) * q.n[1] + w * q.t[1], h = std::hypot(m0, m1);
+    q.v = {m0 / h, m1 / h};
+    CHECK(flow_direction_misfit(q, 0.7, 0.8) == Approx(0.0).margin(1e-14));
+    pts.push_back(q);
+  }
+  LineFit start;
+  start.c0 = 0.3;
+  start.c1 = -0.2;
+  const LineFit f = fit_omega_to_flow_directions(pts, start, 0.05);
+  CHECK(f.c0 == Approx(0.7).margin(1e-5));
+  CHECK(-f.c1 == Approx(0.8).margin(1e-5));
+  CHECK(f.rms < 1e-4);  // degrees
+  CHECK(f.points == 12);
+  // One more point whose n and t nearly coincide (2 degrees) and whose v lies 5 degrees outside
+  // the cone: Eq. (21) gives it omega = -1.5, and a line through the omegas goes with it.
+  FlowDirectionPoint out;
+  out.tau_p = 0.15;
+  const double at = std::atan(out.tau_p), an = at + 2.0 * M_PI / 180.0, av = an + 3.0 * M_PI / 180.0;
+  out.n = {std::cos(an), std::sin(an)};
+  out.t = {std::cos(at), std::sin(at)};
+  out.v = {std::cos(av), std::sin(av)};
+  CHECK(omega_eq21(out.v, out.n, out.t) == Approx(-1.5).epsilon(0.02));
+  // the law's omega = 0.58 there puts m 1.2 degrees inside n: v is 4.2 degrees off
+  CHECK(std::fabs(flow_direction_misfit(out, 0.7, 0.8)) * 180.0 / M_PI == Approx(4.16).margin(0.05));
+  pts.push_back(out);
+  const LineFit g = fit_omega_to_flow_directions(pts, start, 0.05);
+  CHECK(g.c0 == Approx(0.7).margin(0.02));
+  CHECK(-g.c1 == Approx(0.8).margin(0.05));
+  // omega2 keeps its lower bound when the directions ask for omega rising with tau_p
+  for (FlowDirectionPoint& q : pts) {
+    const double w = std::clamp(0.2 + 0.8 * q.tau_p, 0.0, 1.0);
+    const double m0 = (1 - w) * q.n[0] + w * q.t[0], m1 = (1 - w) * q.n[1] + w * q.t[1], h = std::hypot(m0, m1);
+    q.v = {m0 / h, m1 / h};
+  }
+  CHECK(-fit_omega_to_flow_directions(pts, start, 0.05).c1 == Approx(0.05));
+  CHECK_THROWS_WITH(fit_omega_to_flow_directions({pts[0]}, start, 0.05), Catch::Contains("at least 2 points"));
 }
 
 TEST_CASE("yield normal and Eq. (14)", "[calibration][formula]") {

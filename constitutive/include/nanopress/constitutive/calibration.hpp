@@ -25,6 +25,7 @@ struct Settings {
   /// on the cap of the steep apex, the DEM's plastic strain rate lies beyond t (omega > 1, which
   /// the clamp cannot follow) and rises with tau_p, the opposite of the trend above.
   double omega_level_min = 0.55;
+  double omega2_min = 0.05;  ///< lower bound of omega2 in Eq. (22) (the material needs omega2 > 0)
   double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
@@ -129,7 +130,11 @@ struct Result {
   double law_rms_tau_over_pa = 0, law_rms_tau_over_pa_eq14 = 0;  ///< RMS of tau/p_a about the joint fit; the same with k = 0
   double apex_k(double level) const { return has_apex_steepness ? std::exp(ln_apex_law.at(level)) : 0.0; }
   std::vector<LevelPoint> points;
-  LineFit omega_law;  ///< omega = c0 + c1 tau_p: omega1 = c0, omega2 = -c1
+  LineFit omega_law;         ///< omega = c0 + c1 tau_p: omega1 = c0, omega2 = -c1 (omega_line or omega_directions)
+  LineFit omega_line;        ///< the weighted line through the measured omega of Eq. (21)
+  LineFit omega_directions;  ///< Eq. (22) fitted to the flow directions; rms: misfit angle [degrees]
+  bool omega_from_directions = false;  ///< omega_line's omega2 was below its bound, omega_law is omega_directions
+  double omega_law_rms = 0;  ///< RMS of clamped omega_law minus the measured omega
   std::vector<std::string> warnings;
 
   /// Every number the bootstrap puts an interval on, by a stable name.

@@ -70,6 +70,25 @@ LineFit fit_line(const std::vector<double>& x, const std::vector<double>& y, con
 Eigen::Vector2d nelder_mead_2d(const std::function<double(const Eigen::Vector2d&)>& f, Eigen::Vector2d start,
                                double step, int max_evaluations);
 
+/// One measurement of the flow rule: unit plastic strain direction v = (e^p, gamma^p), unit
+/// normal n of the iso-level and unit stress-path direction t in (p, tau), tau_p = dtau/dp.
+struct FlowDirectionPoint {
+  double tau_p = 0;
+  std::array<double, 2> v{}, n{}, t{};
+};
+/// Signed angle [rad] from v to the model's flow direction m = (1 - omega) n + omega t with
+/// omega = clamp(omega1 - omega2 tau_p, 0, 1), the material's Eq. (22).
+double flow_direction_misfit(const FlowDirectionPoint& pt, double omega1, double omega2);
+/// Eq. (22) fitted to the flow directions: omega1, omega2 (omega2 >= omega2_min) minimising the
+/// sum of squared misfit angles, by Nelder-Mead from `start` and from three fixed starts. Unlike a
+/// line through the measured omega of Eq. (21), it weighs each point by what omega changes
+/// there: where n and t nearly coincide the direction hardly depends on omega, and a v outside
+/// the cone between n and t costs its distance to the nearer edge instead of an omega far
+/// outside [0, 1] (which dragged the line). Returns c0 = omega1, c1 = -omega2, rms = RMS angle
+/// in degrees, points.
+LineFit fit_omega_to_flow_directions(const std::vector<FlowDirectionPoint>& points, const LineFit& start,
+                                     double omega2_min);
+
 /// Weighted least squares line (weights w_i > 0); rms is the unweighted residual RMS.
 LineFit fit_line_weighted(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& w,
                           const char* what);
