@@ -18,8 +18,11 @@ namespace {
 // beyond.
 double exp_small(double u) {
   if (std::fabs(u) > 0.06) return std::exp(u);
+  // Horner in u/k with the reciprocals as constants: ten divisions in a dependent chain cost
+  // more than the exp they replace
+  static constexpr double inv_k[11] = {0, 1.0, 1.0 / 2, 1.0 / 3, 1.0 / 4, 1.0 / 5, 1.0 / 6, 1.0 / 7, 1.0 / 8, 1.0 / 9, 1.0 / 10};
   double s = 1.0;
-  for (int k = 10; k >= 1; --k) s = 1.0 + s * u / k;
+  for (int k = 10; k >= 1; --k) s = 1.0 + s * u * inv_k[k];
   return s;
 }
 

@@ -17,6 +17,17 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
     h[k] = x_[k + 1] - x_[k];
     s[k] = (y_[k + 1] - y_[k]) / h[k];
   }
+  inv_h_.resize(n - 1);
+  for (std::size_t k = 0; k + 1 < n; ++k) inv_h_[k] = 1.0 / h[k];
+  const std::size_t buckets = 4 * n;
+  bucket_origin_ = x_[0];
+  bucket_scale_ = double(buckets) / (x_[n - 1] - x_[0]);
+  bucket_first_.resize(buckets + 1);
+  for (std::size_t b = 0, k = 0; b <= buckets; ++b) {
+    const double left = x_[0] + double(b) / bucket_scale_;
+    while (k + 2 < n && x_[k + 1] <= left) ++k;
+    bucket_first_[b] = std::uint32_t(k);
+  }
   if (n == 2) {
     d_[0] = d_[1] = s[0];
     return;
@@ -56,8 +67,9 @@ void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
     dln_p_a = d_[n - 1];
     return;
   }
-  const std::size_t k = std::size_t(std::upper_bound(x_.begin(), x_.end(), r) - x_.begin()) - 1;
-  const double h = x_[k + 1] - x_[k], t = (r - x_[k]) / h;
+  std::size_t k = bucket_first_[std::size_t((r - bucket_origin_) * bucket_scale_)];
+  while (x_[k + 1] <= r) ++k;  // r < x_[n - 1] here, so this stops inside the table
+  const double h = x_[k + 1] - x_[k], t = (r - x_[k]) * inv_h_[k];
   const double t2 = t * t, t3 = t2 * t;
   const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
   ln_p_a = h00 * y_[k] + h10 * h * d_[k] + h01 * y_[k + 1] + h11 * h * d_[k + 1];

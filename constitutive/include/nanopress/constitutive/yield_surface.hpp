@@ -5,6 +5,7 @@
 // and its gradient there is (along p) nonzero, so the normal is defined at tau = 0. With
 // `yield.apex_steepness` phi(x; k) = (1 - x) E(k (x - 1)) / E(-k) (apex_shape.hpp): a cap at
 // the apex for large k, Eq. (14) at k = 0.
+#include <cstdint>
 #include <vector>
 
 #include "nanopress/constitutive/model_parameters.hpp"
@@ -26,6 +27,12 @@ class ApexTable {
 
  private:
   std::vector<double> x_, y_, d_;
+  // The return evaluates p_a at every residual: the interval of rho_plast comes from a uniform
+  // grid of buckets over the table (each bucket's first interval, then at most a few steps)
+  // instead of a binary search, and each interval's 1/h is stored.
+  std::vector<double> inv_h_;
+  std::vector<std::uint32_t> bucket_first_;
+  double bucket_origin_ = 0, bucket_scale_ = 0;
 };
 
 /// Scalar view of the surface at given rho_plast, for drivers, tests and reports.
