@@ -27,6 +27,7 @@ struct CalibrateOptions {
   bool no_unloading_softening = false;
   bool no_reverse_loading = false;
   bool no_apex_steepness = false;
+  std::string unloading_level = "forward";
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -60,6 +61,8 @@ void run(CalibrateOptions& o, const std::string& command) {
   o.settings.unloading_softening = !o.no_unloading_softening;
   o.settings.reverse_loading = !o.no_reverse_loading;
   o.settings.apex_steepness = !o.no_apex_steepness;
+  o.settings.unload_level = o.unloading_level == "forward" ? nanopress::constitutive::ElasticParameters::UnloadLevel::forward
+                                                            : nanopress::constitutive::ElasticParameters::UnloadLevel::stress;
   const std::vector<cal::ProcessCurve> curves = cal::average_campaign(data, o.settings.average);
   const cal::Result r = cal::calibrate(curves, o.settings);
   if (!o.quiet)
@@ -137,6 +140,10 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_flag("--no-unloading-softening", o->no_unloading_softening,
                "leave elastic.unloading out: the model unloads with the probe moduli (the paper's model)");
+  cmd->add_option("--unloading-level", o->unloading_level,
+                  "what the softening inside the surface measures (elastic.unloading.level): stress, the level "
+                  "ratio of (p, tau); forward, that of (p, tau_f), tau_f the part of the deviator along the fabric")
+      ->check(CLI::IsMember({"stress", "forward"}))->capture_default_str();
   cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
                 "fit Eq. (14) as the paper writes it (1 - x at the apex) instead of the cap phi(x; k), k(rho_plast) "
                 "fitted with tau1, tau2 (yield.apex_steepness, docs/material.md)");

@@ -291,6 +291,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   for (const ProcessCurve& c : curves_in) curves.push_back(&c);
   std::sort(curves.begin(), curves.end(), [](auto* a, auto* b) { return a->name < b->name; });
   Result r;
+  r.unload_level = s.unload_level;
   const ProcessCurve* uniform = nullptr;
   for (const ProcessCurve* c : curves)
     if (is_uniform(c->kx, c->ky)) uniform = c;
@@ -745,6 +746,7 @@ ModelParameters Result::model() const {
   m.elastic.k2_GPa = K.k2_GPa;
   m.elastic.k3 = K.k3;
   if (unloading.fitted) m.elastic.unload_g0 = unloading.g0, m.elastic.unload_m = unloading.m;
+  m.elastic.unload_level = unload_level;
   for (const ProcessAnalysis& a : processes) {
     if (!(std::abs(a.kx) < 1e-9 && std::abs(a.ky) < 1e-9)) continue;  // nu(rho) from "0:0", the die-pressing alternative
     std::vector<double> x, y;

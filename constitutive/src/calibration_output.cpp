@@ -59,7 +59,10 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                   {"k3", m.elastic.k3},
                   {"nu", {{"nu0", std::min(0.49, std::max(-0.99, m.elastic.nu0))}, {"nu1", m.elastic.nu1}}}};
   if (m.elastic.unload_softening())
-    j["elastic"]["unloading"] = {{"g0", m.elastic.unload_g0}, {"m", m.elastic.unload_m}};
+    j["elastic"]["unloading"] = {
+        {"g0", m.elastic.unload_g0},
+        {"m", m.elastic.unload_m},
+        {"level", m.elastic.unload_level == ElasticParameters::UnloadLevel::forward ? "forward" : "stress"}};
   j["yield"] = {{"interpolation", "pchip_log_p_a"},
                 {"p_a_table", {{"rho_plast", m.yield.rho_plast}, {"p_a_GPa", m.yield.p_a_GPa}}},
                 {"tau1", {{"c0", m.yield.tau1.c0}, {"c1", m.yield.tau1.c1}}},

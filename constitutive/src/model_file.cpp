@@ -153,9 +153,16 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
   if (e.contains("unloading")) {
     const json& u = e.at("unloading");
-    r.only_keys(u, "elastic.unloading", {"g0", "m"});
+    r.only_keys(u, "elastic.unloading", {"g0", "m", "level"});
     m.elastic.unload_g0 = r.number(u, "elastic.unloading", "g0", 0.01, 1.0);
     m.elastic.unload_m = r.number(u, "elastic.unloading", "m", 0.01, 10.0);
+    if (u.contains("level")) {
+      const json& lv = u.at("level");
+      const std::string level = lv.is_string() ? lv.get<std::string>() : std::string();
+      if (level == "stress") m.elastic.unload_level = ElasticParameters::UnloadLevel::stress;
+      else if (level == "forward") m.elastic.unload_level = ElasticParameters::UnloadLevel::forward;
+      else r.fail("elastic.unloading.level", "= " + lv.dump() + " is unknown (allowed: \"stress\", \"forward\")");
+    }
   }
 
   const json& y = r.need(j, "", "yield");

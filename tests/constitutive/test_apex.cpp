@@ -156,3 +156,34 @@ TEST_CASE("the calibrated model against data/dem: the cap brings sheared loading
     (void)f1;
   }
 }
+
+TEST_CASE("forward unloading level: a reversed deviator does not hold the softening up; 1:1 and loading unchanged",
+          "[calibrated][unloading]") {
+  // data/models/calibrated.json has elastic.unloading.level = "forward" (session 8). The same
+  // model with "stress" springs back less on "0;0" (unloaded 0.6244 against 0.6233 measured with
+  // the point driver at step 0.0005) and identically on "1:1", whose deviator is zero.
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  const ModelParameters forward = read_model_file(src + "/data/models/calibrated.json");
+  REQUIRE(forward.elastic.unload_level == ElasticParameters::UnloadLevel::forward);
+  ModelParameters stress = forward;
+  stress.elastic.unload_level = ElasticParameters::UnloadLevel::stress;
+  auto run = [&](const ModelParameters& m, double kx, double ky) {
+    PointSettings s;
+    s.process = PointProcess{kx, ky};
+    s.p_max = 3.0;
+    s.strain_step = 0.001;
+    return run_point(NanopowderMaterial(m), s);
+  };
+  const auto f00 = run(forward, 0, 0), s00 = run(stress, 0, 0);
+  // loading: the same states (s = 1 on the forward surface either way)
+  std::size_t last_load = 0;
+  while (last_load + 1 < f00.size() && f00[last_load + 1].phase == 0) ++last_load;
+  REQUIRE(s00.size() > last_load);
+  CHECK(f00[last_load].density == Approx(s00[last_load].density).epsilon(1e-12));
+  CHECK(f00[last_load].p_x == Approx(s00[last_load].p_x).epsilon(1e-9));
+  // unloading: the forward level springs back further
+  CHECK(f00.back().density < s00.back().density - 0.0005);
+  const auto f11 = run(forward, 1, 1), s11 = run(stress, 1, 1);
+  REQUIRE(f11.size() == s11.size());
+  CHECK(f11.back().density == Approx(s11.back().density).epsilon(1e-12));
+}

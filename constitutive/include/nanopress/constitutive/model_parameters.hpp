@@ -24,6 +24,13 @@ struct ElasticParameters {
   /// relaxation that makes the DEM's relaxed unloading several times softer than the probe near
   /// p = 0. g0 = 1 switches it off (the paper's model).
   double unload_g0 = 1.0, unload_m = 1.0;
+  /// What s measures (`elastic.unloading.level`): `stress`, the level ratio of (p, tau); or
+  /// `forward`, that of (p, tau_f), tau_f >= 0 the part of the deviator along the reverse-loading
+  /// fabric (the direction the compact was pressed in; tau_f = tau without a fabric). Both give
+  /// s = 1 on the forward surface and agree on "1:1". With `stress` a sheared unloading that ends
+  /// with a small reversed deviator at p_z = 0 keeps s near 0.1 and g near 0.6 (m = 0.23), and
+  /// springs back less than the DEM (docs/material.md).
+  enum class UnloadLevel { stress, forward } unload_level = UnloadLevel::stress;
   bool unload_softening() const { return unload_g0 < 1.0; }
 };
 
