@@ -9,7 +9,8 @@ add_executable(test_dem
   test_campaign.cpp
   test_fuzz_regressions.cpp
 )
-target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2)
+# HDF5 directly: the legacy run-file test rewrites datasets in place
+target_link_libraries(test_dem PRIVATE nanopress_dem Catch2::Catch2 PkgConfig::HDF5MPI)
 target_compile_definitions(test_dem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 include(Catch)
 # OpenMP threads spin while they wait (GOMP's default); two such test processes side by side

@@ -2,8 +2,11 @@
 #include <catch2/catch.hpp>
 #include <omp.h>
 
+#include <hdf5.h>
+
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "nanopress/dem/hdf5_io.hpp"
 #include "nanopress/dem/run_file.hpp"
@@ -162,4 +165,43 @@ TEST_CASE("steps from dense_density on are dense_step_factor times longer, below
   CHECK(dense > 0);
   CHECK(loose > 0);
   CHECK(dilute > 0);
+}
+
+TEST_CASE("a run file written with every pair in row min(i, j) (before the cyclic rule) resumes exactly",
+          "[compaction][checkpoint]") {
+  // The reader moves such pairs to the row that holds them now, with the history seen from
+  // there (ContactHistory::reversed): the resumed run must equal the uninterrupted one bit for bit.
+  const CompactionSettings s = tiny();
+  const auto whole = run_steps(s, 2);
+  const std::string path = "test_checkpoint_legacy_rows.h5";
+  {
+    CompactionRun first(s);
+    first.initialize();
+    for (int k = 0; k < 5; ++k) first.advance();
+    write_run_file(path, first, "test");
+  }
+  {
+    h5::Object file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), 1);
+    h5::Object g = h5::open_group(file, "state");
+    std::vector<std::int32_t> pairs = h5::read_ints(g, "contact_pairs");
+    std::vector<double> hist = h5::read_doubles(g, "contact_history");
+    int flipped = 0;
+    for (std::size_t c = 0; 2 * c < pairs.size(); ++c) {
+      if (pairs[2 * c] < pairs[2 * c + 1]) continue;
+      std::swap(pairs[2 * c], pairs[2 * c + 1]);
+      for (int a = 0; a < 9; ++a) hist[11 * c + std::size_t(a)] = -hist[11 * c + std::size_t(a)];  // r_prev, slide, roll
+      ++flipped;
+    }
+    REQUIRE(flipped > 0);  // pairs across the periodic boundary of the cell-ordered labels
+    REQUIRE(H5Ldelete(g.id(), "contact_pairs", H5P_DEFAULT) >= 0);
+    REQUIRE(H5Ldelete(g.id(), "contact_history", H5P_DEFAULT) >= 0);
+    h5::write(g, "contact_pairs", pairs, 2);
+    h5::write(g, "contact_history", hist, 11);
+  }
+  CompactionRun resumed(s);
+  read_run_file(path, resumed);
+  while (resumed.advance()) {
+  }
+  require_same(whole, resumed.curve());
+  std::remove(path.c_str());
 }
