@@ -36,6 +36,14 @@ std::vector<CurveRow> run_steps(const CompactionSettings& s, int threads) {
   return run.curve();
 }
 
+/// Runs `steps` strain steps of `s` from the start and writes the run file to `path`.
+void write_checkpoint_after(const CompactionSettings& s, int steps, const std::string& path) {
+  CompactionRun first(s);
+  first.initialize();
+  for (int k = 0; k < steps; ++k) first.advance();
+  write_run_file(path, first, "test");
+}
+
 void require_same(const std::vector<CurveRow>& a, const std::vector<CurveRow>& b) {
   REQUIRE(a.size() == b.size());
   const auto& cols = curve_columns();
@@ -61,12 +69,7 @@ TEST_CASE("checkpoint and resume reproduce the uninterrupted run", "[compaction]
   const CompactionSettings s = tiny();
   const auto whole = run_steps(s, 2);
   const std::string path = "test_checkpoint_resume.h5";
-  {
-    CompactionRun first(s);
-    first.initialize();
-    for (int k = 0; k < 5; ++k) first.advance();
-    write_run_file(path, first, "test");
-  }
+  write_checkpoint_after(s, 5, path);
   CompactionRun resumed(s);
   read_run_file(path, resumed);
   CHECK(resumed.state().step == 5);
@@ -174,12 +177,7 @@ TEST_CASE("a run file written with every pair in row min(i, j) (before the cycli
   const CompactionSettings s = tiny();
   const auto whole = run_steps(s, 2);
   const std::string path = "test_checkpoint_legacy_rows.h5";
-  {
-    CompactionRun first(s);
-    first.initialize();
-    for (int k = 0; k < 5; ++k) first.advance();
-    write_run_file(path, first, "test");
-  }
+  write_checkpoint_after(s, 5, path);
   {
     h5::Object file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), 1);
     h5::Object g = h5::open_group(file, "state");

@@ -191,11 +191,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // `forward`: only the part of the deviator along the fabric (the direction the compact was
     // pressed in) counts, so a reversed deviator left at the end of a sheared unloading does not
     // hold the level up; on the forward surface the deviator lies along the fabric and s = 1
-    double tau_level = tau_old;
-    const double fabric_norm = old.fabric.norm();
-    if (params_.elastic.unload_level == ElasticParameters::UnloadLevel::forward && fabric_norm > 0.0)
-      tau_level = std::clamp(deviator(s_old).dot(old.fabric) / fabric_norm, 0.0, tau_old);
-    if (YieldSurface::f(p_old, tau_old, y0) < -options_.tolerance) level = YieldSurface::level_ratio(p_old, tau_level, y0);
+    if (YieldSurface::f(p_old, tau_old, y0) < -options_.tolerance) {
+      double tau_level = tau_old;
+      const double fabric_norm = old.fabric.norm();
+      if (params_.elastic.unload_level == ElasticParameters::UnloadLevel::forward && fabric_norm > 0.0)
+        tau_level = std::clamp(deviator(s_old).dot(old.fabric) / fabric_norm, 0.0, tau_old);
+      level = YieldSurface::level_ratio(p_old, tau_level, y0);
+    }
   }
   t.mod = increment_moduli(params_.elastic, old.density, t.rho_new, level);
   t.stress = s_old + (t.mod.K_GPa * t.tr) * I1() + t.mod.G2_GPa * t.dev_de;

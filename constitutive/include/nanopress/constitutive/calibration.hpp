@@ -25,11 +25,11 @@ struct Settings {
   /// on the cap of the steep apex, the DEM's plastic strain rate lies beyond t (omega > 1, which
   /// the clamp cannot follow) and rises with tau_p, the opposite of the trend above.
   double omega_level_min = 0.55;
-  double omega2_min = 0.05;
+  double omega2_min = 0.05;  ///< lower bound of omega2 in Eq. (22) (the material needs omega2 > 0)
   /// elastic.unloading.level of the calibrated model (model_parameters.hpp); the reverse-loading
   /// fit runs with it. `forward` since session 8: on data/dem 5 of the 13 sheared unloadings end
   /// within 2 SEM (1 with `stress`), the largest miss 0.0067 (0.0084), loading unchanged.
-  ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::forward;  ///< lower bound of omega2 in Eq. (22) (the material needs omega2 > 0)
+  ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::forward;
   double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
