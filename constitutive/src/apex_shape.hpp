@@ -6,8 +6,12 @@
 //     phi(x; k) = (1 - x) E(k (x - 1)) / E(-k),   E(z) = (e^z - 1) / z,  E(0) = 1,
 // keeps phi(0) = 1 (the cohesion tau1 p_a) and phi(1) = 0 (the apex at p_a), and its slope at
 // the apex, -1/E(-k) = -k/(1 - e^-k), steepens with k: k = 0 is Eq. (14) exactly, at k = 20
-// sqrt(phi(0.9)) = 0.93 (tests/constitutive/test_apex.cpp). Beyond the apex (x > 1, where only Newton iterates go) phi
-// continues by its second-order Taylor polynomial, so nothing overflows and f stays C2 at x = 1.
+// sqrt(phi(0.9)) = 0.93 (tests/constitutive/test_apex.cpp). Beyond the apex (x > 1, where only
+// Newton iterates go: every root has phi >= 0, so x <= 1) phi continues by its tangent at the apex,
+// so nothing overflows and f is C1 there. The second-order Taylor polynomial (C2) grew as k u^2 / 2:
+// on a steep cap (k = 20 ... 200) the return's Newton from beyond the apex then only halved its
+// distance per iteration, and a finite-element die from loose fill with wall friction stalled
+// (docs/material.md, "Robustness").
 // Written once for double and dual numbers (the return's Jacobian and tangent differentiate it).
 #include <cmath>
 
@@ -43,8 +47,8 @@ T apex_phi(const T& x, const T& k, T& dphi) {
   }
   const T inv_ek = 1.0 / expm1_ratio(T(-k)), u = x - 1.0;
   if (value_of(u) > 0.0) {
-    dphi = -(1.0 + k * u) * inv_ek;
-    return -(u + 0.5 * k * u * u) * inv_ek;
+    dphi = -inv_ek;
+    return -u * inv_ek;
   }
   const T z = k * u;
   T e, de;

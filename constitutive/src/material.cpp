@@ -354,7 +354,19 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   };
   const bool secant_rule = options_.flow_direction == FlowDirection::secant;
   if (secant_rule) c.direction = detail::Context::Direction::state;
-  bool converged = newton(x_start);
+  // The secant rule starts from the old stress, not from the elastic trial. At soft states
+  // (p << K) the trial lies far beyond the surface, and on a steep cap the Newton from there can
+  // land on a root that no path of smaller increments leads to (substepping the same increment
+  // stays on another one), next to a fold where the response jumps with the increment. The old
+  // state is within O(d_eps) of the root that the increment continues from, and nearer than the
+  // trial: 4.4 instead of 5.2 Newton iterations on the calibrated model (bench material's
+  // states). The implicit rule cannot start there: its path direction is 0/0 at the old state.
+  bool converged = false;
+  if (secant_rule) {
+    const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
+    converged = newton(x_old);
+  }
+  if (!converged) converged = newton(x_start);
   // The implicit rule can have several roots: at soft states (p << K) whose path lies near the
   // upper edge s_hi of the cone there are up to three (docs/material.md, "Robustness"), and
   // the Newton from the trial lands on one or another depending on the increment, so that the

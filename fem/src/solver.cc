@@ -181,6 +181,7 @@ class PressSolver {
                        std::string& message, AssemblyInfo& info);
   bool newton(const IncrementLoad& load, bool predict, int& iterations, std::string& message,
               AssemblyInfo& info);
+  void die_lift(const IncrementLoad& load, Vec& out) const;
   void solve_linear(Vec& x, const Vec& b);
   void accept_increment();
   IncrementRecord measure(const std::string& phase, double load_value, const AssemblyInfo& info,
@@ -663,6 +664,27 @@ bool PressSolver<dim>::solve_increment(const IncrementLoad& load, double predict
   return newton(load, predict, iterations, message, info);
 }
 
+// The frictionless (homogeneous) increment of the die: u_z linear between the punches' increments,
+// u_r = 0, on the configuration of the increment. The first increments from the loose fill start
+// from it: the fill sits at the apex of a vanishing surface, so the tangent predictor (the
+// elastic moduli of the state at du = 0) overshoots the plastic response by orders of magnitude,
+// by the same ratio for any increment size (the response is homogeneous of degree one in the
+// increment), and cutting cannot help. The lift puts every point on its plastic branch at once.
+template <int dim>
+void PressSolver<dim>::die_lift(const IncrementLoad& load, Vec& out) const {
+  const double z_bottom = bottom_travel, h = current_height();
+  const double du_bottom = load.bottom, du_top = -load.top;
+  class Lift : public Function<dim> {
+   public:
+    Lift(double zb, double hh, double ub, double ut) : Function<dim>(dim), zb(zb), hh(hh), ub(ub), ut(ut) {}
+    double value(const Point<dim>& x, unsigned c) const override {
+      return c == dim - 1 ? ub + (ut - ub) * (x[dim - 1] - zb) / hh : 0.0;
+    }
+    double zb, hh, ub, ut;
+  } lift(z_bottom, h, du_bottom, du_top);
+  VectorTools::interpolate(*mapping_geom, dof_handler, lift, out);
+}
+
 template <int dim>
 bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iterations,
                               std::string& message, AssemblyInfo& info) {
@@ -681,6 +703,13 @@ bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iter
     info = assemble(du, load, true, constraints_hom);
     started = info.ok;
     if (!started) log << "  predictor refused by the material: " << info.message << '\n';
+  }
+  if (!started && !have_prev && prm.type == "die" && load.top_active) {
+    die_lift(load, du);
+    constraints_inhom.distribute(du);
+    info = assemble(du, load, true, constraints_hom);
+    started = info.ok;
+    if (!started) log << "  die lift refused by the material: " << info.message << '\n';
   }
   if (!started) {
     // tangent predictor: linearised step from du = 0 with the prescribed boundary increments

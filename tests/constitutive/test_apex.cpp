@@ -96,6 +96,46 @@ TEST_CASE("steep apex: 1:1 is untouched, a sheared path compacts later, tangent 
   testing::check_tangent_and_fuzz_both_rules(steep_model(), 300, 11, 200, 5000, 41);
 }
 
+TEST_CASE("steep apex, secant rule: a soft state returns to the root that smaller increments lead to", "[apex][robustness]") {
+  // A state of the tangent check's sample set (seed 11): p = 0.0083 GPa on the dilatant side of a
+  // cap with k = 17. This increment has several roots. From the elastic trial, with the apex's
+  // tangent continuation, the Newton found tau = 0.0055 (omega 0.30), next to a fold: the central
+  // differences of the stress were 15 % apart on the two sides at h = 1e-7. The same increment
+  // in 2 ... 256 substeps stays on the root with omega = 0 (tau = 0.0091 ... 0.0097); the return
+  // starts from the old stress so that it lands there (tau = 0.0088).
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::secant;
+  const NanopowderMaterial mat(steep_model(), o);
+  MaterialState s;
+  s.stress << -0.0026021808266878596, -0.00073176418517625311, -0.0037550390041908976, -0.00073176418517625311,
+      -0.0077080986177356812, -0.00026293232125241265, -0.0037550390041908976, -0.00026293232125241276,
+      -0.014731354378593818;
+  s.stress = 0.5 * (s.stress + s.stress.transpose()).eval();
+  s.density = 0.38013356884778704;
+  s.density_plast = 0.37971851820435554;
+  s.path_dp = 0.70546064093057592;
+  s.path_dtau = 0.70874909812840048;
+  Vector6 de;
+  de << -0.0011896089849186796, -0.00038729662621398862, -0.00090887018560598489, -0.00036855691397114261,
+      0.00021436521301381972, 1.9160563296889171e-05;
+  auto tau_of = [](const MaterialState& m) { return deviator(to_mandel(m.stress)).norm(); };
+  MaterialState one, a = s, b;
+  Matrix6 D;
+  const UpdateResult r = mat.update(s, de, one, &D);
+  REQUIRE(r.success);
+  REQUIRE(r.plastic);
+  for (int k = 0; k < 256; ++k) {
+    REQUIRE(mat.update(a, Vector6(de / 256.0), b, nullptr).success);
+    a = b;
+  }
+  INFO("one step: tau " << tau_of(one) << ", omega " << r.omega << "; 256 substeps: tau " << tau_of(a));
+  CHECK(r.omega == 0.0);
+  CHECK(std::fabs(tau_of(one) - tau_of(a)) < 0.15 * tau_of(a));  // 0.095 (the root near the fold: 0.43)
+  // and away from the fold the tangent is the derivative
+  const Matrix6 F = testing::fd_tangent(mat, s, de, 1e-7);
+  CHECK((D - F).norm() < 1e-4 * D.norm());
+}
+
 TEST_CASE("apex_steepness in a model file: read, written back, out of range refused by key", "[apex][model]") {
   const std::string base = R"({"format": "nanopress-model", "version": 1,
     "elastic": {"law": "K_rho_eq15", "k1_GPa": 10.987, "k2_GPa": 0.638, "k3": 5.744},

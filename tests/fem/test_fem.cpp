@@ -283,6 +283,30 @@ TEST_CASE("single action with wall friction: force balance, mass, densest at the
   CHECK(last.max_density > last.min_density * 1.01);
 }
 
+TEST_CASE("steep cap from loose fill: the die with wall friction presses without a stall at the first increments", "[fem][friction][robustness]") {
+  // tests/data/model_steep_cap_small.json: the small-data calibration of the pipeline test (k at
+  // its bound 200, a near-corner cap) with omega1 = 0.77. The fill sits at the apex of a vanishing
+  // surface; before session 9 the Newton of step 1 stalled (|R|/F 0.48 after the predictor for
+  // any increment size, then line-search steps of 1/32) and the run stopped with too many cuts
+  // at step 1 (omega1 = 0.97 ran through 150 cuts). Measured now: 2 cuts.
+  if (!nanopowder_material_available()) return;
+  const KV scene = quiet() + KV{
+      {"Material/Model", "nanopowder"},
+      {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/model_steep_cap_small.json"},
+      {"Material/Initial density", "0.24"}, {"Scene/Type", "die"}, {"Loading/Action", "single"},
+      {"Loading/Control", "pressure"}, {"Loading/Target pressure", "0.3"}, {"Loading/Strain increment", "0.02"},
+      {"Loading/Unload", "false"}, {"Friction/Coefficient", "0.2"}, {"Geometry/Height", "10"},
+      {"Geometry/Diameter", "10"}, {"Mesh/Cells radial", "4"}, {"Mesh/Cells axial", "4"}, {"Mesh/Refinement", "0"}};
+  const SceneResult r = run_scene_text(prm(scene));
+  REQUIRE(r.success);
+  INFO("cuts " << r.total_cuts << ", increments " << r.curve.size());
+  CHECK(r.total_cuts <= 8);
+  const auto& last = r.curve.back();
+  CHECK(last.punch_pressure == Approx(0.3).epsilon(0.01));
+  CHECK(last.bottom_force < last.top_force);  // the wall carries part of the load
+  CHECK(last.max_density > last.min_density * 1.01);
+}
+
 TEST_CASE("double action with wall friction: symmetric punches and a low-density neutral zone", "[fem][friction]") {
   const SceneResult r = run_scene_text(prm(die_friction("double", 0.3, 2, 0.03, 0.5)));
   REQUIRE(r.success);
