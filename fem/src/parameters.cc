@@ -108,9 +108,13 @@ void declare_parameters(ParameterHandler& prm) {
   prm.enter_subsection("Friction");
   prm.declare_entry("Coefficient", "0.0", P::Double(0, 2),
                     "Coulomb coefficient at the die wall, in [0, 2] (0 allowed).");
-  prm.declare_entry("Slip regularisation", "1e-4", P::Double(0),
-                    "Regularised stick-slip: slip increment (/ diameter) over which the friction "
-                    "stress reaches mu p_n (t = -mu p_n v / sqrt(v^2 + d^2)).");
+  prm.declare_entry("Slip regularisation", "0.05", P::Double(0),
+                    "Regularised stick-slip, t = -mu p_n v / sqrt(v^2 + d^2) with v the wall slip of "
+                    "the increment: d as a fraction of the increment's punch travel (of the wall "
+                    "opening while ejecting), so that the friction mobilised does not depend on the "
+                    "increment size. Smaller is nearer Coulomb: the bottom punch force of the "
+                    "default scene at 5 GPa is 1.0 % above its limit at 0.05, 0.45 % at 0.02 "
+                    "(docs/fem.md).");
   prm.declare_entry("Penalty", "1e4", P::Double(0),
                     "Wall contact penalty, in units of bulk modulus / cell size.");
   prm.leave_subsection();

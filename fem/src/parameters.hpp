@@ -45,7 +45,7 @@ struct SceneParameters {
   bool plane_strain = false;           // isostatic: top plane held (u_z = 0)         // homogeneous: kx;ky
   // Friction
   double friction = 0.0;
-  double slip_regularisation = 1e-4;   // / diameter
+  double slip_regularisation = 0.05;   // / the increment's punch travel
   double penalty = 1e4;                // wall penalty / (bulk modulus / cell size)
   // Solver
   std::string linear_solver = "direct";  // direct | gmres-amg

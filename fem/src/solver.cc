@@ -206,6 +206,7 @@ class PressSolver {
   double radius_weight(const Point<dim>& x) const { return axi ? 2 * kPi * x[0] : 1.0; }
   double current_height() const;
   double volumetric_increment();
+  double slip_regularisation_length(const IncrementLoad& load) const;
 
   const SceneParameters& prm;
   const Material& material;
@@ -484,7 +485,7 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
   bool ok = true;
   std::string msg;
   const double kappa = prm.penalty * stiffness_scale / cell_size;
-  const double slip_d = prm.slip_regularisation * prm.diameter;
+  const double slip_d = slip_regularisation_length(load);
   for (const auto& cell : dof_handler.active_cell_iterators()) {
     if (!cell->is_locally_owned()) continue;
     fv.reinit(cell);
@@ -841,6 +842,18 @@ double PressSolver<dim>::volumetric_increment() {
   return Utilities::MPI::sum(e, comm) / Utilities::MPI::sum(V, comm);
 }
 
+// delta of the regularised friction, proportional to the increment's punch travel (to the wall
+// opening's while ejecting): the friction that a wall point mobilises then depends on its slip
+// relative to the punch, a rate-independent law, and not on the size of the increment. With
+// delta a fixed fraction of D (up to session 9) a small increment mobilised less friction: the
+// increments that land the load on its target are small, and over the last four of the default
+// scene the bottom punch pressure rose from 4.60 to 4.66 GPa at a top pressure of 5.
+template <int dim>
+double PressSolver<dim>::slip_regularisation_length(const IncrementLoad& load) const {
+  const double travel = std::max(std::abs(load.top), std::abs(load.bottom));
+  return prm.slip_regularisation * (travel > 0 ? travel : prm.eject_increment * R0);
+}
+
 template <int dim>
 double PressSolver<dim>::current_height() const {
   return H0 - top_travel - bottom_travel;
@@ -946,7 +959,7 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
   if (prm.type == "die") {
     FEFaceValues<dim> ffv(*mapping_current, fe, face_quadrature, update_values | update_quadrature_points);
     const double kappa = prm.penalty * stiffness_scale / cell_size;
-    const double slip_d = prm.slip_regularisation * prm.diameter;
+    const double slip_d = slip_regularisation_length(load);
     const FEValuesExtractors::Vector disp(0);
     std::vector<Tensor<1, dim>> dv(face_quadrature.size()), ut(face_quadrature.size());
     du_ghost = du;
