@@ -25,36 +25,23 @@ T expm1_ratio(const T& z) {
   if (std::fabs(value_of(z)) < 1e-3) return 1.0 + z * (0.5 + z * (1.0 / 6.0 + z * (1.0 / 24.0 + z * (1.0 / 120.0))));
   return (exp(z) - 1.0) / z;
 }
-/// E(z) and E'(z) from one exponential (the return evaluates both at every residual).
-template <class T>
-void expm1_ratio_and_slope(const T& z, T& e, T& de) {
-  if (std::fabs(value_of(z)) < 1e-3) {
-    e = 1.0 + z * (0.5 + z * (1.0 / 6.0 + z * (1.0 / 24.0 + z * (1.0 / 120.0))));
-    de = 0.5 + z * (1.0 / 3.0 + z * (1.0 / 8.0 + z * (1.0 / 30.0)));
-    return;
-  }
-  const T ez = exp(z), inv = 1.0 / z;
-  e = (ez - 1.0) * inv;
-  de = (ez - e) * inv;  // (z e^z - (e^z - 1)) / z^2
-}
-
 /// phi(x; k) and d phi / dx. k = 0 (exactly) is Eq. (14)'s 1 - x without any exp.
+/// (1 - x) E(k (x - 1)) / E(-k) = expm1(k (x - 1)) / expm1(-k): two expm1 and one division, no
+/// series branch near the apex, exact to rounding on both sides of it.
 template <class T>
 T apex_phi(const T& x, const T& k, T& dphi) {
   if (value_of(k) == 0.0) {
     dphi = T(-1.0);
     return 1.0 - x;
   }
-  const T inv_ek = 1.0 / expm1_ratio(T(-k)), u = x - 1.0;
-  if (value_of(u) > 0.0) {
-    dphi = -inv_ek;
-    return -u * inv_ek;
+  const T inv_em = 1.0 / expm1(T(-k)), u = x - 1.0;  // expm1(-k) < 0
+  if (value_of(u) > 0.0) {  // the tangent at the apex (d phi / dx there is k / expm1(-k))
+    dphi = k * inv_em;
+    return u * dphi;
   }
-  const T z = k * u;
-  T e, de;
-  expm1_ratio_and_slope(z, e, de);
-  dphi = -(e + z * de) * inv_ek;
-  return -u * e * inv_ek;
+  const T em = expm1(k * u);
+  dphi = k * (em + 1.0) * inv_em;
+  return em * inv_em;
 }
 
 /// df/dx of the squared form f = q^2 - g^2 phi(x), g = tau1 + tau2 x: the p-part of the normal

@@ -83,6 +83,12 @@ Dual<N> exp(const Dual<N>& x) {
   const double e = std::exp(x.v);
   return chain(x, e, e);
 }
+/// e^x - 1 without the cancellation near 0; its derivative is e^x = expm1(x) + 1.
+template <int N>
+Dual<N> expm1(const Dual<N>& x) {
+  const double e = std::expm1(x.v);
+  return chain(x, e, e + 1.0);
+}
 template <int N>
 Dual<N> sqrt(const Dual<N>& x) {
   const double s = std::sqrt(x.v);
@@ -99,6 +105,7 @@ Dual<N> atan2(const Dual<N>& y, const Dual<N>& x) {
 
 using std::atan2;
 using std::exp;
+using std::expm1;
 using std::sqrt;
 
 }  // namespace nanopress::constitutive

@@ -121,6 +121,7 @@ template <class T>
 struct LocalOut {
   T R[3];
   T rho_plast, omega;
+  double p_a = 0;  ///< p_a(rho_plast) [GPa], for the tension test after the return
 };
 
 /// tau_n is History::tau_n as an input: in reverse loading it is the start-of-step tau scaled by
@@ -141,6 +142,7 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   double ln_pa, dln_pa;
   c.apex->evaluate(rp, ln_pa, dln_pa);
   const T pa = exp(lift(o.rho_plast, ln_pa, dln_pa));
+  o.p_a = value_of(pa);
   T t1, t2, k(0.0);
   if (rp >= c.rho_min && rp <= c.rho_max) {
     t1 = c.tau1.c0 + c.tau1.c1 * o.rho_plast;

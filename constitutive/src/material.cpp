@@ -531,8 +531,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     tau = 0.0;
   }
   const double rp = o.rho_plast.v;
-  const YieldPoint y1 = surface_.at(rp);
-  if (p < y1.p_cut) return tension();
+  if (p < surface_.p_cut(rp, o.p_a)) return tension();
 
   res.plastic = true;
   res.lambda = lam;

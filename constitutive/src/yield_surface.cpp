@@ -74,7 +74,7 @@ void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
   const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
   ln_p_a = h00 * y_[k] + h10 * h * d_[k] + h01 * y_[k + 1] + h11 * h * d_[k + 1];
   const double dh00 = 6 * t2 - 6 * t, dh10 = 3 * t2 - 4 * t + 1, dh01 = -6 * t2 + 6 * t, dh11 = 3 * t2 - 2 * t;
-  dln_p_a = (dh00 * y_[k] + dh01 * y_[k + 1]) / h + dh10 * d_[k] + dh11 * d_[k + 1];
+  dln_p_a = (dh00 * y_[k] + dh01 * y_[k + 1]) * inv_h_[k] + dh10 * d_[k] + dh11 * d_[k + 1];
 }
 
 double ApexTable::p_a_GPa(double r) const {
@@ -116,6 +116,11 @@ YieldPoint YieldSurface::at(double r) const {
   y.p_tip = -y.tau1 * y.p_a / y.tau2;
   y.p_cut = cutoff_ * y.p_tip;
   return y;
+}
+
+double YieldSurface::p_cut(double rho_plast, double p_a) const {
+  const double r = clamp_rho(rho_plast);
+  return cutoff_ * (-tau1_.at(r) * p_a / tau2_.at(r));
 }
 
 double YieldSurface::f(double p, double tau, const YieldPoint& y) {

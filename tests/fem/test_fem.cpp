@@ -563,9 +563,11 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       if (ip < int(head.size()) && v[ip] != "load") continue;
       dem.push_back({std::stod(v[ir]), std::stod(v[iz]), std::stod(v[is])});
     }
-    // the shipped model: its p_a table comes from this data set's "1;1" curve
+    for (const std::string model : {"paper", "calibrated"}) {
+    // paper.json: the paper's surface with its p_a table from this data set's "1;1" curve;
+    // calibrated.json: the model calibrated on this data set (the pipeline's default)
     const KV shipped = {{"Material/Model", "nanopowder"},
-                        {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json"}};
+                        {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/" + model + ".json"}};
     const SceneResult r = run_scene_text(prm(quiet() + shipped + KV{
         {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
         {"Loading/Process", process}, {"Loading/Strain increment", "0.0005"}, {"Loading/Target pressure", "5"},
@@ -582,15 +584,18 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       ++n;
       if (std::abs(pz - d[1]) > 2 * d[2] + 1e-3) ++outside;
     }
-    // The shipped model is the paper's yield surface with p_a from our "1;1" curve: on "1;1" the
-    // FE path must lie within the DEM error bars; on the other paths it measures how far the
-    // paper's surface is from our DEM (docs/dem_validation.md, docs/fem.md), a number, not a pass.
+    // On "1;1" the FE path of either model must lie within the DEM error bars (measured: 9 of 194
+    // points outside with paper.json, 0 of 193 with calibrated.json); on the sheared paths it
+    // measures how far each model's surface is from our DEM (docs/fem.md), a number, not a pass:
+    // "0;0" 149 of 180 (paper) and 122 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 68 of
+    // 190 (the calibrated model's loading is 0.0125 too dense at 0.1 GPa on "0;0", docs/material.md).
     if (process == "1;1") {
-      INFO(process << ": " << outside << " of " << n << " DEM points outside 2 SEM");
+      INFO(process << ", " << model << ": " << outside << " of " << n << " DEM points outside 2 SEM");
       CHECK(n > 50);
       CHECK(outside <= n / 20);  // 95 %
     } else {
-      WARN(process << " with the paper's yield surface: " << outside << " of " << n << " DEM points outside 2 SEM");
+      WARN(process << ", " << model << ".json: " << outside << " of " << n << " DEM points outside 2 SEM");
+    }
     }
     ++compared;
   }

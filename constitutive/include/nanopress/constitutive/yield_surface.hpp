@@ -48,6 +48,8 @@ class YieldSurface {
   YieldSurface() = default;
   explicit YieldSurface(const ModelParameters& m);
   YieldPoint at(double rho_plast) const;
+  /// at(rho_plast).p_cut for a p_a already known (the return has it from its last residual).
+  double p_cut(double rho_plast, double p_a) const;
   /// f of the squared form (dimensionless).
   double f(double p, double tau, double rho_plast) const { return f(p, tau, at(rho_plast)); }
   /// Same at a surface already evaluated (one p_a lookup for several stresses).
