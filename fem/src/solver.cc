@@ -667,10 +667,12 @@ bool PressSolver<dim>::solve_increment(const IncrementLoad& load, double predict
 
 // The frictionless (homogeneous) increment of the die: u_z linear between the punches' increments,
 // u_r = 0, on the configuration of the increment. The first increments from the loose fill start
-// from it: the fill sits at the apex of a vanishing surface, so the tangent predictor (the
-// elastic moduli of the state at du = 0) overshoots the plastic response by orders of magnitude,
-// by the same ratio for any increment size (the response is homogeneous of degree one in the
-// increment), and cutting cannot help. The lift puts every point on its plastic branch at once.
+// from it. The tangent predictor gives nearly the same field (the elastic solution of a die is
+// homogeneous) with the same residual, the friction that the homogeneous field leaves unbalanced
+// (|R|/F = 0.48 whatever the increment: the fill sits at the apex of a vanishing surface, so the
+// response is homogeneous of degree one in the increment and cutting cannot help), but its small
+// Poisson u_r puts the wall in contact. From the lift (u_r = 0 exactly) the Newton on the
+// steep-cap model of docs/material.md "Robustness" 3 went through step 1 where it had stopped.
 template <int dim>
 void PressSolver<dim>::die_lift(const IncrementLoad& load, Vec& out) const {
   const double z_bottom = bottom_travel, h = current_height();
