@@ -304,11 +304,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     xs[2] = 0.0;
   };
   // Newton with a backtracking line search from xs; on success x and o hold the solution.
-  auto newton = [&](const double* xs) {
+  auto newton = [&](const double* xs, int max_iterations) {
     std::copy(xs, xs + 3, x);
     o = eval3(x);
     double phi = merit(o);
-    for (int it = 0; it < options_.max_iterations; ++it) {
+    for (int it = 0; it < max_iterations; ++it) {
       if (std::fabs(o.R[0].v) < tol && std::fabs(o.R[1].v) < tol && std::fabs(o.R[2].v) < tol)
         return x[2] >= -1e-14;
       ++res.iterations;
@@ -361,12 +361,16 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // state is within O(d_eps) of the root that the increment continues from, and nearer than the
   // trial: 4.4 instead of 5.2 Newton iterations on the calibrated model (bench material's
   // states). The implicit rule cannot start there: its path direction is 0/0 at the old state.
+  // For large increments the old stress is a poor start: in the fuzz (increments up to 10 %) 6 %
+  // (calibrated model) and 17 % (paper's) of these Newtons failed, after 25 iterations on
+  // average, before the trial start found the root; at most 15 here (fuzz mean iterations
+  // per update 2.78 -> 2.36 and 2.88 -> 2.50; the trial start alone: 1.89, 1.80).
   bool converged = false;
   if (secant_rule) {
     const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
-    converged = newton(x_old);
+    converged = newton(x_old, std::min(15, options_.max_iterations));
   }
-  if (!converged) converged = newton(x_start);
+  if (!converged) converged = newton(x_start, options_.max_iterations);
   // The implicit rule can have several roots: at soft states (p << K) whose path lies near the
   // upper edge s_hi of the cone there are up to three (docs/material.md, "Robustness"), and
   // the Newton from the trial lands on one or another depending on the increment, so that the
@@ -380,7 +384,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     c.direction = detail::Context::Direction::held;
     h.dir_p = 0.0;  // straight up in (p, tau): above the cone
     h.dir_tau = 1.0;
-    const bool above = newton(x_start) && implicit_converged(x);
+    const bool above = newton(x_start, options_.max_iterations) && implicit_converged(x);
     h.dir_p = old.path_dp;
     h.dir_tau = old.path_dtau;
     c.direction = detail::Context::Direction::step;
@@ -416,11 +420,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       c.direction = detail::Context::Direction::held;
       h.dir_p = std::cos(theta);
       h.dir_tau = std::sin(theta);
-      bool ok = newton(xw);
+      bool ok = newton(xw, options_.max_iterations);
       if (!ok) {
         double xt[3];
         start_from_trial(xt);
-        ok = newton(xt);
+        ok = newton(xt, options_.max_iterations);
       }
       if (!ok) return false;
       std::copy(x, x + 3, xw);
@@ -460,7 +464,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       }
       // the bracket has collapsed: polish with the implicit Newton itself
       c.direction = detail::Context::Direction::step;
-      if (!newton(xm)) return false;
+      if (!newton(xm, options_.max_iterations)) return false;
       std::copy(x, x + 3, x_found);
       return true;
     };
