@@ -363,8 +363,10 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // states). The implicit rule cannot start there: its path direction is 0/0 at the old state.
   // For large increments the old stress is a poor start: in the fuzz (increments up to 10 %) 6 %
   // (calibrated model) and 17 % (paper's) of these Newtons failed, after 25 iterations on
-  // average, before the trial start found the root; at most 15 here (fuzz mean iterations
-  // per update 2.78 -> 2.36 and 2.88 -> 2.50; the trial start alone: 1.89, 1.80).
+  // average (counted once, by instrumenting this call), before the trial start found the root.
+  // So at most 15 here: `bench material --stress-tests --flow-direction secant` gives
+  // fuzz_mean_iterations 2.24 (calibrated) and 2.23 (paper's), 2.69 and 2.58 without the cap,
+  // 1.76 and 1.57 with the trial start alone (session 8).
   bool converged = false;
   if (secant_rule) {
     const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};

@@ -95,6 +95,11 @@ double ApexTable::rho_plast_at(double p) const {
   return 0.5 * (lo + hi);
 }
 
+namespace {
+/// Where Eq. (14) closes on the tension side: tau1 + tau2 p / p_a = 0.
+double tip_pressure(double tau1, double tau2, double p_a) { return -tau1 * p_a / tau2; }
+}  // namespace
+
 YieldSurface::YieldSurface(const ModelParameters& m)
     : apex_(m.yield),
       tau1_(m.yield.tau1),
@@ -113,14 +118,14 @@ YieldPoint YieldSurface::at(double r) const {
   y.tau1 = tau1_.at(clamp_rho(r));
   y.tau2 = tau2_.at(clamp_rho(r));
   y.k = has_k_ ? std::exp(ln_k_.at(clamp_rho(r))) : 0.0;
-  y.p_tip = -y.tau1 * y.p_a / y.tau2;
+  y.p_tip = tip_pressure(y.tau1, y.tau2, y.p_a);
   y.p_cut = cutoff_ * y.p_tip;
   return y;
 }
 
 double YieldSurface::p_cut(double rho_plast, double p_a) const {
   const double r = clamp_rho(rho_plast);
-  return cutoff_ * (-tau1_.at(r) * p_a / tau2_.at(r));
+  return cutoff_ * tip_pressure(tau1_.at(r), tau2_.at(r), p_a);
 }
 
 double YieldSurface::f(double p, double tau, const YieldPoint& y) {
