@@ -48,8 +48,7 @@ PY
 write_prm b.prm b
 "$exe" dem campaign b.prm > b1.log 2>&1 &
 pid=$!
-for _ in $(seq 1 1200); do ls b/work/*.checkpoint > /dev/null 2>&1 && break; sleep 0.05; done
-sleep 0.2
+for _ in $(seq 1 6000); do ls b/work/*.checkpoint > /dev/null 2>&1 && break; sleep 0.01; done
 kill -9 $pid; wait $pid 2>/dev/null
 ls b/work/*.lock > /dev/null 2>&1 || { echo "no lock left by the killed campaign (finished too early?)"; exit 1; }
 "$exe" dem campaign b.prm > b2.log 2>&1 || { echo "resumed campaign failed:"; cat b2.log; exit 1; }
