@@ -78,8 +78,11 @@ add_executable(test_constitutive
   constitutive/test_unloading.cpp
   constitutive/test_reverse.cpp
   constitutive/test_apex.cpp
+  constitutive/test_local_jacobian.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
+# the local problem's internal headers (test_local_jacobian.cpp)
+target_include_directories(test_constitutive PRIVATE ${PROJECT_SOURCE_DIR}/constitutive/src)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(test_constitutive)
 

@@ -1,8 +1,8 @@
 #pragma once
 // Forward-mode dual numbers with N derivative slots. The local return-mapping residual is
-// written once as a template; evaluating it on Dual<3> gives the Newton Jacobian and on
-// Dual<7> the sensitivities the consistent tangent needs, so the tangent cannot drift away
-// from the residual it differentiates.
+// written once as a template; evaluating it on Dual<8> (Dual<9>) gives the sensitivities the
+// consistent tangent needs, and on Dual<3> the reference for the Newton's hand-derived Jacobian
+// (local_jacobian.hpp, checked against it in tests).
 #include <array>
 #include <cmath>
 

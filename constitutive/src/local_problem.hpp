@@ -73,6 +73,20 @@ struct Context {
   }
 };
 
+/// The context of a model (the direction is the caller's to set).
+inline Context make_context(const ModelParameters& m, const YieldSurface& surface) {
+  Context c;
+  c.apex = &surface.apex();
+  c.tau1 = m.yield.tau1;
+  c.tau2 = m.yield.tau2;
+  c.has_apex_steepness = m.yield.has_apex_steepness;
+  c.ln_apex_steepness = m.yield.ln_apex_steepness;
+  c.rho_min = m.yield.rho_plast_min;
+  c.rho_max = m.yield.rho_plast_max;
+  c.set_flow(m.flow);
+  return c;
+}
+
 /// omega and unit t from the stress-path increment (dp, dtau) of the step.
 /// For dp > 0: omega = omega1 - omega2 tau_p clamped (Eq. 22, tau_p = dtau/dp) and
 /// t = (1, tau_p)/|.| with its slope clamped to [t_s_lo, t_s_hi] (= [s_lo, s_hi], the cone

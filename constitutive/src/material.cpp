@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <type_traits>
 
-#include "local_problem.hpp"
+#include "local_jacobian.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
 
 namespace nanopress::constitutive {
@@ -19,8 +19,9 @@ namespace {
 Eigen::Vector3d solve3(const Eigen::Matrix3d& J, const Eigen::Vector3d& R) {
   const Eigen::Vector3d c0 = J.row(1).cross(J.row(2)), c1 = J.row(2).cross(J.row(0)), c2 = J.row(0).cross(J.row(1));
   const double det = J.row(0).dot(c0);
-  const double scale = J.row(0).norm() * J.row(1).norm() * J.row(2).norm();
-  if (std::fabs(det) > 1e-8 * scale) return -(c0 * R[0] + c1 * R[1] + c2 * R[2]) / det;
+  // |det| > 1e-8 |J_0| |J_1| |J_2|, squared: no square roots in the hot loop
+  const double scale2 = J.row(0).squaredNorm() * J.row(1).squaredNorm() * J.row(2).squaredNorm();
+  if (det * det > 1e-16 * scale2) return -(c0 * R[0] + c1 * R[1] + c2 * R[2]) / det;
   return Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
 }
 
@@ -261,42 +262,36 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   }
 
   // ---- plastic return: Newton on (p, tau, lambda) with a backtracking line search ----
-  detail::Context c;
-  c.apex = &surface_.apex();
-  c.tau1 = params_.yield.tau1;
-  c.tau2 = params_.yield.tau2;
-  c.has_apex_steepness = params_.yield.has_apex_steepness;
-  c.ln_apex_steepness = params_.yield.ln_apex_steepness;
-  c.rho_min = params_.yield.rho_plast_min;
-  c.rho_max = params_.yield.rho_plast_max;
-  c.set_flow(params_.flow);
+  detail::Context c = detail::make_context(params_, surface_);
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   History h{pressure(s_old), tau_norm(s_old) / hs, rp_n, old.path_dp, old.path_dtau};
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along
   const double K = t.mod.K_GPa, G2 = t.mod.G2_GPa / (hs * hs), rho_new = t.rho_new;
 
-  using D3 = Dual<3>;
   double x[3];
-  detail::LocalOut<D3> o;
+  detail::LocalEval o;
   const double tol = options_.tolerance;
   auto eval3 = [&](const double* xv) {
-    detail::LocalOut<D3> r = detail::residual<D3, double>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
-                                                          D3::variable(xv[2], 2), t.p, tau_s, K, G2, rho_new, h.tau_n);
+    detail::LocalEval r;
+    detail::residual_jacobian(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
     // Isotropic trial: tau is not an unknown (no deviator direction), R1 is replaced by tau = 0
     // in the Newton system, so it must not enter the convergence test and the merit either (it
     // did: with a flow direction that has a deviatoric part the return could never converge).
-    if (t.isotropic) r.R[1] = D3(0.0);
-    // in reverse loading R1 is in the scaled tau / h: back to the units of R0 for the merit and
-    // the convergence test (a row scaling, the Newton step is the same)
-    else if (hs != 1.0) r.R[1] = r.R[1] * hs;
+    if (t.isotropic) {
+      r.R[1] = 0.0;
+      r.J[1][0] = r.J[1][1] = r.J[1][2] = 0.0;
+    } else if (hs != 1.0) {
+      // in reverse loading R1 is in the scaled tau / h: back to the units of R0 for the merit
+      // and the convergence test (a row scaling, the Newton step is the same)
+      r.R[1] *= hs;
+      for (double& d : r.J[1]) d *= hs;
+    }
     return r;
   };
-  auto merit = [](const detail::LocalOut<D3>& r) {
-    return r.R[0].v * r.R[0].v + r.R[1].v * r.R[1].v + r.R[2].v * r.R[2].v;
-  };
-  auto admissible = [&](const detail::LocalOut<D3>& r) {
-    return std::isfinite(r.R[0].v) && std::isfinite(r.R[1].v) && std::isfinite(r.R[2].v) && r.rho_plast.v > 0.0 &&
-           r.rho_plast.v < 2.0;
+  auto merit = [](const detail::LocalEval& r) { return r.R[0] * r.R[0] + r.R[1] * r.R[1] + r.R[2] * r.R[2]; };
+  auto admissible = [&](const detail::LocalEval& r) {
+    return std::isfinite(r.R[0]) && std::isfinite(r.R[1]) && std::isfinite(r.R[2]) && r.rho_plast > 0.0 &&
+           r.rho_plast < 2.0;
   };
   auto start_from_trial = [&](double* xs) {
     xs[0] = t.p;
@@ -309,14 +304,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     o = eval3(x);
     double phi = merit(o);
     for (int it = 0; it < max_iterations; ++it) {
-      if (std::fabs(o.R[0].v) < tol && std::fabs(o.R[1].v) < tol && std::fabs(o.R[2].v) < tol)
-        return x[2] >= -1e-14;
+      if (std::fabs(o.R[0]) < tol && std::fabs(o.R[1]) < tol && std::fabs(o.R[2]) < tol) return x[2] >= -1e-14;
       ++res.iterations;
       Eigen::Matrix3d J;
       Eigen::Vector3d R;
       for (int i = 0; i < 3; ++i) {
-        R[i] = o.R[i].v;
-        for (int j = 0; j < 3; ++j) J(i, j) = o.R[i].d[j];
+        R[i] = o.R[i];
+        for (int j = 0; j < 3; ++j) J(i, j) = o.J[i][j];
       }
       if (t.isotropic) {  // tau is not an unknown: R1 reads tau = 0
         J.row(1).setZero();
@@ -329,7 +323,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       bool accepted = false;
       for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
         const double xt[3] = {x[0] + alpha * dx[0], x[1] + alpha * dx[1], x[2] + alpha * dx[2]};
-        const detail::LocalOut<D3> ot = eval3(xt);
+        const detail::LocalEval ot = eval3(xt);
         if (!admissible(ot)) continue;
         const double phit = merit(ot);
         if (phit <= (1.0 - 1e-4 * alpha) * phi) {
@@ -349,8 +343,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // is xs a solution of the implicit return (t, omega from its own path)?
   auto implicit_converged = [&](const double* xs) {
     c.direction = detail::Context::Direction::step;
-    const detail::LocalOut<D3> r = eval3(xs);
-    return std::fabs(r.R[0].v) < tol && std::fabs(r.R[1].v) < tol && std::fabs(r.R[2].v) < tol && xs[2] >= -1e-14;
+    const detail::LocalEval r = eval3(xs);
+    return std::fabs(r.R[0]) < tol && std::fabs(r.R[1]) < tol && std::fabs(r.R[2]) < tol && xs[2] >= -1e-14;
   };
   const bool secant_rule = options_.flow_direction == FlowDirection::secant;
   if (secant_rule) c.direction = detail::Context::Direction::state;
@@ -380,9 +374,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // cone (omega = omega_min, t at the upper edge; the associated return for the default clamp)
   // is itself a root (its own path lies above the cone), it is the one taken: it exists on a
   // whole neighbourhood of increments and is the same for all of them.
-  if (!secant_rule && !t.isotropic && !(converged && o.omega.v <= params_.flow.omega_min)) {
+  if (!secant_rule && !t.isotropic && !(converged && o.omega <= params_.flow.omega_min)) {
     const double x_keep[3] = {x[0], x[1], x[2]};
-    const detail::LocalOut<D3> o_keep = o;
+    const detail::LocalEval o_keep = o;
     c.direction = detail::Context::Direction::held;
     h.dir_p = 0.0;  // straight up in (p, tau): above the cone
     h.dir_tau = 1.0;
@@ -536,13 +530,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     }
     tau = 0.0;
   }
-  const double rp = o.rho_plast.v;
+  const double rp = o.rho_plast;
   if (p < surface_.p_cut(rp, o.p_a)) return tension();
 
   res.plastic = true;
   res.lambda = lam;
-  res.omega = o.omega.v;
-  res.yield_value = o.R[2].v;
+  res.omega = o.omega;
+  res.yield_value = o.R[2];
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
   finish(p, tau, rp);
   if (params_.reverse.active() && !t.isotropic) {

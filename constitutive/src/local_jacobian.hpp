@@ -1,0 +1,216 @@
+#pragma once
+// The local residual of local_problem.hpp with its Jacobian dR/d(p, tau, lambda), derived by
+// hand, in plain doubles: what the return's Newton evaluates at every iterate.
+//
+// Why not the Dual<3> residual: every quantity but the two elastic relations depends on
+// (p, tau) only, and most on p only (rho_plast, hence p_a, tau1, tau2, k and x = p / p_a), so
+// three dual slots carried through every operation did mostly multiplications by zero; the dual
+// residual was 45 % of a calibrated-model update (docs/material.md, "Stress tests and speed").
+// Each branch here mirrors one of residual() and the template stays the reference:
+// tests/constitutive/test_local_jacobian.cpp compares both, value and Jacobian, over random
+// states on every branch (flow-weight clamps, reversed paths, dilatant blend, well-posedness
+// cap, beyond the apex, rho_plast outside the calibrated range). The consistent tangent still
+// differentiates the template (dual slots for the inputs as well).
+#include <cmath>
+
+#include "local_problem.hpp"
+
+namespace nanopress::constitutive::detail {
+
+/// Which branches an evaluation took (a bit each, for the test that must visit them all).
+enum LocalBranch : unsigned {
+  in_cone = 1u << 0,          ///< t follows the path, omega from Eq. (22)
+  in_cone_clamped = 1u << 1,  ///< ... with omega at a clamp
+  above_cone = 1u << 2,
+  below_cone = 1u << 3,
+  receding_ramp = 1u << 4,  ///< dp < 0: omega on its ramp in angle
+  receding_flat = 1u << 5,  ///< dp < 0: omega constant
+  dilatant = 1u << 6,
+  dilatant_blend = 1u << 7,
+  well_posed_cap = 1u << 8,
+  beyond_apex = 1u << 9,
+  rho_outside = 1u << 10,
+  no_hardening = 1u << 11,  ///< e^p <= 0: rho_plast held
+};
+
+struct LocalEval {
+  double R[3];
+  double J[3][3];  ///< J[i][j] = dR_i / dx_j, x = (p, tau, lambda)
+  double rho_plast, omega, p_a;
+  unsigned branches;  ///< LocalBranch bits
+};
+
+/// A value with its gradient in (p, tau).
+struct Grad2 {
+  double v, p, t;
+};
+
+inline void residual_jacobian(const Context& c, const History& h, double p, double tau, double lam, double p_tr,
+                              double tau_tr, double K, double G2, double rho_new, double tau_n, LocalEval& o) {
+  // rho_plast (p only): compaction hardens, dilatant plastic volume change does not soften
+  const double ep = (p_tr - p) / K;
+  double rho = h.rho_plast_n, rho_p = 0.0;
+  unsigned br = 0;
+  if (!(ep > 0)) br |= no_hardening;
+  if (ep > 0) {
+    rho = h.rho_plast_n + rho_new * ep;
+    rho_p = -rho_new / K;
+  }
+  o.rho_plast = rho;
+  double ln_pa, dln_pa;
+  c.apex->evaluate(rho, ln_pa, dln_pa);
+  const double pa = std::exp(ln_pa), pa_p = pa * dln_pa * rho_p;
+  o.p_a = pa;
+  double t1, t2, k = 0.0, t1_p = 0.0, t2_p = 0.0, k_p = 0.0;
+  if (rho >= c.rho_min && rho <= c.rho_max) {
+    t1 = c.tau1.c0 + c.tau1.c1 * rho;
+    t2 = c.tau2.c0 + c.tau2.c1 * rho;
+    t1_p = c.tau1.c1 * rho_p;
+    t2_p = c.tau2.c1 * rho_p;
+    if (c.has_apex_steepness) {
+      k = std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
+      k_p = k * c.ln_apex_steepness.c1 * rho_p;
+    }
+  } else {
+    br |= rho_outside;
+    const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
+    t1 = c.tau1.at(r);
+    t2 = c.tau2.at(r);
+    if (c.has_apex_steepness) k = std::exp(c.ln_apex_steepness.at(r));
+  }
+  const double inv_pa = 1.0 / pa;
+  const double x = p * inv_pa, x_p = (1.0 - x * pa_p) * inv_pa;
+  const double g = t1 + t2 * x, g_p = t1_p + t2_p * x + t2 * x_p;
+  const double q = tau * inv_pa, q_p = -q * pa_p * inv_pa, q_t = inv_pa;
+
+  // phi(x; k) of apex_shape.hpp with d/dx, d/dk, and dphi = d phi / dx with its d/dx, d/dk
+  double phi, dphi, phi_x, phi_k = 0.0, dphi_x = 0.0, dphi_k = 0.0;
+  if (k == 0.0) {
+    phi = 1.0 - x;
+    dphi = phi_x = -1.0;
+  } else {
+    const double E = std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
+    const double u = x - 1.0;
+    if (u > 0.0) {  // the tangent at the apex
+      br |= beyond_apex;
+      dphi = phi_x = k * inv_em;
+      phi = u * dphi;
+      dphi_k = inv_em + k * inv_em_k;
+      phi_k = u * dphi_k;
+    } else {
+      const double em = std::expm1(k * u), e = em + 1.0;
+      phi = em * inv_em;
+      dphi = phi_x = k * e * inv_em;
+      phi_k = u * e * inv_em + em * inv_em_k;
+      dphi_x = k * dphi;
+      dphi_k = e * (inv_em * (1.0 + k * u) + k * inv_em_k);
+    }
+  }
+  const double phi_p = phi_x * x_p + phi_k * k_p, dphi_p = dphi_x * x_p + dphi_k * k_p;
+
+  const double f = q * q - g * g * phi;
+  const double f_p = 2.0 * q * q_p - 2.0 * g * g_p * phi - g * g * phi_p, f_t = 2.0 * q * q_t;
+  // the normal (unit) from gp = df/dx (p only) and gt = df/dq
+  const double w = 2.0 * t2 * phi + g * dphi;
+  const double gp = -g * w;
+  const double gp_p = -g_p * w - g * (2.0 * t2_p * phi + 2.0 * t2 * phi_p + g_p * dphi + g * dphi_p);
+  const double gt = 2.0 * q, gt_p = 2.0 * q_p, gt_t = 2.0 * q_t;
+  const double gn = std::sqrt(gp * gp + gt * gt), inv_gn = 1.0 / gn;
+  const double np = gp * inv_gn, nt = gt * inv_gn;
+  const double sp = np * gp_p + nt * gt_p, st = nt * gt_t;
+  const double np_p = (gp_p - np * sp) * inv_gn, nt_p = (gt_p - nt * sp) * inv_gn;
+  const double np_t = -np * st * inv_gn, nt_t = (gt_t - nt * st) * inv_gn;
+
+  // omega and t of flow_weight(), with their gradients; the path (dp, dt) has gradient
+  // identity for the step and state directions, zero for the held one
+  double dp, dt, dd;
+  switch (c.direction) {
+    case Context::Direction::step: dp = p - h.p_n, dt = tau - tau_n, dd = 1.0; break;
+    case Context::Direction::held: dp = h.dir_p, dt = h.dir_tau, dd = 0.0; break;
+    default: dp = p, dt = tau, dd = 1.0; break;
+  }
+  const FlowParameters& fl = c.flow;
+  Grad2 om{0, 0, 0}, tp{0, 0, 0}, tt{0, 0, 0};
+  if (dp > 0 && dt >= c.t_s_lo * dp && dt <= c.t_s_hi * dp) {
+    const double s = dt / dp, s_p = -s / dp * dd, s_t = dd / dp;
+    br |= in_cone;
+    if (dt < c.s_lo * dp || dt > c.s_hi * dp) {
+      om.v = dt < c.s_lo * dp ? fl.omega_max : fl.omega_min;
+      br |= in_cone_clamped;
+    } else {
+      om = {fl.omega1 - fl.omega2 * s, -fl.omega2 * s_p, -fl.omega2 * s_t};
+    }
+    const double inv = 1.0 / std::sqrt(1.0 + s * s), inv3 = inv * inv * inv;
+    tp = {inv, -s * inv3 * s_p, -s * inv3 * s_t};
+    tt = {s * inv, inv3 * s_p, inv3 * s_t};
+  } else if ((dp >= 0 && dt > c.t_s_hi * dp) || (dp < 0 && dt > 0)) {
+    br |= above_cone;
+    om.v = fl.omega_min;
+    tp.v = c.t_hi_p;
+    tt.v = c.t_hi_t;
+  } else {
+    tp.v = c.t_lo_p;
+    tt.v = c.t_lo_t;
+    if (dp >= 0) {
+      br |= below_cone;
+      om.v = fl.omega_max;
+    } else {
+      constexpr double pi = 3.14159265358979323846;
+      double a = std::atan2(dt, dp);
+      if (a > 0) a -= 2 * pi;
+      const double wr = (a + 0.75 * pi) / (0.25 * pi);
+      if (wr <= 0 || wr >= 1) {
+        br |= receding_flat;
+        om.v = wr <= 0 ? fl.omega_min : fl.omega_max;
+      } else {
+        br |= receding_ramp;
+        const double scale = (fl.omega_max - fl.omega_min) / (0.25 * pi) * dd / (dp * dp + dt * dt);
+        om = {fl.omega_min + (fl.omega_max - fl.omega_min) * wr, -dt * scale, dp * scale};
+      }
+    }
+  }
+  // dilatant side and its blend
+  if (np <= 0) {
+    om = {0, 0, 0};
+    br |= dilatant;
+  } else if (np < c.dilatant_blend) {
+    br |= dilatant_blend;
+    const double b = 1.0 / c.dilatant_blend;
+    om = {om.v * np * b, (om.p * np + om.v * np_p) * b, (om.t * np + om.v * np_t) * b};
+  }
+  // well-posedness cap
+  const double a = K * np * np + G2 * nt * nt, b = K * np * tp.v + G2 * nt * tt.v;
+  if (b < c.well_posed_beta * a) {
+    const double cap = (1.0 - c.well_posed_beta) * a / (a - b);
+    if (cap < om.v) {
+      br |= well_posed_cap;
+      const double a_p = 2.0 * (K * np * np_p + G2 * nt * nt_p), a_t = 2.0 * (K * np * np_t + G2 * nt * nt_t);
+      const double b_p = K * (np_p * tp.v + np * tp.p) + G2 * (nt_p * tt.v + nt * tt.p);
+      const double b_t = K * (np_t * tp.v + np * tp.t) + G2 * (nt_t * tt.v + nt * tt.t);
+      const double r = (1.0 - c.well_posed_beta) / ((a - b) * (a - b));
+      om = {cap, r * (a * b_p - b * a_p), r * (a * b_t - b * a_t)};
+    }
+  }
+  o.omega = om.v;
+  o.branches = br;
+  const double mp = (1.0 - om.v) * np + om.v * tp.v, mt = (1.0 - om.v) * nt + om.v * tt.v;
+  const double mp_p = om.p * (tp.v - np) + (1.0 - om.v) * np_p + om.v * tp.p;
+  const double mp_t = om.t * (tp.v - np) + (1.0 - om.v) * np_t + om.v * tp.t;
+  const double mt_p = om.p * (tt.v - nt) + (1.0 - om.v) * nt_p + om.v * tt.p;
+  const double mt_t = om.t * (tt.v - nt) + (1.0 - om.v) * nt_t + om.v * tt.t;
+  const double is = 1.0 / c.scale;
+  o.R[0] = (p_tr - p - K * lam * mp) * is;
+  o.R[1] = (tau_tr - tau - G2 * lam * mt) * is;
+  o.R[2] = f;
+  o.J[0][0] = (-1.0 - K * lam * mp_p) * is;
+  o.J[0][1] = -K * lam * mp_t * is;
+  o.J[0][2] = -K * mp * is;
+  o.J[1][0] = -G2 * lam * mt_p * is;
+  o.J[1][1] = (-1.0 - G2 * lam * mt_t) * is;
+  o.J[1][2] = -G2 * mt * is;
+  o.J[2][0] = f_p;
+  o.J[2][1] = f_t;
+  o.J[2][2] = 0.0;
+}
+
+}  // namespace nanopress::constitutive::detail

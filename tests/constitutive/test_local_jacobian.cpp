@@ -1,0 +1,104 @@
+// The return's hand-derived residual and Jacobian (constitutive/src/local_jacobian.hpp) against
+// the dual-number residual it replaces in the Newton (local_problem.hpp), on every branch.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "local_jacobian.hpp"
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+using detail::Context;
+using detail::History;
+using D3 = Dual<3>;
+
+namespace {
+
+struct Checked {
+  long samples = 0;
+  unsigned branches = 0;
+  double max_residual_error = 0, max_jacobian_error = 0;
+};
+
+// Random points (p, tau, lambda) with random inputs and histories, in units of p_a(rho_plast_n):
+// p from tension through beyond the apex, stress paths of every angle (and receding ones), e^p
+// of both signs, rho_plast_n inside and outside the calibrated range.
+Checked compare_on(const ModelParameters& m, std::uint64_t seed, long samples) {
+  const YieldSurface surface(m);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  constexpr double pi = 3.14159265358979323846;
+  Checked out;
+  for (long n = 0; n < samples; ++n) {
+    Context c = detail::make_context(m, surface);
+    const int dir = int(3 * u(rng));
+    c.direction = dir == 0 ? Context::Direction::step : dir == 1 ? Context::Direction::held : Context::Direction::state;
+    History h;
+    h.rho_plast_n = 0.4 + 0.34 * u(rng);
+    // moduli 20 ... 2000 p_a (a compact is stiff against its apex pressure), so that rho_plast
+    // moves by at most a few hundredths
+    const double pa0 = surface.apex().p_a_GPa(h.rho_plast_n), K = 20 * pa0 * std::pow(100.0, u(rng));
+    const double G2 = K * (0.1 + 1.9 * u(rng)), rho_new = 0.3 + 0.5 * u(rng);
+    const double p = pa0 * (-0.3 + 1.7 * u(rng)), tau = pa0 * 1.2 * u(rng), lam = 0.3 * pa0 / K * u(rng);
+    const double p_tr = p + pa0 * (-0.3 + 1.3 * u(rng)), tau_tr = tau + pa0 * (-0.3 + 1.3 * u(rng));
+    const double theta = pi * (2 * u(rng) - 1), r = pa0 * 0.3 * u(rng);
+    h.p_n = p - r * std::cos(theta);
+    h.tau_n = tau - r * std::sin(theta);
+    const double held = pi * (2 * u(rng) - 1);
+    h.dir_p = std::cos(held);
+    h.dir_tau = std::sin(held);
+    c.scale = std::max(pa0, std::fabs(p_tr));
+
+    const detail::LocalOut<D3> d = detail::residual<D3, double>(c, h, D3::variable(p, 0), D3::variable(tau, 1),
+                                                               D3::variable(lam, 2), p_tr, tau_tr, K, G2, rho_new, h.tau_n);
+    if (!(std::isfinite(d.R[0].v) && std::isfinite(d.R[1].v) && std::isfinite(d.R[2].v))) continue;
+    detail::LocalEval a;
+    detail::residual_jacobian(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, h.tau_n, a);
+    ++out.samples;
+    out.branches |= a.branches;
+    CHECK(a.rho_plast == Approx(d.rho_plast.v).epsilon(1e-14));
+    CHECK(a.p_a == Approx(d.p_a).epsilon(1e-12));  // FMA contraction differs
+    CHECK(a.omega == Approx(d.omega.v).epsilon(1e-12).margin(1e-13));
+    for (int i = 0; i < 3; ++i) {
+      double row = 1.0;
+      for (int j = 0; j < 3; ++j) row = std::max(row, std::fabs(d.R[i].d[j]));
+      const double er = std::fabs(a.R[i] - d.R[i].v) / (1.0 + std::fabs(d.R[i].v));
+      out.max_residual_error = std::max(out.max_residual_error, er);
+      CHECK(er < 1e-12);
+      for (int j = 0; j < 3; ++j) {
+        const double ej = std::fabs(a.J[i][j] - d.R[i].d[j]) / row;
+        out.max_jacobian_error = std::max(out.max_jacobian_error, ej);
+        if (!(ej < 1e-9)) {
+          INFO("sample " << n << " row " << i << " col " << j << ": hand " << a.J[i][j] << ", dual " << d.R[i].d[j]
+                         << ", branches " << a.branches);
+          CHECK(ej < 1e-9);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("return residual: the hand-derived Jacobian equals the dual-number one on every branch", "[return]") {
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  unsigned all = 0;
+  long total = 0;
+  for (const std::string& file : {src + "/tests/data/paper_model_fixture.json", src + "/data/models/calibrated.json",
+                                  src + "/tests/data/model_steep_cap_small.json",
+                                  src + "/tests/data/model_odd_calibrated.json"}) {
+    const Checked c = compare_on(read_model_file(file), 7, 20000);
+    INFO(file << ": " << c.samples << " samples, largest residual error " << c.max_residual_error
+              << ", Jacobian error " << c.max_jacobian_error);
+    CHECK(c.samples > 19000);
+    all |= c.branches;
+    total += c.samples;
+  }
+  // every branch of the residual visited at least once
+  for (unsigned bit = 0; bit < 12; ++bit) {
+    INFO("branch bit " << bit << " never visited in " << total << " samples");
+    CHECK((all & (1u << bit)) != 0);
+  }
+}
