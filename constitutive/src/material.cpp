@@ -79,6 +79,7 @@ Matrix6 trial_tangent(const Trial& t) {
 NanopowderMaterial::NanopowderMaterial(const ModelParameters& parameters, UpdateOptions options)
     : params_(parameters), surface_(parameters), options_(options) {
   params_.validate();
+  context_ = std::make_shared<const detail::Context>(detail::make_context(params_, surface_));
 }
 
 double NanopowderMaterial::yield_function(const MaterialState& s) const { return yield_function(s, s.fabric); }
@@ -262,7 +263,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   }
 
   // ---- plastic return: Newton on (p, tau, lambda) with a backtracking line search ----
-  detail::Context c = detail::make_context(params_, surface_);
+  detail::Context c = *context_;
+  c.apex = &surface_.apex();  // this object's (a copied material shares the context)
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   History h{pressure(s_old), tau_norm(s_old) / hs, rp_n, old.path_dp, old.path_dtau};
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along
@@ -557,6 +559,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
 
   if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.
+    // (R_x by hand with R_y on 5-slot duals over the inputs was slower, 6.8 against 7.2e5
+    // updates/s with the tangent: the hand evaluation repeats the four transcendental calls.)
     // tau_n depends on the increment only through h, and enters only the implicit rule's path
     // direction: a ninth dual slot for it only then (with it always, `bench material` gave
     // 6.5-7.2e5 plastic updates/s with the tangent against 7.5e5, secant rule, no reverse loading)

@@ -12,12 +12,17 @@
 // The update never throws: a failed return is reported in UpdateResult so the caller can cut
 // its increment.
 #include <Eigen/Dense>
+#include <memory>
 
 #include "nanopress/constitutive/model_parameters.hpp"
 #include "nanopress/constitutive/tensor.hpp"
 #include "nanopress/constitutive/yield_surface.hpp"
 
 namespace nanopress::constitutive {
+
+namespace detail {
+struct Context;
+}
 
 struct MaterialState {
   Eigen::Matrix3d stress = Eigen::Matrix3d::Zero();  ///< tension positive [GPa]
@@ -103,6 +108,9 @@ class NanopowderMaterial {
   ModelParameters params_;
   YieldSurface surface_;
   UpdateOptions options_;
+  /// The return's context of this model, built once (its flow cone costs square roots and
+  /// divisions); each update copies it and points it at this object's surface.
+  std::shared_ptr<const detail::Context> context_;
 };
 
 }  // namespace nanopress::constitutive
