@@ -56,8 +56,9 @@ void add_bench_material_command(CLI::App& bench) {
     for (const std::string& r : f.failure_reasons) std::printf("fuzz_failure: %s\n", r.c_str());
     const TangentCheck t = check_tangent(mat, o->tangent_samples, o->seed);
     std::printf("tangent_samples: %ld\ntangent_checked: %ld\ntangent_skipped_branch_change: %ld\n"
-                "tangent_max_relative_error: %.3g\ntangent_failed_above_%.0e: %ld\n",
-                t.samples, t.checked, t.skipped_branch_change, t.max_relative_error, t.tolerance, t.failed);
+                "tangent_checked_at_smaller_h: %ld\ntangent_max_relative_error: %.3g\ntangent_failed_above_%.0e: %ld\n",
+                t.samples, t.checked, t.skipped_branch_change, t.refined_h, t.max_relative_error, t.tolerance,
+                t.failed);
     const ConvergenceReport c = convergence_study(mat, 1024, 32768);
     for (const ConvergencePoint& p : c.points)
       std::printf("convergence_steps_%d: strain_step %.3g relative_error %.4g\n", p.steps, p.strain_step, p.error);

@@ -217,28 +217,40 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
     const UpdateResult r = mat.update(s, de, n, &D);
     ++c.samples;
     if (!r.success || r.substeps > 1) continue;
-    Matrix6 F;
-    MaterialState a, b;
+    // Central differences at h = 1e-7, then, where they miss, at 1e-8 and 1e-9: a state within h
+    // of a kink of the response (a clamp of omega, the well-posedness cap, a change of root)
+    // has one-sided quotients that differ by O(1), and no tangent matches their mean (measured:
+    // calibrated model, implicit rule, 1 of 2000 samples missed at 1e-7 by 0.025, its one-sided
+    // quotients 0.049 apart, and met at 1e-8 to 1.3e-10). A wrong tangent misses at every h.
+    double err = 0.0;
     bool changed = false;
-    const double h = 1e-7;
-    for (int j = 0; j < 6; ++j) {
-      Vector6 e = Vector6::Zero();
-      e[j] = h;
-      const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
-      const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
-      // switching between the implicit and the lagged flow direction is a jump of the
-      // algorithm, not of the tangent: such samples are counted, not checked
-      changed |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
-                 rm.tension_cutoff != r.tension_cutoff || rp.lagged_direction != r.lagged_direction ||
-                 rm.lagged_direction != r.lagged_direction;
-      F.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
+    int refinements = 0;
+    for (const double h : {1e-7, 1e-8, 1e-9}) {
+      Matrix6 F;
+      MaterialState a, b;
+      for (int j = 0; j < 6; ++j) {
+        Vector6 e = Vector6::Zero();
+        e[j] = h;
+        const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
+        const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
+        // switching between the implicit and the lagged flow direction is a jump of the
+        // algorithm, not of the tangent: such samples are counted, not checked
+        changed |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
+                   rm.tension_cutoff != r.tension_cutoff || rp.lagged_direction != r.lagged_direction ||
+                   rm.lagged_direction != r.lagged_direction;
+        F.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
+      }
+      if (changed) break;
+      err = (D - F).norm() / D.norm();
+      if (err <= tolerance) break;
+      ++refinements;
     }
     if (changed) {
       ++c.skipped_branch_change;
       continue;
     }
     ++c.checked;
-    const double err = (D - F).norm() / D.norm();
+    if (refinements > 0 && err <= tolerance) ++c.refined_h;
     c.max_relative_error = std::max(c.max_relative_error, err);
     if (err > tolerance) ++c.failed;
   }

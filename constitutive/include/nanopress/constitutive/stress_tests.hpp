@@ -62,7 +62,8 @@ ConvergenceReport convergence_study(const NanopowderMaterial& mat, int max_steps
 
 struct TangentCheck {
   long samples = 0, checked = 0, skipped_branch_change = 0, failed = 0;
-  double max_relative_error = 0.0;
+  long refined_h = 0;  ///< checked samples that met the tolerance only at h = 1e-8 or 1e-9 (a kink within 1e-7)
+  double max_relative_error = 0.0;  ///< at the h where each sample was judged
   double tolerance = 1e-5;
 };
 /// Consistent tangent against central finite differences at random states and increments.
