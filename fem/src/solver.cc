@@ -679,7 +679,8 @@ void PressSolver<dim>::die_lift(const IncrementLoad& load, Vec& out) const {
   const double du_bottom = load.bottom, du_top = -load.top;
   class Lift : public Function<dim> {
    public:
-    Lift(double zb, double hh, double ub, double ut) : Function<dim>(dim), zb(zb), hh(hh), ub(ub), ut(ut) {}
+    Lift(double z_bottom, double height, double u_bottom, double u_top)
+        : Function<dim>(dim), zb(z_bottom), hh(height), ub(u_bottom), ut(u_top) {}
     double value(const Point<dim>& x, unsigned c) const override {
       return c == dim - 1 ? ub + (ut - ub) * (x[dim - 1] - zb) / hh : 0.0;
     }
