@@ -28,6 +28,7 @@ struct CalibrateOptions {
   bool no_reverse_loading = false;
   bool no_apex_steepness = false;
   std::string unloading_level = "forward";
+  std::string reverse_reference = "surface";
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -61,6 +62,9 @@ void run(CalibrateOptions& o, const std::string& command) {
   o.settings.unloading_softening = !o.no_unloading_softening;
   o.settings.reverse_loading = !o.no_reverse_loading;
   o.settings.apex_steepness = !o.no_apex_steepness;
+  o.settings.reverse_reference = o.reverse_reference == "loading"
+                                     ? nanopress::constitutive::ReverseParameters::Reference::loading
+                                     : nanopress::constitutive::ReverseParameters::Reference::surface;
   o.settings.unload_level = o.unloading_level == "forward" ? nanopress::constitutive::ElasticParameters::UnloadLevel::forward
                                                             : nanopress::constitutive::ElasticParameters::UnloadLevel::stress;
   const std::vector<cal::ProcessCurve> curves = cal::average_campaign(data, o.settings.average);
@@ -144,6 +148,10 @@ void add_calibrate_command(CLI::App& app) {
                   "what the softening inside the surface measures (elastic.unloading.level): stress, the level "
                   "ratio of (p, tau); forward, that of (p, tau_f), tau_f the part of the deviator along the fabric")
       ->check(CLI::IsMember({"stress", "forward"}))->capture_default_str();
+  cmd->add_option("--reverse-reference", o->reverse_reference,
+                  "what the reversed strength of reverse loading is a fraction of (yield.reverse.reference): loading, "
+                  "the deviator of the last forward plastic step; surface, the forward surface at the current pressure")
+      ->check(CLI::IsMember({"surface", "loading"}))->capture_default_str();
   cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
                 "fit Eq. (14) as the paper writes it (1 - x at the apex) instead of the cap phi(x; k), k(rho_plast) "
                 "fitted with tau1, tau2 (yield.apex_steepness, docs/material.md)");

@@ -654,6 +654,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
     try {
       ModelParameters m = r.model();
       m.validate();
+      m.reverse.reference = s.reverse_reference;
       r.reverse = fit_reverse(curves_in, m, s.reverse_strain_step);
       if (!r.reverse.fitted)
         r.warnings.push_back("no sheared process with an unloading branch, or reverse loading fits no better than "
@@ -769,7 +770,11 @@ ModelParameters Result::model() const {
   m.yield.rho_plast_max = hi;
   m.flow.omega1 = omega_law.c0;
   m.flow.omega2 = -omega_law.c1;
-  if (reverse.fitted) m.reverse.ratio = reverse.ratio, m.reverse.memory_strain = reverse.memory_strain;
+  if (reverse.fitted) {
+    m.reverse.ratio = reverse.ratio;
+    m.reverse.memory_strain = reverse.memory_strain;
+    m.reverse.reference = reverse.reference;
+  }
   return m;
 }
 

@@ -72,7 +72,9 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
     j["yield"]["apex_steepness"] = {
         {"ln_k", {{"c0", m.yield.ln_apex_steepness.c0}, {"c1", m.yield.ln_apex_steepness.c1}}}};
   if (m.reverse.active())
-    j["yield"]["reverse"] = {{"ratio", m.reverse.ratio}, {"memory_strain", m.reverse.memory_strain}};
+    j["yield"]["reverse"] = {{"ratio", m.reverse.ratio},
+                             {"memory_strain", m.reverse.memory_strain},
+                             {"reference", m.reverse.reference == ReverseParameters::Reference::loading ? "loading" : "surface"}};
   j["flow"] = {{"omega1", m.flow.omega1},
                {"omega2", m.flow.omega2},
                {"clamp", {m.flow.omega_min, m.flow.omega_max}},

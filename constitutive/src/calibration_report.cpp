@@ -258,7 +258,14 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
            "(deviatoric, |m| ≤ 1) that follows the deviator direction n over a plastic compaction ln ρ_plast of the "
            "memory strain, and Eq. (14) holds for τ/h(n : m), h the distance along n to a circle in the deviatoric plane "
            "through 1 along m and 1 − (1 − ratio)|m| against it (docs/material.md); loading along the fabric and "
-           "\"1:1\" (m = 0) are unchanged. Fitted with the point driver (step "
+           "\"1:1\" (m = 0) are unchanged. "
+        << (v.reference == ReverseParameters::Reference::loading
+                ? "The reversed strength is a fraction of the deviator τ_load of the last forward plastic step "
+                  "(`reference = loading`: h at full reversal is ratio × τ_load / τ_f(p) at the start of each step, "
+                  "clamped to [0.02, 1]); the DEM's reversed deviator saturates at about a third of the deviator at the "
+                  "end of loading on every sheared process. "
+                : "The reversed strength is ratio × the forward surface at the current pressure (`reference = surface`). ")
+        << "Fitted with the point driver (step "
         << num(v.strain_step) << ") to the " << v.points << " averaged unloading rows of the " << v.processes.size()
         << " sheared processes, least squares in ρ at the DEM's p_z: ratio = " << num(v.ratio)
         << ", memory strain = " << num(v.memory_strain) << " (grid); RMS in ρ " << num(v.rms_rho)
@@ -329,9 +336,10 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << "| `yield.apex_steepness.ln_k` {c0, c1} | 1 | ln k = c0 + c1 ρ_plast, φ(x; k) in place of Eq. (14)'s 1 − x; "
        "absent: k = 0 | §3 |\n"
     << "| `yield.rho_plast_range` | 1 | levels' range; τ1, τ2, k held at its ends outside | levels |\n"
-    << "| `yield.reverse.ratio`, `memory_strain` | 1, 1 | reverse loading: the surface against the fabric at ratio × "
-       "Eq. (14), the fabric following the deviator over ln ρ_plast = memory_strain; absent: none | sheared unloadings, "
-       "§4 |\n"
+    << "| `yield.reverse.ratio`, `memory_strain`, `reference` | 1, 1, – | reverse loading: the surface against the "
+       "fabric at ratio × Eq. (14) (`surface`) or at ratio × τ_load, the deviator of the last forward plastic step "
+       "(`loading`), the fabric following the deviator over ln ρ_plast = memory_strain; absent: none | sheared "
+       "unloadings, §4 |\n"
     << "| `flow.omega1`, `omega2` | 1 | ω = ω1 − ω2 τ_p, Eq. (22) | §4 |\n"
     << "| `flow.clamp` | 1 | ω clamped to [0, 1] | model notes |\n"
     << "| `flow.tau_p_definition` | – | `implicit_step_angle`: τ_p = Δτ/Δp of the step (as Eq. 21 here) | material |\n"

@@ -93,6 +93,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
     return out;
   };
 
+  fit.reference = model.reverse.reference;
   ModelParameters off = model;
   off.reverse = ReverseParameters{};
   std::vector<double> unloaded_off;

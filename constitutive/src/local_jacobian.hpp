@@ -10,7 +10,8 @@
 // tests/constitutive/test_local_jacobian.cpp compares both, value and Jacobian, over random
 // states on every branch (flow-weight clamps, reversed paths, dilatant blend, well-posedness
 // cap, beyond the apex, rho_plast outside the calibrated range). The consistent tangent still
-// differentiates the template (dual slots for the inputs as well).
+// differentiates the template (dual slots for the inputs as well), and so does the Newton where
+// the reverse-loading scale h follows p (Context::h_of_p), which this function does not know.
 #include <cmath>
 
 #include "local_problem.hpp"
@@ -38,6 +39,7 @@ struct LocalEval {
   double J[3][3];  ///< J[i][j] = dR_i / dx_j, x = (p, tau, lambda)
   double rho_plast, omega, p_a;
   unsigned branches;  ///< LocalBranch bits
+  double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
 };
 
 /// A value with its gradient in (p, tau).

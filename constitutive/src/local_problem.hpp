@@ -45,6 +45,13 @@ struct Context {
   double rho_min = 0, rho_max = 1;
   FlowParameters flow;
   double scale = 1;  ///< residual scale [GPa]
+  /// Reverse loading with `yield.reverse.reference = loading` (model_parameters.hpp): h depends
+  /// on the return's own p and rho_plast, through ratio = rev_limit / tau_f, tau_f = p_a g sqrt(phi)
+  /// the forward surface at p, clamped to [0.02, 1]. The residual then takes the unscaled tau_tr,
+  /// 2G and tau_n and scales them by h itself; rev_c = n . m (an input: the trial direction
+  /// depends on the increment), rev_m2 = |m|^2, rev_limit = ratio x tau_load [GPa].
+  bool h_of_p = false;
+  double rev_m2 = 0, rev_limit = 0;
   double well_posed_beta = 0.1;
   double dilatant_blend = 0.02;
   /// Where the stress-path direction that sets t and omega comes from: this step's own stress
@@ -135,6 +142,7 @@ template <class T>
 struct LocalOut {
   T R[3];
   T rho_plast, omega;
+  T h = T(1.0);  ///< the reverse-loading scale (Context::h_of_p), else 1
   double p_a = 0;  ///< p_a(rho_plast) [GPa], for the tension test after the return
 };
 
@@ -144,7 +152,8 @@ struct LocalOut {
 /// constant duals cost as much as variable ones), dual for the tangent (dx/dy).
 template <class T, class Y = T>
 LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& tau, const T& lam, const Y& p_tr,
-                     const Y& tau_tr, const Y& K, const Y& G2, const Y& rho_new, const Y& tau_n) {
+                     const Y& tau_tr_in, const Y& K, const Y& G2_in, const Y& rho_new, const Y& tau_n_in,
+                     const Y& rev_c = Y(0.0)) {
   LocalOut<T> o;
   // Only compaction hardens: dilatant plastic volume change (possible on the dilatant side
   // p < p_peak, where n_p < 0) leaves rho_plast as it is. Letting it soften the surface made
@@ -172,6 +181,24 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   T dphi;
   const T phi = apex_phi(x, k, dphi);
   const T f = q * q - g * g * phi;
+  // reverse loading with h(p): the scaled inputs of the return (Context::h_of_p)
+  T tau_tr(tau_tr_in), G2(G2_in), tau_n(tau_n_in);
+  if (c.h_of_p) {
+    // ratio = limit / sqrt(tau_f^2 + limit^2): limit / tau_f far from the apex, 1 at it, and
+    // smooth in p through tau_f^2 = p_a^2 g^2 phi (tau_f itself has an infinite slope at the apex,
+    // where the Newton then failed: 19 of 2e5 fuzz increments, states loaded next to p_a)
+    T ratio(1.0);
+    if (value_of(phi) > 0 && value_of(g) > 0) {
+      ratio = c.rev_limit / sqrt(pa * pa * g * g * phi + c.rev_limit * c.rev_limit);
+      if (value_of(ratio) < 0.02) ratio = T(0.02);
+    }
+    const T a = 0.5 * (1.0 - ratio), b = 1.0 - a * std::sqrt(c.rev_m2);
+    const T inner = b * b - a * a * (c.rev_m2 - rev_c * rev_c);
+    o.h = a * rev_c + (value_of(inner) > 0 ? sqrt(inner) : T(0.0));
+    tau_tr = tau_tr / o.h;
+    G2 = G2 / (o.h * o.h);
+    tau_n = tau_n / o.h;
+  }
   // gp = df/dx, gt = df/dq: the normal in (p, tau) up to the common factor 1/p_a
   const T gp = yield_df_dx(g, t2, phi, dphi), gt = 2.0 * q;
   const T gn = sqrt(gp * gp + gt * gt);
@@ -201,6 +228,7 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
   const T mt = (1.0 - o.omega) * nt + o.omega * tt;
   o.R[0] = (p_tr - p - K * lam * mp) / c.scale;
   o.R[1] = (tau_tr - tau - G2 * lam * mt) / c.scale;
+  if (c.h_of_p) o.R[1] = o.R[1] * o.h;  // in the units of R0 (material.cpp scales the other path)
   o.R[2] = f;
   return o;
 }

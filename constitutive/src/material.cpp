@@ -46,10 +46,10 @@ struct ReverseScale {
 };
 ReverseScale reverse_scale(const ReverseParameters& rv, const Vector6& n, const Vector6& fabric) {
   ReverseScale r;
+  r.c = n.dot(fabric);  // also where h = 1 (`reference = loading` near the apex needs it)
   if (!rv.active()) return r;
   const double m2 = fabric.squaredNorm();
   if (m2 == 0.0) return r;
-  r.c = n.dot(fabric);
   const double a = 0.5 * (1.0 - rv.ratio), b = 1.0 - a * std::sqrt(m2);
   const double root = std::sqrt(std::max(b * b - a * a * (m2 - r.c * r.c), 0.0));
   r.h = a * r.c + root;
@@ -82,13 +82,24 @@ NanopowderMaterial::NanopowderMaterial(const ModelParameters& parameters, Update
   context_ = std::make_shared<const detail::Context>(detail::make_context(params_, surface_));
 }
 
-double NanopowderMaterial::yield_function(const MaterialState& s) const { return yield_function(s, s.fabric); }
+double NanopowderMaterial::yield_function(const MaterialState& s) const { return yield_function(s, s); }
 
-double NanopowderMaterial::yield_function(const MaterialState& s, const Vector6& fabric) const {
+double NanopowderMaterial::yield_function(const MaterialState& s, const MaterialState& history) const {
   const Vector6 dev = deviator(to_mandel(s.stress));
-  const double tau = dev.norm();
-  const double h = tau > 0.0 ? reverse_scale(params_.reverse, dev / tau, fabric).h : 1.0;
-  return surface_.f(pressure(s.stress), tau / h, s.density_plast);
+  const double tau = dev.norm(), p = pressure(s.stress);
+  ReverseParameters rv = params_.reverse;
+  rv.ratio = reverse_ratio(p, s.density_plast, history.tau_load);
+  const double h = tau > 0.0 ? reverse_scale(rv, dev / tau, history.fabric).h : 1.0;
+  return surface_.f(p, tau / h, s.density_plast);
+}
+
+double NanopowderMaterial::reverse_ratio(double p, double rho_plast, double tau_load) const {
+  const ReverseParameters& rv = params_.reverse;
+  if (!rv.active() || rv.reference == ReverseParameters::Reference::surface) return rv.ratio;
+  // as the return's residual computes it (local_problem.hpp, Context::h_of_p)
+  const double limit = rv.ratio * tau_load, tau_f = surface_.tau_on_surface(p, rho_plast);
+  if (!(tau_f > 0.0)) return 1.0;
+  return std::max(limit / std::sqrt(tau_f * tau_f + limit * limit), 0.02);
 }
 
 MaterialState NanopowderMaterial::initial_state(double density, double p) const {
@@ -212,12 +223,26 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.extrapolated = !surface_.in_valid_range(rp_n);
   // Reverse loading: the return below runs in (p, tau / h) with 2G / h^2, the forward law in
   // variables scaled along this step's deviator direction (the conjugate strain is h gamma).
-  const ReverseScale rs = t.isotropic ? ReverseScale{} : reverse_scale(params_.reverse, t.s_hat, old.fabric);
+  // With `reference = loading` h depends on the pressure (reverse_ratio): the return then lets
+  // it follow its own p (Context::h_of_p); hs here is h at the trial pressure, for the elastic
+  // test of the trial state on its own surface and as the scale of the Newton's start.
+  const bool h_of_p = !t.isotropic && params_.reverse.active() &&
+                      params_.reverse.reference == ReverseParameters::Reference::loading;
+  auto scale_at = [&](double p, double rho_plast) {
+    if (t.isotropic) return ReverseScale{};
+    ReverseParameters rv = params_.reverse;
+    rv.ratio = reverse_ratio(p, rho_plast, old.tau_load);
+    return reverse_scale(rv, t.s_hat, old.fabric);
+  };
+  const ReverseScale rs = scale_at(t.p, rp_n);
   const double hs = rs.h, tau_s = t.tau / hs;
   // d h / d d_eps through the trial direction: dc = (m - c n) . d s_tr / tau_tr
-  auto dh_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {
-    if (rs.dh_dc == 0.0) return Eigen::Matrix<double, 1, 6>::Zero();
-    return (rs.dh_dc / t.tau) * (old.fabric - rs.c * t.s_hat).transpose() * A;
+  auto dc_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {
+    return (1.0 / t.tau) * (old.fabric - rs.c * t.s_hat).transpose() * A;
+  };
+  auto dh_ddeps = [&](const Matrix6& A, const ReverseScale& r) -> Eigen::Matrix<double, 1, 6> {
+    if (r.dh_dc == 0.0) return Eigen::Matrix<double, 1, 6>::Zero();
+    return r.dh_dc * dc_ddeps(A);
   };
 
   const double f_tr = YieldSurface::f(t.p, tau_s, y0);
@@ -234,6 +259,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     out.path_dp = old.path_dp;
     out.path_dtau = old.path_dtau;
     out.fabric = old.fabric;
+    out.tau_load = old.tau_load;
   };
 
   // Tension cut-off: p held at p_cut of the current rho_plast (perfectly plastic, purely
@@ -241,7 +267,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   auto tension = [&]() {
     res.tension_cutoff = true;
     res.plastic = false;
-    const double tau_max_s = surface_.tau_on_surface(y0.p_cut, rp_n), tau_max = hs * tau_max_s;
+    const ReverseScale rc = h_of_p ? scale_at(y0.p_cut, rp_n) : rs;
+    const double tau_max_s = surface_.tau_on_surface(y0.p_cut, rp_n), tau_max = rc.h * tau_max_s;
     const bool corner = t.tau > tau_max;
     const double tau = corner ? tau_max : t.tau;
     finish(y0.p_cut, tau, rp_n);
@@ -250,7 +277,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       if (!corner) *D = Pdev() * A;
       else if (t.isotropic) D->setZero();
       else
-        *D = (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A + t.s_hat * (tau_max_s * dh_ddeps(A));
+        *D = (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A + t.s_hat * (tau_max_s * dh_ddeps(A, rc));
     }
     return res;
   };
@@ -265,8 +292,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // ---- plastic return: Newton on (p, tau, lambda) with a backtracking line search ----
   detail::Context c = *context_;
   c.apex = &surface_.apex();  // this object's (a copied material shares the context)
+  c.h_of_p = h_of_p;
+  c.rev_m2 = old.fabric.squaredNorm();
+  c.rev_limit = params_.reverse.ratio * old.tau_load;
   c.scale = std::max(y0.p_a, std::fabs(t.p));
-  History h{pressure(s_old), tau_norm(s_old) / hs, rp_n, old.path_dp, old.path_dtau};
+  const double tau_old = t.isotropic ? 0.0 : tau_norm(s_old);
+  History h{pressure(s_old), tau_old / hs, rp_n, old.path_dp, old.path_dtau};
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along
   const double K = t.mod.K_GPa, G2 = t.mod.G2_GPa / (hs * hs), rho_new = t.rho_new;
 
@@ -275,6 +306,23 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   const double tol = options_.tolerance;
   auto eval3 = [&](const double* xv) {
     detail::LocalEval r;
+    if (h_of_p) {
+      // h follows p: the template on duals (local_jacobian.hpp has no h(p)), with the unscaled
+      // tau_tr, 2G and tau_n; its R1 is in the units of R0 already
+      using D3 = Dual<3>;
+      const detail::LocalOut<D3> d = detail::residual<D3, double>(
+          c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1), D3::variable(xv[2], 2), t.p, t.tau, K, t.mod.G2_GPa,
+          rho_new, tau_old, rs.c);
+      for (int i = 0; i < 3; ++i) {
+        r.R[i] = d.R[i].v;
+        for (int j = 0; j < 3; ++j) r.J[i][j] = d.R[i].d[j];
+      }
+      r.rho_plast = d.rho_plast.v;
+      r.omega = d.omega.v;
+      r.p_a = d.p_a;
+      r.h = d.h.v;
+      return r;
+    }
     detail::residual_jacobian(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
     // Isotropic trial: tau is not an unknown (no deviator direction), R1 is replaced by tau = 0
     // in the Newton system, so it must not enter the convergence test and the merit either (it
@@ -426,7 +474,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       }
       if (!ok) return false;
       std::copy(x, x + 3, xw);
-      const double dp = x[0] - h.p_n, dt = (t.isotropic ? 0.0 : x[1]) - h.tau_n;
+      // tau_n in the scale of this return's end (h follows p with `reference = loading`)
+      const double tau_n = h_of_p ? tau_old / o.h : h.tau_n;
+      const double dp = x[0] - h.p_n, dt = (t.isotropic ? 0.0 : x[1]) - tau_n;
       if (dp == 0.0 && dt == 0.0) return false;
       g = wrap(std::atan2(dt, dp) - theta);
       return true;
@@ -523,7 +573,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     return res;
   }
   const double lam = std::max(x[2], 0.0);
-  double p = x[0], tau = t.isotropic ? 0.0 : hs * x[1];
+  const double h_end = h_of_p ? o.h : hs;  // the scale of the return at its end
+  double p = x[0], tau = t.isotropic ? 0.0 : h_end * x[1];
   if (tau < 0.0) {
     if (tau < -1e-10 * c.scale) {
       res.success = false;
@@ -541,6 +592,10 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.yield_value = o.R[2];
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
   finish(p, tau, rp);
+  // a forward plastic step (the deviator not against the fabric) raises the reference of
+  // `loading`: the largest forward deviator, so that the surface of the new state (with the new
+  // tau_load) never lies inside that of its return
+  if (rs.c >= 0.0) out.tau_load = std::max(old.tau_load, tau);
   if (params_.reverse.active() && !t.isotropic) {
     // the fabric is made by compaction: it follows the deviator direction over a plastic
     // compaction ln(rho_plast) of memory_strain, and stays as it is where the compact only shears
@@ -550,14 +605,46 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   }
   {
     // in the scaled variables of the return, like the path of this step
-    const double dp = p - h.p_n, dtau = tau / hs - h.tau_n, len = std::hypot(dp, dtau);
+    const double dp = p - h.p_n, dtau = (tau - tau_old) / h_end, len = std::hypot(dp, dtau);
     if (len > 1e-12 * c.scale) {
       out.path_dp = dp / len;
       out.path_dtau = dtau / len;
     }
   }
 
-  if (D) {
+  if (D && h_of_p) {
+    // h follows p: the inputs are the unscaled tau_tr, 2G and the trial direction's c = n . m
+    // (tau_n = tau_old does not depend on the increment), and tau = h tau~ with h a function of
+    // x and y: dtau = h dtau~ + tau~ (h_x dx + h_y dy), all from one evaluation on 9-slot duals.
+    using D9 = Dual<9>;
+    const detail::LocalOut<D9> oN = detail::residual<D9>(
+        c, h, D9::variable(p, 0), D9::variable(x[1], 1), D9::variable(lam, 2), D9::variable(t.p, 3),
+        D9::variable(t.tau, 4), D9::variable(K, 5), D9::variable(t.mod.G2_GPa, 6), D9::variable(rho_new, 7),
+        D9(tau_old), D9::variable(rs.c, 8));
+    Eigen::Matrix3d J;
+    Eigen::Matrix<double, 3, 6> B;
+    Eigen::Matrix<double, 1, 3> h_x;
+    Eigen::Matrix<double, 1, 6> h_y;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) J(i, j) = oN.R[i].d[j];
+      for (int j = 0; j < 6; ++j) B(i, j) = oN.R[i].d[3 + j];
+    }
+    for (int j = 0; j < 3; ++j) h_x[j] = oN.h.d[j];
+    for (int j = 0; j < 6; ++j) h_y[j] = oN.h.d[3 + j];
+    const Eigen::Matrix<double, 3, 6> dxdy = -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
+    const Matrix6 A = trial_tangent(t);
+    Eigen::Matrix<double, 6, 6> Y;
+    Y.row(0) = -(I1().transpose() * A) / 3.0;
+    Y.row(1) = t.s_hat.transpose() * A;
+    Y.row(2) = (-t.rho_new * t.mod.dK_drho_new) * I1().transpose();
+    Y.row(3) = (-t.rho_new * t.mod.dG2_drho_new) * I1().transpose();
+    Y.row(4) = -t.rho_new * I1().transpose();
+    Y.row(5) = dc_ddeps(A);
+    const Eigen::Matrix<double, 3, 6> dx = dxdy * Y;
+    const Eigen::Matrix<double, 1, 6> dh = h_x * dx + h_y * Y;
+    const Eigen::Matrix<double, 1, 6> dtau = h_end * dx.row(1) + x[1] * dh;
+    *D = -I1() * dx.row(0) + t.s_hat * dtau + (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A;
+  } else if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.
     // (R_x by hand with R_y on 5-slot duals over the inputs was slower, 6.8 against 7.2e5
     // updates/s with the tangent: the hand evaluation repeats the four transcendental calls.)
@@ -593,7 +680,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     Eigen::Matrix<double, 6, 6> Y;
     Y.row(0) = -(I1().transpose() * A) / 3.0;
     // the inputs of the scaled return: tau_tr / h and 2G / h^2, h through the trial direction
-    const Eigen::Matrix<double, 1, 6> dh = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero() : dh_ddeps(A);
+    const Eigen::Matrix<double, 1, 6> dh = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero() : dh_ddeps(A, rs);
     Y.row(1) = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero()
                            : Eigen::Matrix<double, 1, 6>(t.s_hat.transpose() * A / hs - (tau_s / hs) * dh);
     Y.row(2) = (-t.rho_new * t.mod.dK_drho_new) * I1().transpose();

@@ -187,7 +187,13 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
   if (y.contains("reverse")) {
     const json& rv = y.at("reverse");
-    r.only_keys(rv, "yield.reverse", {"ratio", "memory_strain"});
+    r.only_keys(rv, "yield.reverse", {"ratio", "memory_strain", "reference"});
+    if (rv.contains("reference")) {
+      const json& ref = rv.at("reference");
+      if (ref == "surface") m.reverse.reference = ReverseParameters::Reference::surface;
+      else if (ref == "loading") m.reverse.reference = ReverseParameters::Reference::loading;
+      else r.fail("yield.reverse.reference", "= " + ref.dump() + " is unknown (allowed: \"surface\", \"loading\")");
+    }
     m.reverse.ratio = r.number(rv, "yield.reverse", "ratio", 0.02, 1.0);
     m.reverse.memory_strain = r.number(rv, "yield.reverse", "memory_strain", 1e-4, 10.0);
   }

@@ -22,6 +22,15 @@ Eigen::Matrix3d rotation(std::mt19937_64& rng) {
   return q.toRotationMatrix();
 }
 
+/// A state seen in rotated axes: the stress and the fabric (a deviatoric tensor in Mandel form)
+/// turn together. Rotating the stress alone left a reverse-loading state outside its own
+/// surface (the fabric no longer along the deviator that made it).
+void rotate(MaterialState& s, const Eigen::Matrix3d& Q) {
+  s.stress = Q * s.stress * Q.transpose();
+  const Eigen::Matrix3d m = from_mandel(s.fabric);
+  s.fabric = to_mandel(Eigen::Matrix3d(Q * m * Q.transpose()));
+}
+
 Vector6 random_direction(std::mt19937_64& rng) {
   std::normal_distribution<double> g(0.0, 1.0);
   Vector6 v;
@@ -59,7 +68,7 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
     const double unload = u(rng) < 0.3 ? 0.9 * u(rng) : 0.0;
     MaterialState s = random_loaded_state(mat, rng(), pz, unload);
     const Eigen::Matrix3d Q = rotation(rng);
-    s.stress = Q * s.stress * Q.transpose();
+    rotate(s, Q);
     pool.push_back(s);
   }
   FuzzReport r;
@@ -102,7 +111,7 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
     else ++r.elastic;
     // on the surface of the return (the fabric of the start of the step), never outside the
     // surface of the new fabric (material.hpp, yield_function)
-    const double f = mat.yield_function(n), f_return = mat.yield_function(n, s.fabric);
+    const double f = mat.yield_function(n), f_return = mat.yield_function(n, s);
     const bool on_return_surface = res.substeps == 1 || n.fabric == s.fabric;
     if (res.plastic && res.substeps == 1) r.max_abs_f = std::max(r.max_abs_f, std::fabs(f_return));
     if ((res.plastic && on_return_surface && std::fabs(f_return) > fs.f_tolerance) || f > fs.f_tolerance)
@@ -209,7 +218,7 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
     const double pz = std::exp(std::log(0.01) + u(rng) * std::log(300.0));
     MaterialState s = random_loaded_state(mat, rng(), pz, u(rng) < 0.2 ? 0.5 * u(rng) : 0.0);
     const Eigen::Matrix3d Q = rotation(rng);
-    s.stress = Q * s.stress * Q.transpose();
+    rotate(s, Q);
     Vector6 de = random_direction(rng) * 1e-3;
     de.head<3>().array() -= 1.5e-3 * u(rng);
     Matrix6 D;

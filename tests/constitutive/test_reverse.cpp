@@ -4,6 +4,9 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "nanopress/constitutive/calibration.hpp"
 #include "nanopress/constitutive/material.hpp"
@@ -34,6 +37,13 @@ MaterialState unload(const NanopowderMaterial& mat, MaterialState s, double kx, 
     s = next;
   }
   return s;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace
@@ -108,10 +118,14 @@ TEST_CASE("reverse loading: uniaxial unloading loses its lateral stress and spri
 }
 
 TEST_CASE("reverse loading: tangent exact on reversed plastic returns, fuzz clean", "[reverse][tangent][fuzz]") {
+  for (auto ref : {ReverseParameters::Reference::surface, ReverseParameters::Reference::loading})
   for (FlowDirection dir : {FlowDirection::implicit, FlowDirection::secant}) {
     UpdateOptions o;
     o.flow_direction = dir;
-    const NanopowderMaterial mat(reverse_model(0.2), o);
+    ModelParameters model = reverse_model(0.2);
+    model.reverse.reference = ref;
+    const NanopowderMaterial mat(model, o);
+    INFO("reference " << (ref == ReverseParameters::Reference::loading ? "loading" : "surface"));
     // along the uniaxial unloading, where the deviator has turned against the fabric
     MaterialState s = testing::process_state(mat, 0, 0, 3.0), next;
     int reversed_plastic = 0;
@@ -184,6 +198,70 @@ TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of 
   CHECK(f.ratio == Approx(0.15).epsilon(0.02));
   CHECK(f.rms_rho < 1e-4);
   CHECK(f.rms_rho_off > 0.003);
+}
+
+TEST_CASE("reverse loading, reference = loading: the reversed deviator is held at ratio x the deviator of the last "
+          "forward plastic step, on every process", "[reverse]") {
+  // the calibrated model with ratio 0.3; "0;0" ends its loading with a deviator 3x that of 0.5:1
+  const double ratio = 0.3;
+  ModelParameters model = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json");
+  model.reverse.ratio = ratio;
+  model.reverse.reference = ReverseParameters::Reference::surface;
+  const NanopowderMaterial by_surface(model);
+  model.reverse.reference = ReverseParameters::Reference::loading;
+  const NanopowderMaterial by_loading(model);
+  struct Unloading {
+    double tau_end = 0, tau_reversed = 0;  // the deviator at the end of loading; the mean reversed one
+  };
+  auto unload_reversed = [&](const NanopowderMaterial& m, double kx, double ky) {
+    MaterialState s = testing::process_state(m, kx, ky, 3.0), next;
+    Unloading u;
+    u.tau_end = deviator(to_mandel(s.stress)).norm();
+    // the end of the loading is a forward plastic step: it sets tau_load
+    CHECK(s.tau_load == Approx(u.tau_end).epsilon(1e-12));
+    const double tau_load = s.tau_load;
+    double sum = 0.0;
+    int reversed = 0;
+    for (int k = 0; k < 100000 && -s.stress(2, 2) > 0.0; ++k) {
+      const UpdateResult r = m.update(s, testing::diagonal_increment(kx, ky, 1.0, 1e-4), next, nullptr);
+      REQUIRE(r.success);
+      const Vector6 dev = deviator(to_mandel(next.stress));
+      if (r.plastic && dev.dot(s.fabric) < -0.9 * dev.norm() * s.fabric.norm()) {
+        sum += dev.norm();
+        ++reversed;
+      }
+      s = next;
+    }
+    CHECK(s.tau_load == tau_load);  // no forward plastic step while unloading
+    REQUIRE(reversed > 20);
+    u.tau_reversed = sum / reversed;
+    return u;
+  };
+  const Unloading l00 = unload_reversed(by_loading, 0, 0), l05 = unload_reversed(by_loading, 0.5, 1);
+  const Unloading s00 = unload_reversed(by_surface, 0, 0), s05 = unload_reversed(by_surface, 0.5, 1);
+  INFO("loading: 0;0 " << l00.tau_reversed << " of " << l00.tau_end << ", 0.5;1 " << l05.tau_reversed << " of "
+                       << l05.tau_end << "; surface: 0;0 " << s00.tau_reversed << ", 0.5;1 " << s05.tau_reversed);
+  REQUIRE(l00.tau_end > 2.0 * l05.tau_end);
+  // ratio x tau_load on both (the smooth minimum with tau_f and the fabric's |m| < 1 within 6 %)
+  CHECK(l00.tau_reversed / l00.tau_end == Approx(ratio).epsilon(0.06));
+  CHECK(l05.tau_reversed / l05.tau_end == Approx(ratio).epsilon(0.06));
+  // with `surface` the reversed strength follows tau_f(p), nearly the same for both processes
+  CHECK(s00.tau_reversed / s05.tau_reversed < 1.5);
+  CHECK(s05.tau_reversed > 1.5 * ratio * s05.tau_end);
+}
+
+TEST_CASE("yield.reverse.reference: read, written, and an unknown value refused", "[reverse][model]") {
+  nlohmann::json j = nlohmann::json::parse(read_text(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"));
+  j["yield"]["reverse"]["reference"] = "loading";
+  CHECK(parse_model_json(j.dump(), "m.json").reverse.reference == ReverseParameters::Reference::loading);
+  j["yield"]["reverse"]["reference"] = "surface";
+  CHECK(parse_model_json(j.dump(), "m.json").reverse.reference == ReverseParameters::Reference::surface);
+  j["yield"]["reverse"].erase("reference");  // model files before session 10
+  CHECK(parse_model_json(j.dump(), "m.json").reverse.reference == ReverseParameters::Reference::surface);
+  j["yield"]["reverse"]["reference"] = "loaded";
+  CHECK_THROWS_WITH(parse_model_json(j.dump(), "m.json"),
+                    Catch::Contains("m.json") && Catch::Contains("yield.reverse.reference") &&
+                        Catch::Contains("allowed: \"surface\", \"loading\""));
 }
 
 TEST_CASE("yield.reverse out of range is refused, read from a file or built in code", "[reverse][model]") {

@@ -34,6 +34,12 @@ struct Settings {
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
   bool reverse_loading = true;      ///< fit yield.reverse (ratio, memory strain) to the sheared unloadings
+  /// yield.reverse.reference of that fit. On data/dem `loading` fits the unloading branches
+  /// better (the fit's RMS in rho 0.00347 against 0.00414) and the unloaded densities of the 13
+  /// sheared processes too (RMS 0.0020 against 0.0032, largest miss 0.0040 against 0.0067), but
+  /// all of them too dense, and 2 of 13 end within 2 SEM against 5 (docs/material.md): `surface`
+  /// stays the default until that trade is settled.
+  ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::surface;
   bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
   double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
 };
@@ -57,6 +63,7 @@ struct UnloadingFit {
 struct ReverseFit {
   bool fitted = false;
   double ratio = 1.0, memory_strain = 0.05;
+  ReverseParameters::Reference reference = ReverseParameters::Reference::surface;
   double strain_step = 0.001;  ///< of the point runs
   double rms_rho = 0;          ///< of the fit, over all unloading rows of the sheared processes
   double rms_rho_off = 0;      ///< the same without reverse loading (the paper's model)

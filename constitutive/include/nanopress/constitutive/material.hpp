@@ -34,6 +34,9 @@ struct MaterialState {
   /// Fabric m of reverse loading (ModelParameters::reverse): deviatoric, Mandel, |m| <= 1; zero
   /// for an isotropic compact and whenever the model has no reverse-loading part.
   Vector6 fabric = Vector6::Zero();
+  /// tau = |dev sigma| of the last forward plastic step (deviator not against the fabric)
+  /// [GPa]: the reference of reverse loading with `yield.reverse.reference = loading`.
+  double tau_load = 0.0;
 };
 
 struct UpdateResult {
@@ -93,11 +96,14 @@ class NanopowderMaterial {
 
   /// f of the squared form at the state (<= 0 admissible, ignoring the tension cut-off).
   double yield_function(const MaterialState& s) const;
-  /// The same with another fabric. A plastic return holds f = 0 with the fabric of the start of
-  /// its step; the fabric is updated after the return (explicitly, as a history variable) and
-  /// only turns towards the stress, which raises h: with the new fabric the state lies on or
-  /// inside the surface, never outside.
-  double yield_function(const MaterialState& s, const Vector6& fabric) const;
+  /// The same with the reverse-loading history (fabric, tau_load) of another state. A plastic
+  /// return holds f = 0 with the history of the start of its step; the history is updated after
+  /// the return (explicitly) and only turns the fabric towards the stress and raises tau_load,
+  /// both of which raise h: with the new history the state lies on or inside the surface.
+  double yield_function(const MaterialState& s, const MaterialState& history) const;
+  /// h at full reversal for a state at (p, rho_plast) with tau_load: the model's ratio, or with
+  /// `yield.reverse.reference = loading` ratio x tau_load / tau_f(p) clamped to [0.02, 1].
+  double reverse_ratio(double p, double rho_plast, double tau_load) const;
 
   const ModelParameters& parameters() const { return params_; }
   const YieldSurface& surface() const { return surface_; }

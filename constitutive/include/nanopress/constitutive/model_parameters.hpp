@@ -75,9 +75,19 @@ struct TensionParameters {
 /// the deviator direction n to a circle through 1 along m and 1 - (1 - ratio)|m| against it.
 /// Loading along the fabric and isotropic states (m = 0) are untouched, so the calibration of
 /// Eq. (14) stands. ratio = 1 switches it off (the paper's model).
+///
+/// `reference` (`yield.reverse.reference`) says what the reversed strength is a fraction of:
+/// `surface`, the forward surface at the current pressure (h = ratio at c = -1); or `loading`,
+/// the deviator tau_load of the last forward plastic step (MaterialState::tau_load): the
+/// surface against the fabric then lies at ratio x tau_load, as a ratio to the forward surface
+/// at the start-of-step pressure, ratio x tau_load / tau_f(p_n) clamped to [0.02, 1]. The DEM's
+/// reversed deviator saturates at about a third of the deviator at the end of loading on every
+/// sheared process, from 0.75:1 (0.23 -> 0.06 GPa) to "0;0" (1.14 -> 0.42 GPa), while tau_f(p)
+/// grows as p falls away from the apex (docs/material.md, "Reverse loading").
 struct ReverseParameters {
-  double ratio = 1.0;           ///< h at full reversal (c = -1), in (0, 1]
+  double ratio = 1.0;           ///< h at full reversal (c = -1), in (0, 1]; with `loading` the fraction of tau_load
   double memory_strain = 0.05;  ///< plastic compaction ln(rho_plast) over which m follows n
+  enum class Reference { surface, loading } reference = Reference::surface;
   bool active() const { return ratio < 1.0; }
 };
 
