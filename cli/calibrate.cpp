@@ -150,7 +150,7 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::IsMember({"stress", "forward"}))->capture_default_str();
   cmd->add_option("--reverse-reference", o->reverse_reference,
                   "what the reversed strength of reverse loading is a fraction of (yield.reverse.reference): loading, "
-                  "the deviator of the last forward plastic step; surface, the forward surface at the current pressure")
+                  "the largest deviator of a forward plastic step; surface, the forward surface at the current pressure")
       ->check(CLI::IsMember({"surface", "loading"}))->capture_default_str();
   cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
                 "fit Eq. (14) as the paper writes it (1 - x at the apex) instead of the cap phi(x; k), k(rho_plast) "

@@ -193,8 +193,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                n.density_plast);
     const double f = mat.yield_function(n);
     // (a substepped update may end with an elastic substep: only "inside" is certain then; a
-    // return is on the surface of the fabric of its start, material.hpp)
-    const double f_return = mat.yield_function(n, s.fabric);
+    // return is on the surface of the reverse-loading history of its start, material.hpp)
+    const double f_return = mat.yield_function(n, s);
     if (r.plastic && !r.tension_cutoff && r.substeps == 1)
       FUZZ_CHECK(std::fabs(f_return) <= 1e-9, "plastic return off the surface: f = %g (p = %g, tau = %g, substeps %d)",
                  f_return, pressure(n.stress), tau_norm(n.stress), r.substeps);

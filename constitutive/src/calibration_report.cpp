@@ -260,9 +260,9 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
            "through 1 along m and 1 − (1 − ratio)|m| against it (docs/material.md); loading along the fabric and "
            "\"1:1\" (m = 0) are unchanged. "
         << (v.reference == ReverseParameters::Reference::loading
-                ? "The reversed strength is a fraction of the deviator τ_load of the last forward plastic step "
-                  "(`reference = loading`: h at full reversal is ratio × τ_load / τ_f(p) at the start of each step, "
-                  "clamped to [0.02, 1]); the DEM's reversed deviator saturates at about a third of the deviator at the "
+                ? "The reversed strength is a fraction of τ_load, the largest deviator of a forward plastic step "
+                  "(`reference = loading`: h at full reversal is ratio × τ_load / √(τ_f(p)² + (ratio × τ_load)²) at "
+                  "the return's own p, at least 0.02); the DEM's reversed deviator saturates at about a third of the deviator at the "
                   "end of loading on every sheared process. "
                 : "The reversed strength is ratio × the forward surface at the current pressure (`reference = surface`). ")
         << "Fitted with the point driver (step "
@@ -337,7 +337,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
        "absent: k = 0 | §3 |\n"
     << "| `yield.rho_plast_range` | 1 | levels' range; τ1, τ2, k held at its ends outside | levels |\n"
     << "| `yield.reverse.ratio`, `memory_strain`, `reference` | 1, 1, – | reverse loading: the surface against the "
-       "fabric at ratio × Eq. (14) (`surface`) or at ratio × τ_load, the deviator of the last forward plastic step "
+       "fabric at ratio × Eq. (14) (`surface`) or at ratio × τ_load, the largest deviator of a forward plastic step "
        "(`loading`), the fabric following the deviator over ln ρ_plast = memory_strain; absent: none | sheared "
        "unloadings, §4 |\n"
     << "| `flow.omega1`, `omega2` | 1 | ω = ω1 − ω2 τ_p, Eq. (22) | §4 |\n"

@@ -128,15 +128,17 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   if (!de.allFinite()) return refuse("non-finite strain increment");
   // A state no update can have produced (fuzz finding R1, docs/reliability.md): refused, so that
   // a success always means finite, admissible results.
-  if (!old.stress.allFinite() || !std::isfinite(old.path_dp) || !std::isfinite(old.path_dtau))
-    return refuse("inadmissible state: non-finite stress or path direction");
+  if (!old.stress.allFinite() || !std::isfinite(old.path_dp) || !std::isfinite(old.path_dtau) ||
+      !std::isfinite(old.tau_load))
+    return refuse("inadmissible state: non-finite stress, path direction or tau_load");
   if (!(old.density > 0.0 && old.density < 2.0) || !(old.density_plast > 0.0 && old.density_plast < 2.0))
     return refuse("inadmissible state: rho or rho_plast outside (0, 2)");
   // A result that is not finite is a failure, never a success (the caller cuts its increment).
   auto finite_result = [&](const UpdateResult& r) {
     const bool ok = updated.stress.allFinite() && std::isfinite(updated.density) &&
                     std::isfinite(updated.density_plast) && std::isfinite(updated.path_dp) &&
-                    std::isfinite(updated.path_dtau) && (!tangent || tangent->allFinite());
+                    std::isfinite(updated.path_dtau) && std::isfinite(updated.tau_load) &&
+                    (!tangent || tangent->allFinite());
     if (ok) return r;
     UpdateResult bad = r;
     bad.success = false;

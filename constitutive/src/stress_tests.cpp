@@ -112,7 +112,7 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
     // on the surface of the return (the fabric of the start of the step), never outside the
     // surface of the new fabric (material.hpp, yield_function)
     const double f = mat.yield_function(n), f_return = mat.yield_function(n, s);
-    const bool on_return_surface = res.substeps == 1 || n.fabric == s.fabric;
+    const bool on_return_surface = res.substeps == 1 || (n.fabric == s.fabric && n.tau_load == s.tau_load);
     if (res.plastic && res.substeps == 1) r.max_abs_f = std::max(r.max_abs_f, std::fabs(f_return));
     if ((res.plastic && on_return_surface && std::fabs(f_return) > fs.f_tolerance) || f > fs.f_tolerance)
       ++r.yield_violations;
@@ -231,12 +231,15 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
     // has one-sided quotients that differ by O(1), and no tangent matches their mean (measured:
     // calibrated model, implicit rule, 1 of 2000 samples missed at 1e-7 by 0.025, its one-sided
     // quotients 0.049 apart, and met at 1e-8 to 1.3e-10). A wrong tangent misses at every h.
+    // Only a branch switch within the first h skips a sample; at the smaller h a sample is judged
+    // by its best error (the flags may differ there without saving a sample that missed).
     double err = 0.0;
-    bool changed = false;
+    bool changed = false, met = false;
     int refinements = 0;
     for (const double h : {1e-7, 1e-8, 1e-9}) {
       Matrix6 F;
       MaterialState a, b;
+      bool switched = false;
       for (int j = 0; j < 6; ++j) {
         Vector6 e = Vector6::Zero();
         e[j] = h;
@@ -244,14 +247,21 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
         const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
         // switching between the implicit and the lagged flow direction is a jump of the
         // algorithm, not of the tangent: such samples are counted, not checked
-        changed |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
-                   rm.tension_cutoff != r.tension_cutoff || rp.lagged_direction != r.lagged_direction ||
-                   rm.lagged_direction != r.lagged_direction;
+        switched |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
+                    rm.tension_cutoff != r.tension_cutoff || rp.lagged_direction != r.lagged_direction ||
+                    rm.lagged_direction != r.lagged_direction;
         F.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
       }
-      if (changed) break;
-      err = (D - F).norm() / D.norm();
-      if (err <= tolerance) break;
+      if (switched && refinements == 0) {
+        changed = true;
+        break;
+      }
+      const double e_h = (D - F).norm() / D.norm();
+      err = refinements == 0 ? e_h : std::min(err, e_h);
+      if (e_h <= tolerance) {
+        met = true;
+        break;
+      }
       ++refinements;
     }
     if (changed) {
@@ -259,9 +269,9 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
       continue;
     }
     ++c.checked;
-    if (refinements > 0 && err <= tolerance) ++c.refined_h;
+    if (refinements > 0 && met) ++c.refined_h;
     c.max_relative_error = std::max(c.max_relative_error, err);
-    if (err > tolerance) ++c.failed;
+    if (!met) ++c.failed;
   }
   return c;
 }

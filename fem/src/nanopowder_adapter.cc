@@ -40,7 +40,7 @@ cm::MaterialState to_material(const MaterialState& s) {
   m.path_dp = s.internal[0];    // the stress-path direction of the last plastic step
   m.path_dtau = s.internal[1];  // (sets omega of the next one)
   for (int k = 0; k < 6; ++k) m.fabric[k] = s.internal[2 + k];  // reverse-loading fabric (Mandel)
-  m.tau_load = s.internal[8];  // the deviator of the last forward plastic step
+  m.tau_load = s.internal[8];  // the largest deviator of a forward plastic step
   return m;
 }
 

@@ -34,7 +34,7 @@ struct MaterialState {
   /// Fabric m of reverse loading (ModelParameters::reverse): deviatoric, Mandel, |m| <= 1; zero
   /// for an isotropic compact and whenever the model has no reverse-loading part.
   Vector6 fabric = Vector6::Zero();
-  /// tau = |dev sigma| of the last forward plastic step (deviator not against the fabric)
+  /// The largest tau = |dev sigma| of a forward plastic step (deviator not against the fabric)
   /// [GPa]: the reference of reverse loading with `yield.reverse.reference = loading`.
   double tau_load = 0.0;
 };

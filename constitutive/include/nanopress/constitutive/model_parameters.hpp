@@ -78,9 +78,10 @@ struct TensionParameters {
 ///
 /// `reference` (`yield.reverse.reference`) says what the reversed strength is a fraction of:
 /// `surface`, the forward surface at the current pressure (h = ratio at c = -1); or `loading`,
-/// the deviator tau_load of the last forward plastic step (MaterialState::tau_load): the
-/// surface against the fabric then lies at ratio x tau_load, as a ratio to the forward surface
-/// at the start-of-step pressure, ratio x tau_load / tau_f(p_n) clamped to [0.02, 1]. The DEM's
+/// tau_load, the largest deviator of a forward plastic step (MaterialState::tau_load): h at full
+/// reversal is then ratio x tau_load / sqrt(tau_f(p)^2 + (ratio x tau_load)^2), at least 0.02,
+/// the smooth minimum of ratio x tau_load and the forward surface tau_f at the return's own
+/// pressure (NanopowderMaterial::reverse_ratio, Context::h_of_p). The DEM's
 /// reversed deviator saturates at about a third of the deviator at the end of loading on every
 /// sheared process, from 0.75:1 (0.23 -> 0.06 GPa) to "0;0" (1.14 -> 0.42 GPa), while tau_f(p)
 /// grows as p falls away from the apex (docs/material.md, "Reverse loading").
