@@ -107,3 +107,36 @@ TEST_CASE("fuzz (R1): a garbage state is a reported failure, not a success with 
   de << 9.1768125693923647e+95, -2.8557812985500175e-246, 1.3449771793745318e-284, 0, 0, 0;
   check(b, de);
 }
+
+TEST_CASE("fuzz: a tension cut-off at a tiny extrapolated p_a stays on or inside the surface", "[return][fuzz]") {
+  // fuzz_return_mapping crash-186f9649... (session 10): a 50 GPa tension state at rho_plast 0.064
+  // (far below the p_a table) put on the cut-off, then two isotropic extensions; the last result
+  // was reported with f = 8.1e-9 > 1e-9
+  const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json"));
+  MaterialState s;
+  Vector6 m;
+  m << 50, 50, 50, 49.999999999999993, 49.999999999999993, -49.999999999999993;
+  s.stress = from_mandel(m);
+  s.density = 0.99999999999999956;
+  s.density_plast = 0.063566681762604882;
+  s.path_dp = 0.81795603990063215;
+  s.path_dtau = -0.57528072867955127;
+  const double de_all[4][6] = {
+      {0, 0, -3.7706866921680453e-05, 0, 0, 0},
+      {3.4688325536893948e-10, 2.3708015389134884e-10, 2.7176699451103026e-10, 3.9990469764435007e-10,
+       -7.5495588378893967e-10, 8.8978926945969776e-10},
+      {-0.0012988343447363714, -0.0012988343447363714, -0.0012988343447363714, 0, 0, 0},
+      {-0.016612690290314761, -0.016612690290314761, -0.016612690290314761, 0, 0, 0}};
+  for (const auto& d : de_all) {
+    Vector6 de;
+    for (int i = 0; i < 6; ++i) de[i] = d[i];
+    MaterialState n;
+    const UpdateResult r = mat.update(s, de, n, nullptr);
+    REQUIRE(r.success);
+    const YieldPoint y = mat.surface().at(n.density_plast);
+    INFO("p " << pressure(n.stress) << " tau " << tau_norm(n.stress) << " p_a " << y.p_a << " p_cut " << y.p_cut
+              << " tension " << r.tension_cutoff << " f " << mat.yield_function(n));
+    CHECK(mat.yield_function(n) <= 1e-9);
+    s = n;
+  }
+}
