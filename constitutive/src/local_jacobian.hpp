@@ -9,10 +9,13 @@
 // Each branch here mirrors one of residual() and the template stays the reference:
 // tests/constitutive/test_local_jacobian.cpp compares both, value and Jacobian, over random
 // states on every branch (flow-weight clamps, reversed paths, dilatant blend, well-posedness
-// cap, beyond the apex, rho_plast outside the calibrated range). The consistent tangent still
-// differentiates the template (dual slots for the inputs as well), and so does the Newton where
-// the reverse-loading scale h follows p (Context::h_of_p), which this function does not know.
+// cap, beyond the apex, rho_plast outside the calibrated range). With `inputs` it also gives
+// dR/dy, y = (p_tr, tau_tr, K, 2G, rho_new, tau_n), for the consistent tangent: most of R
+// depends on y only through rho_plast, so one partial in rho_plast (the "_r" values) serves
+// p_tr, K and rho_new at once. The Newton and the tangent where the reverse-loading scale h
+// follows p (Context::h_of_p), which this function does not know, differentiate the template.
 #include <cmath>
+#include <limits>
 
 #include "local_problem.hpp"
 
@@ -37,9 +40,15 @@ enum LocalBranch : unsigned {
 struct LocalEval {
   double R[3];
   double J[3][3];  ///< J[i][j] = dR_i / dx_j, x = (p, tau, lambda)
+  /// B[i][j] = dR_i / dy_j, y = (p_tr, tau_tr, K, 2G, rho_new, tau_n); only with `inputs`
+  double B[3][6];
   double rho_plast, omega, p_a;
   unsigned branches;  ///< LocalBranch bits
   double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
+  /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
+  /// (the tangent's at the Newton's solution): p_a(rho_plast) and k at rho_plast = rho_key, and
+  /// expm1(-k), expm1(k (x - 1)) at x = x_key.
+  double rho_key = -1, ln_pa = 0, dln_pa = 0, k = 0, x_key = std::numeric_limits<double>::quiet_NaN(), em_k = 0, em_x = 0;
 };
 
 /// A value with its gradient in (p, tau).
@@ -47,8 +56,12 @@ struct Grad2 {
   double v, p, t;
 };
 
+template <bool inputs = false>
+/// `prior`: an evaluation whose transcendental values are reused where its rho_plast and x are
+/// the same to the last bit (then they are the same values; nothing else is taken from it).
 inline void residual_jacobian(const Context& c, const History& h, double p, double tau, double lam, double p_tr,
-                              double tau_tr, double K, double G2, double rho_new, double tau_n, LocalEval& o) {
+                              double tau_tr, double K, double G2, double rho_new, double tau_n, LocalEval& o,
+                              const LocalEval* prior = nullptr) {
   // rho_plast (p only): compaction hardens, dilatant plastic volume change does not soften
   const double ep = (p_tr - p) / K;
   double rho = h.rho_plast_n, rho_p = 0.0;
@@ -59,27 +72,40 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     rho_p = -rho_new / K;
   }
   o.rho_plast = rho;
+  const bool same_rho = prior && prior->rho_key == rho;
   double ln_pa, dln_pa;
-  c.apex->evaluate(rho, ln_pa, dln_pa);
-  const double pa = std::exp(ln_pa), pa_p = pa * dln_pa * rho_p;
+  if (same_rho) {
+    ln_pa = prior->ln_pa;
+    dln_pa = prior->dln_pa;
+  } else {
+    c.apex->evaluate(rho, ln_pa, dln_pa);
+  }
+  o.rho_key = rho;
+  o.ln_pa = ln_pa;
+  o.dln_pa = dln_pa;
+  const double pa = std::exp(ln_pa), pa_r = pa * dln_pa, pa_p = pa_r * rho_p;
   o.p_a = pa;
-  double t1, t2, k = 0.0, t1_p = 0.0, t2_p = 0.0, k_p = 0.0;
+  double t1, t2, k = 0.0, t1_p = 0.0, t2_p = 0.0, k_p = 0.0, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
   if (rho >= c.rho_min && rho <= c.rho_max) {
     t1 = c.tau1.c0 + c.tau1.c1 * rho;
     t2 = c.tau2.c0 + c.tau2.c1 * rho;
-    t1_p = c.tau1.c1 * rho_p;
-    t2_p = c.tau2.c1 * rho_p;
+    t1_r = c.tau1.c1;
+    t2_r = c.tau2.c1;
+    t1_p = t1_r * rho_p;
+    t2_p = t2_r * rho_p;
     if (c.has_apex_steepness) {
-      k = std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
-      k_p = k * c.ln_apex_steepness.c1 * rho_p;
+      k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
+      k_r = k * c.ln_apex_steepness.c1;
+      k_p = k_r * rho_p;
     }
   } else {
     br |= rho_outside;
     const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
     t1 = c.tau1.at(r);
     t2 = c.tau2.at(r);
-    if (c.has_apex_steepness) k = std::exp(c.ln_apex_steepness.at(r));
+    if (c.has_apex_steepness) k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.at(r));
   }
+  o.k = k;
   const double inv_pa = 1.0 / pa;
   const double x = p * inv_pa, x_p = (1.0 - x * pa_p) * inv_pa;
   const double g = t1 + t2 * x, g_p = t1_p + t2_p * x + t2 * x_p;
@@ -91,7 +117,8 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     phi = 1.0 - x;
     dphi = phi_x = -1.0;
   } else {
-    const double E = std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
+    const double E = same_rho ? prior->em_k : std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
+    o.em_k = E;
     const double u = x - 1.0;
     if (u > 0.0) {  // the tangent at the apex
       br |= beyond_apex;
@@ -100,7 +127,9 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
       dphi_k = inv_em + k * inv_em_k;
       phi_k = u * dphi_k;
     } else {
-      const double em = std::expm1(k * u), e = em + 1.0;
+      const double em = same_rho && prior->x_key == x ? prior->em_x : std::expm1(k * u), e = em + 1.0;
+      o.x_key = x;
+      o.em_x = em;
       phi = em * inv_em;
       dphi = phi_x = k * e * inv_em;
       phi_k = u * e * inv_em + em * inv_em_k;
@@ -109,6 +138,15 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     }
   }
   const double phi_p = phi_x * x_p + phi_k * k_p, dphi_p = dphi_x * x_p + dphi_k * k_p;
+  // partials in rho_plast at fixed p, tau (inputs only)
+  double x_r = 0, g_r = 0, q_r = 0, phi_r = 0, dphi_r = 0;
+  if constexpr (inputs) {
+    x_r = -x * pa_r * inv_pa;
+    g_r = t1_r + t2_r * x + t2 * x_r;
+    q_r = -q * pa_r * inv_pa;
+    phi_r = phi_x * x_r + phi_k * k_r;
+    dphi_r = dphi_x * x_r + dphi_k * k_r;
+  }
 
   const double f = q * q - g * g * phi;
   const double f_p = 2.0 * q * q_p - 2.0 * g * g_p * phi - g * g * phi_p, f_t = 2.0 * q * q_t;
@@ -122,6 +160,14 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   const double sp = np * gp_p + nt * gt_p, st = nt * gt_t;
   const double np_p = (gp_p - np * sp) * inv_gn, nt_p = (gt_p - nt * sp) * inv_gn;
   const double np_t = -np * st * inv_gn, nt_t = (gt_t - nt * st) * inv_gn;
+  double f_r = 0, np_r = 0, nt_r = 0;
+  if constexpr (inputs) {
+    f_r = 2.0 * q * q_r - 2.0 * g * g_r * phi - g * g * phi_r;
+    const double gp_r = -g_r * w - g * (2.0 * t2_r * phi + 2.0 * t2 * phi_r + g_r * dphi + g * dphi_r);
+    const double gt_r = 2.0 * q_r, sr = np * gp_r + nt * gt_r;
+    np_r = (gp_r - np * sr) * inv_gn;
+    nt_r = (gt_r - nt * sr) * inv_gn;
+  }
 
   // omega and t of flow_weight(), with their gradients; the path (dp, dt) has gradient
   // identity for the step and state directions, zero for the held one
@@ -133,6 +179,8 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   }
   const FlowParameters& fl = c.flow;
   Grad2 om{0, 0, 0}, tp{0, 0, 0}, tt{0, 0, 0};
+  // up to the dilatant blend, .t is the path's derivative only, and d/dtau_n = -d/dtau there
+  const double path_n = c.direction == Context::Direction::step ? -1.0 : 0.0;
   if (dp > 0 && dt >= c.t_s_lo * dp && dt <= c.t_s_hi * dp) {
     const double s = dt / dp, s_p = -s / dp * dd, s_t = dd / dp;
     br |= in_cone;
@@ -171,13 +219,25 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
       }
     }
   }
+  // derivatives in rho_plast (r), tau_n (n), K and 2G (k, g) beside the (p, tau) gradient
+  double om_r = 0, om_n = 0, om_k = 0, om_g = 0, tp_n = 0, tt_n = 0;
+  if constexpr (inputs) {
+    om_n = path_n * om.t;
+    tp_n = path_n * tp.t;
+    tt_n = path_n * tt.t;
+  }
   // dilatant side and its blend
   if (np <= 0) {
     om = {0, 0, 0};
+    om_n = 0;
     br |= dilatant;
   } else if (np < c.dilatant_blend) {
     br |= dilatant_blend;
     const double b = 1.0 / c.dilatant_blend;
+    if constexpr (inputs) {
+      om_r = om.v * np_r * b;
+      om_n = om_n * np * b;
+    }
     om = {om.v * np * b, (om.p * np + om.v * np_p) * b, (om.t * np + om.v * np_t) * b};
   }
   // well-posedness cap
@@ -191,6 +251,14 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
       const double b_t = K * (np_t * tp.v + np * tp.t) + G2 * (nt_t * tt.v + nt * tt.t);
       const double r = (1.0 - c.well_posed_beta) / ((a - b) * (a - b));
       om = {cap, r * (a * b_p - b * a_p), r * (a * b_t - b * a_t)};
+      if constexpr (inputs) {
+        const double a_r = 2.0 * (K * np * np_r + G2 * nt * nt_r), b_r = K * np_r * tp.v + G2 * nt_r * tt.v;
+        const double b_n = K * np * tp_n + G2 * nt * tt_n;
+        om_r = r * (a * b_r - b * a_r);
+        om_n = r * a * b_n;
+        om_k = r * (a * np * tp.v - b * np * np);
+        om_g = r * (a * nt * tt.v - b * nt * nt);
+      }
     }
   }
   o.omega = om.v;
@@ -213,6 +281,34 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   o.J[2][0] = f_p;
   o.J[2][1] = f_t;
   o.J[2][2] = 0.0;
+  if constexpr (inputs) {
+    const double mp_r = om_r * (tp.v - np) + (1.0 - om.v) * np_r, mt_r = om_r * (tt.v - nt) + (1.0 - om.v) * nt_r;
+    const double mp_n = om_n * (tp.v - np) + om.v * tp_n, mt_n = om_n * (tt.v - nt) + om.v * tt_n;
+    const double mp_k = om_k * (tp.v - np), mt_k = om_k * (tt.v - nt);
+    const double mp_g = om_g * (tp.v - np), mt_g = om_g * (tt.v - nt);
+    const double R_r[3] = {-K * lam * mp_r * is, -G2 * lam * mt_r * is, f_r};
+    // rho_plast = rho_plast_n + rho_new (p_tr - p) / K where e^p > 0
+    const bool hardens = ep > 0;
+    const double r_ptr = hardens ? rho_new / K : 0.0, r_K = hardens ? -rho_new * ep / K : 0.0;
+    const double r_rho = hardens ? ep : 0.0;
+    for (int i = 0; i < 3; ++i) {
+      o.B[i][0] = R_r[i] * r_ptr;
+      o.B[i][2] = R_r[i] * r_K;
+      o.B[i][4] = R_r[i] * r_rho;
+    }
+    o.B[0][0] += is;
+    o.B[0][1] = 0.0;
+    o.B[1][1] = is;
+    o.B[2][1] = 0.0;
+    o.B[0][2] += -lam * (mp + K * mp_k) * is;
+    o.B[1][2] += -G2 * lam * mt_k * is;
+    o.B[0][3] = -K * lam * mp_g * is;
+    o.B[1][3] = -lam * (mt + G2 * mt_g) * is;
+    o.B[2][3] = 0.0;
+    o.B[0][5] = -K * lam * mp_n * is;
+    o.B[1][5] = -G2 * lam * mt_n * is;
+    o.B[2][5] = 0.0;
+  }
 }
 
 }  // namespace nanopress::constitutive::detail

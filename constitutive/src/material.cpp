@@ -25,6 +25,19 @@ Eigen::Vector3d solve3(const Eigen::Matrix3d& J, const Eigen::Vector3d& R) {
   return Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
 }
 
+/// -J^-1 B for the tangent's six right-hand sides, by the same adjugate (J^-1 = [c0 c1 c2] / det).
+Eigen::Matrix<double, 3, 6> solve3(const Eigen::Matrix3d& J, const Eigen::Matrix<double, 3, 6>& B) {
+  const Eigen::Vector3d c0 = J.row(1).cross(J.row(2)), c1 = J.row(2).cross(J.row(0)), c2 = J.row(0).cross(J.row(1));
+  const double det = J.row(0).dot(c0);
+  const double scale2 = J.row(0).squaredNorm() * J.row(1).squaredNorm() * J.row(2).squaredNorm();
+  if (det * det > 1e-16 * scale2) {
+    Eigen::Matrix3d inv;
+    inv << c0, c1, c2;
+    return -(inv / det) * B;
+  }
+  return -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
+}
+
 using detail::History;
 
 const Vector6& I1() {
@@ -647,29 +660,17 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const Eigen::Matrix<double, 1, 6> dtau = h_end * dx.row(1) + x[1] * dh;
     *D = -I1() * dx.row(0) + t.s_hat * dtau + (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A;
   } else if (D) {
-    // Consistent tangent: dx/dy = -R_x^{-1} R_y from one evaluation on 8-slot duals.
-    // (R_x by hand with R_y on 5-slot duals over the inputs was slower, 6.8 against 7.2e5
-    // updates/s with the tangent: the hand evaluation repeats the four transcendental calls.)
-    // tau_n depends on the increment only through h, and enters only the implicit rule's path
-    // direction: a ninth dual slot for it only then (with it always, `bench material` gave
-    // 6.5-7.2e5 plastic updates/s with the tangent against 7.5e5, secant rule, no reverse loading)
+    // Consistent tangent: dx/dy = -R_x^{-1} R_y, R_x and R_y from one hand-derived evaluation at
+    // the solution (local_jacobian.hpp; on 8- or 9-slot duals of the template before session 11:
+    // 7.0e5 plastic updates/s with the tangent on the calibrated model, secant rule).
+    detail::LocalEval e;
+    detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, e, &o);
     Eigen::Matrix3d J;
-    Eigen::Matrix<double, 3, 6> B = Eigen::Matrix<double, 3, 6>::Zero();
-    auto sensitivities = [&](auto zero) {
-      using DN = decltype(zero);
-      constexpr bool tau_n_slot = std::is_same_v<DN, Dual<9>>;
-      DN tau_n(h.tau_n);
-      if constexpr (tau_n_slot) tau_n = DN::variable(h.tau_n, 8);
-      const detail::LocalOut<DN> oN = detail::residual<DN>(
-          c, h, DN::variable(p, 0), DN::variable(x[1], 1), DN::variable(lam, 2), DN::variable(t.p, 3),
-          DN::variable(tau_s, 4), DN::variable(K, 5), DN::variable(G2, 6), DN::variable(rho_new, 7), tau_n);
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) J(i, j) = oN.R[i].d[j];
-        for (int j = 0; j < (tau_n_slot ? 6 : 5); ++j) B(i, j) = oN.R[i].d[3 + j];
-      }
-    };
-    if (rs.dh_dc != 0.0 && !secant_rule) sensitivities(Dual<9>{});
-    else sensitivities(Dual<8>{});
+    Eigen::Matrix<double, 3, 6> B;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) J(i, j) = e.J[i][j];
+      for (int j = 0; j < 6; ++j) B(i, j) = e.B[i][j];
+    }
     const Eigen::Matrix3d J_free = J;  // tau free (the isotropic case below needs it)
     const Eigen::Matrix<double, 3, 6> B_free = B;
     if (t.isotropic) {
@@ -677,25 +678,62 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       J(1, 1) = 1.0;
       B.row(1).setZero();
     }
-    const Eigen::Matrix<double, 3, 6> dxdy = -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
-    const Matrix6 A = trial_tangent(t);
-    Eigen::Matrix<double, 6, 6> Y;
-    Y.row(0) = -(I1().transpose() * A) / 3.0;
-    // the inputs of the scaled return: tau_tr / h and 2G / h^2, h through the trial direction
-    const Eigen::Matrix<double, 1, 6> dh = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero() : dh_ddeps(A, rs);
-    Y.row(1) = t.isotropic ? Eigen::Matrix<double, 1, 6>::Zero()
-                           : Eigen::Matrix<double, 1, 6>(t.s_hat.transpose() * A / hs - (tau_s / hs) * dh);
-    Y.row(2) = (-t.rho_new * t.mod.dK_drho_new) * I1().transpose();
-    Y.row(3) = (-t.rho_new * t.mod.dG2_drho_new / (hs * hs)) * I1().transpose() - (2.0 * G2 / hs) * dh;
-    Y.row(4) = -t.rho_new * I1().transpose();
-    Y.row(5) = -(h.tau_n / hs) * dh;  // tau_n = tau_old / h
-    const Eigen::Matrix<double, 1, 6> dp = dxdy.row(0) * Y, dtau = hs * (dxdy.row(1) * Y) + x[1] * dh;
+    const Eigen::Matrix<double, 3, 6> dxdy = solve3(J, B);
+    // The chain rule through y(d_eps) in closed form. The trial tangent is
+    // A = K 1 1^T + 2G P_dev + v 1^T (v: the moduli's dependence on rho_new), so every dy/d_eps
+    // and the tangent's rows are combinations of 1^T, s^T and d^T, d = P_dev m - c s the
+    // fabric's part across the trial direction (reverse loading). Row vectors are kept as their
+    // three coefficients (the 6x6 products of the matrix form were a quarter of the tangent).
+    struct Row {
+      double i = 0, s = 0, d = 0;  // coefficients of 1^T, s^T, d^T
+      Row operator+(const Row& o) const { return {i + o.i, s + o.s, d + o.d}; }
+      Row operator*(double a) const { return {a * i, a * s, a * d}; }
+    };
+    const double G2a = t.mod.G2_GPa, drho = -t.rho_new;
+    const Vector6 v = t.dev_de * (t.mod.dG2_drho_new * drho);  // + tr dK/drho drho 1, kept as v_i
+    const double v_i = t.tr * t.mod.dK_drho_new * drho;
+    const double one_v = 3.0 * v_i;  // 1 . v (dev_de is deviatoric)
+    const Vector6 d = t.isotropic ? Vector6::Zero() : Vector6(deviator(old.fabric) - rs.c * t.s_hat);
+    Row dh;
+    if (!t.isotropic && rs.dh_dc != 0.0) {
+      // dc/d_eps = (m - c s)^T A / tau_tr; (m - c s) . 1 = tr m
+      const Vector6 mc = old.fabric - rs.c * t.s_hat;
+      const double mc_v = mc.dot(v) + v_i * (mc[0] + mc[1] + mc[2]);
+      dh = Row{mc_v + t.mod.K_GPa * (mc[0] + mc[1] + mc[2]), 0.0, G2a} * (rs.dh_dc / t.tau);
+    }
+    Row Y[6];
+    Y[0] = Row{-(t.mod.K_GPa + one_v / 3.0), 0, 0};
+    if (!t.isotropic) Y[1] = Row{t.s_hat.dot(v) / hs, G2a / hs, 0} + dh * (-tau_s / hs);
+    Y[2] = Row{-t.rho_new * t.mod.dK_drho_new, 0, 0};
+    Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new / (hs * hs), 0, 0} + dh * (-2.0 * G2 / hs);
+    Y[4] = Row{-t.rho_new, 0, 0};
+    Y[5] = dh * (-h.tau_n / hs);  // tau_n = tau_old / h
+    Row dp, dtau_s;
+    for (int k = 0; k < 6; ++k) {
+      dp = dp + Y[k] * dxdy(0, k);
+      dtau_s = dtau_s + Y[k] * dxdy(1, k);
+    }
+    const Row dtau = dtau_s * hs + dh * x[1];
+    // D = -1 dp + s dtau + (tau / tau_tr) (P_dev - s s^T) A
+    const double r = t.isotropic ? 0.0 : tau / t.tau;
+    double G2_dir = r * G2a;  // coefficient of (P_dev - s s^T)
+    Vector6 u_i = -dp.i * I1() + dtau.i * t.s_hat, pv = v;  // P_dev v = v (deviatoric)
     if (t.isotropic) {
-      // tau = r tau_tr near the axis with r = d tau / d tau_tr, evaluated with tau free
+      // tau = ratio tau_tr near the axis with ratio = d tau / d tau_tr, evaluated with tau free:
+      // D = -1 dp + ratio P_dev A
       const double ratio = -Eigen::PartialPivLU<Eigen::Matrix3d>(J_free).solve(Eigen::Vector3d(B_free.col(1)))[1];
-      *D = -I1() * dp + ratio * Pdev() * A;
+      G2_dir = ratio * G2a;
+      u_i.noalias() += ratio * pv;
     } else {
-      *D = -I1() * dp + t.s_hat * dtau + (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A;
+      u_i.noalias() += r * (pv - t.s_hat * t.s_hat.dot(v));
+    }
+    Matrix6& T = *D;
+    T = G2_dir * Pdev();
+    if (!t.isotropic) T.noalias() -= G2_dir * t.s_hat * t.s_hat.transpose();
+    T.noalias() += u_i * I1().transpose();
+    if (!t.isotropic) {
+      T.noalias() += (-dp.s * I1() + dtau.s * t.s_hat) * t.s_hat.transpose();
+      if (dp.d != 0.0 || dtau.d != 0.0) T.noalias() += (-dp.d * I1() + dtau.d * t.s_hat) * d.transpose();
     }
   }
   return res;

@@ -12,13 +12,14 @@ using namespace nanopress::constitutive;
 using detail::Context;
 using detail::History;
 using D3 = Dual<3>;
+using D9 = Dual<9>;
 
 namespace {
 
 struct Checked {
   long samples = 0;
   unsigned branches = 0;
-  double max_residual_error = 0, max_jacobian_error = 0;
+  double max_residual_error = 0, max_jacobian_error = 0, max_input_error = 0;
 };
 
 // Random points (p, tau, lambda) with random inputs and histories, in units of p_a(rho_plast_n):
@@ -55,6 +56,39 @@ Checked compare_on(const ModelParameters& m, std::uint64_t seed, long samples) {
     if (!(std::isfinite(d.R[0].v) && std::isfinite(d.R[1].v) && std::isfinite(d.R[2].v))) continue;
     detail::LocalEval a;
     detail::residual_jacobian(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, h.tau_n, a);
+    // with the input derivatives (the consistent tangent's evaluation): the same R and J, and B
+    // against the dual residual with the six inputs as variables too
+    detail::LocalEval ai;
+    detail::residual_jacobian<true>(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, h.tau_n, ai);
+    // reusing the transcendental values of an evaluation at the same point changes no bit
+    detail::LocalEval reused;
+    detail::residual_jacobian<true>(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, h.tau_n, reused, &a);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 6; ++j) CHECK(reused.B[i][j] == ai.B[i][j]);
+    CHECK(reused.R[2] == ai.R[2]);
+    CHECK(reused.J[2][0] == ai.J[2][0]);
+    const detail::LocalOut<D9> d9 = detail::residual<D9>(
+        c, h, D9::variable(p, 0), D9::variable(tau, 1), D9::variable(lam, 2), D9::variable(p_tr, 3),
+        D9::variable(tau_tr, 4), D9::variable(K, 5), D9::variable(G2, 6), D9::variable(rho_new, 7),
+        D9::variable(h.tau_n, 8));
+    for (int i = 0; i < 3; ++i) {
+      CHECK(ai.R[i] == a.R[i]);
+      for (int j = 0; j < 3; ++j) CHECK(ai.J[i][j] == a.J[i][j]);
+      // each column in units of its input: dR / d ln y for the moduli and rho_new, dR / (p_a dy)
+      // for the stresses, so that columns of very different size are judged alike
+      const double unit[6] = {pa0, pa0, K, G2, rho_new, pa0};
+      double row = 1.0;
+      for (int j = 0; j < 6; ++j) row = std::max(row, std::fabs(d9.R[i].d[3 + j] * unit[j]));
+      for (int j = 0; j < 6; ++j) {
+        const double ej = std::fabs(ai.B[i][j] - d9.R[i].d[3 + j]) * unit[j] / row;
+        out.max_input_error = std::max(out.max_input_error, ej);
+        if (!(ej < 1e-9)) {
+          INFO("sample " << n << " row " << i << " input " << j << ": hand " << ai.B[i][j] << ", dual "
+                         << d9.R[i].d[3 + j] << ", branches " << ai.branches);
+          CHECK(ej < 1e-9);
+        }
+      }
+    }
     ++out.samples;
     out.branches |= a.branches;
     CHECK(a.rho_plast == Approx(d.rho_plast.v).epsilon(1e-14));
@@ -82,7 +116,8 @@ Checked compare_on(const ModelParameters& m, std::uint64_t seed, long samples) {
 
 }  // namespace
 
-TEST_CASE("return residual: the hand-derived Jacobian equals the dual-number one on every branch", "[return]") {
+TEST_CASE("return residual: the hand-derived Jacobian and input derivatives equal the dual-number ones on every branch",
+          "[return]") {
   const std::string src = NANOPRESS_SOURCE_DIR;
   unsigned all = 0;
   long total = 0;
@@ -91,7 +126,7 @@ TEST_CASE("return residual: the hand-derived Jacobian equals the dual-number one
                                   src + "/tests/data/model_odd_calibrated.json"}) {
     const Checked c = compare_on(read_model_file(file), 7, 20000);
     INFO(file << ": " << c.samples << " samples, largest residual error " << c.max_residual_error
-              << ", Jacobian error " << c.max_jacobian_error);
+              << ", Jacobian error " << c.max_jacobian_error << ", input-derivative error " << c.max_input_error);
     CHECK(c.samples > 19000);
     all |= c.branches;
     total += c.samples;
