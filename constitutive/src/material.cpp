@@ -445,7 +445,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     c.direction = detail::Context::Direction::held;
     h.dir_p = 0.0;  // straight up in (p, tau): above the cone
     h.dir_tau = 1.0;
-    const bool above = newton(x_start, options_.max_iterations) && implicit_converged(x);
+    // from the root just found where there is one (on the same surface, nearer than the trial;
+    // the held return has one root, so the start only changes the iterations), else the trial
+    bool above_solved = converged && newton(x_keep, options_.max_iterations);
+    if (!above_solved) above_solved = newton(x_start, options_.max_iterations);
+    const bool above = above_solved && implicit_converged(x);
     h.dir_p = old.path_dp;
     h.dir_tau = old.path_dtau;
     c.direction = detail::Context::Direction::step;
@@ -477,6 +481,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     };
     // the return with t, omega held at theta, warm-started from xw (then from the trial);
     // writes the solution to xw and g(theta)
+    // the held return nearest to self-consistency seen in the search: the fallback where g has
+    // no root (|g| smallest; the last step's direction is one of the candidates)
+    double best_theta = 0.0, best_g = 10.0, x_best[3] = {0, 0, 0};
     auto held_return = [&](double theta, double* xw, double& g) {
       c.direction = detail::Context::Direction::held;
       h.dir_p = std::cos(theta);
@@ -494,6 +501,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       const double dp = x[0] - h.p_n, dt = (t.isotropic ? 0.0 : x[1]) - tau_n;
       if (dp == 0.0 && dt == 0.0) return false;
       g = wrap(std::atan2(dt, dp) - theta);
+      if (std::fabs(g) < std::fabs(best_g)) {
+        best_g = g;
+        best_theta = theta;
+        std::copy(x, x + 3, x_best);
+      }
       return true;
     };
     double x_found[3];
@@ -532,12 +544,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       return true;
     };
     const double theta0 = std::atan2(old.path_dtau, old.path_dp);
-    double x0[3], g0 = 0.0, x_lagged[3];
+    double x0[3], g0 = 0.0;
     start_from_trial(x0);
     const bool ok0 = held_return(theta0, x0, g0);
     bool found = false;
     if (ok0) {
-      std::copy(x0, x0 + 3, x_lagged);
       if (implicit_converged(x0)) {
         found = true;
         std::copy(x0, x0 + 3, x_found);
@@ -564,6 +575,40 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
         if (okk) std::copy(xk, xk + 3, x_prev[sd]);
       }
     }
+    if (!found && std::fabs(best_g) <= pi) {
+      // no root: narrow the nearest held return down by a golden-section search on |g| between
+      // the scan's neighbours of the best angle (the scan's offsets double, so the best sample
+      // can be 90 degrees from the minimum; each trial is one held return from the best's x)
+      const double rel = wrap(best_theta - theta0), side = rel < 0 ? -1.0 : 1.0, a_rel = std::fabs(rel) * 180.0 / pi;
+      double lo = 0.0, hi = 180.0;
+      for (const double off : offsets_deg) {
+        if (off < a_rel - 1e-9) lo = off;
+        if (off > a_rel + 1e-9) {
+          hi = off;
+          break;
+        }
+      }
+      if (a_rel < 1e-9) lo = -0.5;  // the best is the last step's direction itself
+      double a = theta0 + side * lo * pi / 180.0, b = theta0 + side * hi * pi / 180.0;
+      constexpr double golden = 0.6180339887498949;
+      auto abs_g = [&](double th) {
+        double xw[3], g;
+        std::copy(x_best, x_best + 3, xw);
+        return held_return(th, xw, g) ? std::fabs(g) : 10.0;
+      };
+      double m1 = b - golden * (b - a), m2 = a + golden * (b - a), f1 = abs_g(m1), f2 = abs_g(m2);
+      for (int it = 0; it < 10; ++it) {
+        if (f1 < f2) {
+          b = m2, m2 = m1, f2 = f1;
+          m1 = b - golden * (b - a);
+          f1 = abs_g(m1);
+        } else {
+          a = m1, m1 = m2, f1 = f2;
+          m2 = a + golden * (b - a);
+          f2 = abs_g(m2);
+        }
+      }
+    }
     h.dir_p = old.path_dp;
     h.dir_tau = old.path_dtau;
     if (found) {
@@ -572,12 +617,17 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       std::copy(x_found, x_found + 3, x);
       o = eval3(x);
       converged = true;
-    } else if (ok0) {
-      // no implicit root (the path turns within the step): the return with the last step's
-      // direction, flagged
+    } else if (std::fabs(best_g) <= pi) {  // some held return succeeded
+      // no implicit root (the path turns within the step, or the stress barely moves and its
+      // direction is noise): the held return whose own path is nearest to its direction, flagged.
+      // (The last step's direction alone, the fallback before session 11, took whatever
+      // direction the previous tiny step had: on the calibrated model's convergence path cut
+      // into 1024 unequal steps omega jumped 0.02 -> 0.68 and the end stress by 2.6 %.)
       c.direction = detail::Context::Direction::held;
       res.lagged_direction = true;
-      std::copy(x_lagged, x_lagged + 3, x);
+      h.dir_p = std::cos(best_theta);
+      h.dir_tau = std::sin(best_theta);
+      std::copy(x_best, x_best + 3, x);
       o = eval3(x);
       converged = true;
     }

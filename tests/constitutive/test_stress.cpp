@@ -2,6 +2,7 @@
 // same code at full size (docs/material.md).
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <string>
 
 #include "nanopress/constitutive/stress_tests.hpp"
 #include "test_helpers_material.hpp"
@@ -117,4 +118,22 @@ TEST_CASE("secant and implicit flow directions agree on uniform compression", "[
   CHECK(sb.density == Approx(sa.density).epsilon(1e-12));
   CHECK(pressure(sb.stress) == Approx(pressure(sa.stress)).epsilon(1e-9));
   CHECK(pressure(sa.stress) > 1.0);
+}
+
+TEST_CASE("implicit rule on the calibrated model: a path cut into unequal increments ends where the equal cut does",
+          "[convergence]") {
+  // The convergence path of the calibrated model passes a stretch where the stress barely moves
+  // (p, tau stationary within 1e-5 GPa per step): the implicit return has no root at some
+  // increments there and falls back to a held direction. With the last step's direction as that
+  // fallback (before session 11) omega jumped 0.02 -> 0.68 on the unequal cut and the end stress
+  // moved by 2.6 %, 230 x the integration error; the held return nearest to self-consistency
+  // keeps it at 4e-4 (bench material --stress-tests, 1024 steps).
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::implicit;
+  const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"), o);
+  const ConvergenceReport r = convergence_study(mat, 1024, 4096);
+  for (const ConvergencePoint& p : r.points) INFO(p.steps << " steps: error " << p.error);
+  INFO("order " << r.order << ", cut difference " << r.cut_difference);
+  CHECK(r.order > 0.85);
+  CHECK(r.cut_difference < 2e-3);
 }
