@@ -230,7 +230,15 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.mod = increment_moduli(params_.elastic, old.density, t.rho_new, level);
   t.stress = s_old + (t.mod.K_GPa * t.tr) * I1() + t.mod.G2_GPa * t.dev_de;
   t.p = pressure(t.stress);
-  const Vector6 dev_tr = deviator(t.stress);
+  // The deviator from its own parts, not from the trial stress: a large isotropic trial (a big
+  // volumetric increment on a tiny p_a) leaves rounding errors of eps |sigma_tr| in
+  // deviator(sigma_tr), which the unit direction then carries as a trace of eps |sigma_tr| / tau_tr:
+  // the stored stress's p moved by 7e-10 of itself off the return's, f = 9.4e-10 on a surface
+  // of p_a 2e-7 GPa (fuzz finding R3, docs/reliability.md).
+  // The outer projection removes what rounding leaves of a trace: deviator(d_eps) of a large
+  // volumetric increment has a trace of a few ulp of it, times 2G (fuzz, a 0.18 extension next
+  // to a deviator of 4e-6 GPa: f = 1.3e-9 on the cut-off).
+  const Vector6 dev_tr = deviator(Vector6(deviator(s_old) + t.mod.G2_GPa * t.dev_de));
   t.tau = dev_tr.norm();
 
   t.isotropic = t.tau <= 1e-14 * std::max(y0.p_a, std::fabs(t.p));

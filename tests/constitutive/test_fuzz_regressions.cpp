@@ -137,6 +137,42 @@ TEST_CASE("fuzz: a tension cut-off at a tiny extrapolated p_a stays on or inside
     INFO("p " << pressure(n.stress) << " tau " << tau_norm(n.stress) << " p_a " << y.p_a << " p_cut " << y.p_cut
               << " tension " << r.tension_cutoff << " f " << mat.yield_function(n));
     CHECK(mat.yield_function(n) <= 1e-9);
+    // the stored stress is the return's own: f as converged (1e-11), not 9.4e-10 off it as when
+    // the trial direction was taken from the deviator of the 0.83 GPa trial stress (R3)
+    if (r.plastic) CHECK(std::fabs(mat.yield_function(n)) <= 1e-11);
     s = n;
   }
+}
+
+TEST_CASE("fuzz: a large isotropic extension onto the cut-off keeps the stress exactly on it", "[return][fuzz]") {
+  // fuzz_return_mapping crash-90bcdfa5... (session 11, fuzz/regressions): a wide state (50 GPa
+  // components, rho_plast 0.148, p_a ~ 1e-5 GPa), two small increments, then a 0.18 uniform
+  // extension onto the tension cut-off. deviator(d_eps) of the extension kept a trace of a few
+  // ulp, which 2G carried into the trial direction: the cut-off state ended at f = 1.3e-9.
+  const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json"));
+  MaterialState s;
+  Vector6 m;
+  m << 24.691987945795262, 17.068583890724199, -15.98332584594435, -49.620273654319696, -36.742215049381301,
+      15.29180875680801;
+  s.stress = from_mandel(m);
+  s.density = 0.99708208371260165;
+  s.density_plast = 0.14839601358738377;
+  s.path_dp = 0.67179833655790433;
+  s.path_dtau = -0.74073409196420326;
+  const double de_all[3][6] = {{0, 0, -4.2878376369738664e-06, 0, 0, 0},
+                               {0.0044192725226918188, 0.005685028149281901, -0.0043992718207714913,
+                                0.0058361165480486582, 0.0050386765868478357, 0.0041272158236528482},
+                               {0.18375208027033268, 0.18375208027033268, 0.18375208027033268, 0, 0, 0}};
+  for (const auto& d : de_all) {
+    Vector6 de;
+    for (int i = 0; i < 6; ++i) de[i] = d[i];
+    MaterialState n;
+    const UpdateResult r = mat.update(s, de, n, nullptr);
+    REQUIRE(r.success);
+    const double f = mat.yield_function(n);
+    INFO("p " << pressure(n.stress) << " tau " << tau_norm(n.stress) << " tension " << r.tension_cutoff << " f " << f);
+    CHECK(f <= 1e-12);
+    s = n;
+  }
+  CHECK(pressure(s.stress) < 0.0);  // it did end on the tension side
 }
