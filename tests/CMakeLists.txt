@@ -87,6 +87,8 @@ target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PRO
 catch_discover_tests(test_constitutive)
 
 # `nanopress point` and `bench material`
+# `nanopress press` (homogeneous block) against `nanopress point`, CSV against CSV
+add_test(NAME cli.press_vs_point COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_vs_point.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_vs_point ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.point_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/point_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/point_run ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.point_bad_model_key COMMAND ${FAIL} "bad_model.json: yeild is not a known key" ${NP} point --model ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_model.json)
 add_test(NAME cli.point_missing_model COMMAND ${FAIL} "model file '/nonexistent.json' cannot be read" ${NP} point --model /nonexistent.json)
@@ -110,3 +112,6 @@ add_test(NAME docs.input_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR
 # FE checkpoint and resume: a press job killed with SIGKILL and resumed equals an uninterrupted run (1 and 2 ranks)
 add_test(NAME cli.press_kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_kill_resume
   ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Mesh/Refinement=0" --set "Loading/Strain increment=0.02" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
+
+# every Catch2 test case reaches CTest under its full name (a ';' cut the name: never run)
+add_test(NAME tests.names_run_in_ctest COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.sh ${CMAKE_CURRENT_SOURCE_DIR})

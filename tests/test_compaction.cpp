@@ -104,7 +104,7 @@ TEST_CASE("bad settings are refused before any work", "[compaction][input]") {
   CHECK_THROWS_WITH(h5::open_file("does-not-exist.h5"), Catch::Contains("does-not-exist.h5"));
 }
 
-TEST_CASE("the branches end close past p_max and 0; without landing up to a step past", "[compaction]") {
+TEST_CASE("the branches end close past p_max and 0, without landing up to a step past", "[compaction]") {
   // a short load-unload cycle to 0.2 GPa at a coarse step: the unloading passes 0 by a large
   // margin unless its last step is shortened
   CompactionSettings s = tiny();

@@ -208,7 +208,7 @@ TEST_CASE("sliding caps |f_t| at mu f_e and keeps only the elastic part", "[pair
   CHECK(tangential_force() < 1e-3 * m.friction * fe);
 }
 
-TEST_CASE("twisting and rolling moments saturate at their limits; bonds lift the mu-limit", "[pair][moments]") {
+TEST_CASE("twisting and rolling moments saturate at their limits, bonds lift the mu-limit", "[pair][moments]") {
   Material m;
   m.tangential = false;
   System sys = make_system(m, 60.0, {{25.04, 30.0, 30.0}, {34.96, 30.0, 30.0}});  // h = 0.08: unbonded

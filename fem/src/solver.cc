@@ -40,6 +40,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "nanopress/common/branch_landing.hpp"
 #include "checkpoint.hpp"
 #include "nanopress/fem/material.hpp"
 #include "solver.hpp"
@@ -1331,10 +1332,27 @@ void PressSolver<dim>::run_homogeneous() {
       pcout << std::setw(4) << r.step << " " << phase << " eps_zz " << s.eps_cum[2] << " p_z "
             << r.mean_p_dir[2] << " rho " << r.mean_density << " it " << it << '\n';
   };
-  // like the point driver: load until p_z >= p_max, then the opposite increments until p_z <= 0
+  // like the point driver: load until p_z >= p_max, then the opposite increments until p_z <= 0,
+  // the last step of each branch shortened to land just past its end (the point driver's
+  // default, common/branch_landing.hpp), so that the two agree step for step to the end and
+  // the unloaded state is not up to a step past p_z = 0 (it was: 0.089 GPa of tension on
+  // "0;0.5" with a 0.005 step, an unloaded density 0.003 below the point driver's)
   const int n_phases = prm.unload ? 2 : 1;
   while (s.phase < n_phases) {
-    s.load.strain = (s.phase == 0 ? s.f : -s.f) * e_load;
+    const char* phase_name = s.phase == 0 ? "load" : "unload";
+    // (the slope from the last two records, the stress-free start counting as the first, where
+    // the last record is of this branch: the rule of run_point)
+    double land = 1.0;
+    const std::size_t n_rec = result.curve.size();
+    if (n_rec >= 1 && result.curve.back().phase == phase_name) {
+      const IncrementRecord& b = result.curve.back();
+      const double eps_a = n_rec >= 2 ? result.curve[n_rec - 2].mean_eps[2] : 0.0;
+      const double pz_a = n_rec >= 2 ? result.curve[n_rec - 2].mean_p_dir[2] : 0.0;
+      land = common::landing_step(x, std::abs(b.mean_eps[2] - eps_a), b.mean_p_dir[2] - pz_a,
+                                  (s.phase == 0 ? prm.target_pressure : 0.0) - b.mean_p_dir[2], 1e-3) /
+             x;
+    }
+    s.load.strain = (s.phase == 0 ? s.f * land : -s.f * land) * e_load;
     AssemblyInfo info;
     int it = 0;
     if (!do_increment(s.load, 0, info, it)) {

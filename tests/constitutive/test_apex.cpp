@@ -28,7 +28,7 @@ double E(double z) { return z == 0.0 ? 1.0 : std::expm1(z) / z; }
 
 }  // namespace
 
-TEST_CASE("apex shape: k = 0 is Eq. (14); tau1 p_a at p = 0, p_a at the apex, the slope there", "[apex]") {
+TEST_CASE("apex shape: k = 0 is Eq. (14), tau1 p_a at p = 0, p_a at the apex, the slope there", "[apex]") {
   const double pa = 2.0, t1 = 0.3, t2 = 0.4;
   for (double x : {-0.5, 0.0, 0.3, 0.9, 0.999})
     CHECK(calibration::yield_tau_GPa(x * pa, pa, t1, t2, 0.0) == Approx(pa * (t1 + t2 * x) * std::sqrt(1 - x)).epsilon(1e-15));
@@ -197,7 +197,7 @@ TEST_CASE("the calibrated model against data/dem: the cap brings sheared loading
   }
 }
 
-TEST_CASE("forward unloading level: a reversed deviator does not hold the softening up; 1:1 and loading unchanged",
+TEST_CASE("forward unloading level: a reversed deviator does not hold the softening up, 1:1 and loading unchanged",
           "[calibrated][unloading]") {
   // data/models/calibrated.json has elastic.unloading.level = "forward" (session 8). The same
   // model with "stress" springs back less on "0;0" (unloaded 0.6244 against 0.6233 measured with

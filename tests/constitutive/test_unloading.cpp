@@ -35,7 +35,7 @@ TEST_CASE("softening factor: g0 at zero stress, 1 on the surface, g0 = 1 switche
   CHECK(unloading_factor(e, 2.0) == Approx(1.0));  // s is clamped
 }
 
-TEST_CASE("an elastic step inside the surface is softer by g(s); loading from the surface is not", "[unloading]") {
+TEST_CASE("an elastic step inside the surface is softer by g(s), loading from the surface is not", "[unloading]") {
   const ModelParameters soft = softened_model(0.3, 0.45);
   const NanopowderMaterial stiff_mat(testing::paper_model()), soft_mat(soft);
   // a 1:1 state on the surface, then unloaded elastically to half its pressure with the probe moduli

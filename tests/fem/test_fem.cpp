@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "nanopress/common/branch_landing.hpp"
 #include "nanopress/fem/material.hpp"
 #include "nanopress/fem/press.hpp"
 
@@ -121,15 +122,29 @@ std::unique_ptr<Material> direct_material() {
 
 /// The point-driver protocol on a material: increments e (load) until p_z >= pmax, then -e
 /// until p_z <= 0.
+// The point driver's path (nanopress point): full steps, the last of each branch shortened to
+// land just past p_max and 0 (common/branch_landing.hpp) from the slope of the last two rows, the
+// stress-free start counting as the first row, as run_point does.
 PointCurve point_path(const Material& m, double rho0, std::array<double, 3> e, double pmax) {
   MaterialState s = m.initial_state(rho0), n;
   PointCurve c;
+  const double h = std::abs(e[2]);
+  std::vector<double> eps_rows{0.0}, pz_rows{0.0};  // with the start
   for (int phase = 0; phase < 2; ++phase) {
     for (int k = 0; k < 100000; ++k) {
+      double f = 1.0;
+      if (k >= 1) {
+        const std::size_t z = pz_rows.size();
+        f = nanopress::common::landing_step(h, std::abs(eps_rows[z - 1] - eps_rows[z - 2]), pz_rows[z - 1] - pz_rows[z - 2],
+                                            (phase == 0 ? pmax : 0.0) - pz_rows[z - 1], 1e-3) /
+            h;
+      }
       dealii::SymmetricTensor<2, 3> d;
-      for (unsigned i = 0; i < 3; ++i) d[i][i] = phase == 0 ? e[i] : -e[i];
+      for (unsigned i = 0; i < 3; ++i) d[i][i] = (phase == 0 ? f : -f) * e[i];
       REQUIRE(m.update(s, d, n, nullptr).ok);
       s = n;
+      eps_rows.push_back(eps_rows.back() + d[2][2]);
+      pz_rows.push_back(-s.stress[2][2]);
       c.p_x.push_back(-s.stress[0][0]);
       c.p_y.push_back(-s.stress[1][1]);
       c.p_z.push_back(-s.stress[2][2]);
@@ -177,29 +192,37 @@ TEST_CASE("axisymmetric thick cylinder under outer pressure matches Lame (plane 
   CHECK(e2.second < 1e-3);         // the rest: geometric nonlinearity of p / K ~ 3e-5
 }
 
-TEST_CASE("a homogeneous 3D block along 0;0.5 reproduces the point driver of the same material", "[fem][homogeneous]") {
+TEST_CASE("a homogeneous 3D block along 0:0.5 reproduces the point driver of the same material", "[fem][homogeneous]") {
+  // with either flow direction (the scenes' default is secant, the point driver's implicit), to
+  // the ends of both branches (each last step shortened to land just past p_max and 0)
   const double x = 0.01, pmax = nanopowder_material_available() ? 1.0 : 0.5;
-  const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
-      {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
-      {"Loading/Process", "0;0.5"}, {"Loading/Strain increment", std::to_string(x)},
-      {"Loading/Target pressure", std::to_string(pmax)}, {"Mesh/Cells radial", "1"},
-      {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}, {"Solver/Newton tolerance", "1e-11"}}));
-  REQUIRE(r.success);
-  const auto m = direct_material();
-  const PointCurve c = point_path(*m, 0.24, {0.0, -0.5 * x, -x}, pmax);
-  REQUIRE(r.curve.size() == c.p_z.size());
-  double worst = 0;
-  for (size_t k = 0; k < c.p_z.size(); ++k) {
-    const auto& f = r.curve[k];
-    worst = std::max({worst, std::abs(f.mean_p_dir[0] - c.p_x[k]) / pmax, std::abs(f.mean_p_dir[1] - c.p_y[k]) / pmax,
-                      std::abs(f.mean_p_dir[2] - c.p_z[k]) / pmax, rel(f.mean_density, c.density[k])});
-    CHECK(f.max_density - f.min_density < 1e-9);
+  for (const std::string flow : {"secant", "implicit"}) {
+    const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
+        {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+        {"Loading/Process", "0;0.5"}, {"Loading/Strain increment", std::to_string(x)},
+        {"Loading/Target pressure", std::to_string(pmax)}, {"Mesh/Cells radial", "1"},
+        {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}, {"Solver/Newton tolerance", "1e-11"},
+        {"Material/Flow direction", flow}}));
+    REQUIRE(r.success);
+    const auto m = nanopowder_material_available() ? make_nanopowder_material(kModel, flow) : direct_material();
+    const PointCurve c = point_path(*m, 0.24, {0.0, -0.5 * x, -x}, pmax);
+    REQUIRE(r.curve.size() == c.p_z.size());
+    double worst = 0;
+    for (size_t k = 0; k < c.p_z.size(); ++k) {
+      const auto& f = r.curve[k];
+      worst = std::max({worst, std::abs(f.mean_p_dir[0] - c.p_x[k]) / pmax, std::abs(f.mean_p_dir[1] - c.p_y[k]) / pmax,
+                        std::abs(f.mean_p_dir[2] - c.p_z[k]) / pmax, rel(f.mean_density, c.density[k])});
+      CHECK(f.max_density - f.min_density < 1e-9);
+    }
+    INFO(flow << ": largest difference FE - point driver: " << worst << ", last p_z " << r.curve.back().mean_p_dir[2]);
+    CHECK(worst < 1e-7);
+    // the unloading landed: p_z just past 0, not up to a step of tension
+    CHECK(r.curve.back().mean_p_dir[2] <= 0.0);
+    CHECK(r.curve.back().mean_p_dir[2] > -2e-3 * pmax);
   }
-  INFO("largest difference FE - point driver: " << worst);
-  CHECK(worst < 1e-7);
 }
 
-TEST_CASE("frictionless die pressing is homogeneous and equals the point driver's 0;0 path", "[fem][die]") {
+TEST_CASE("frictionless die pressing is homogeneous and equals the point driver's 0:0 path", "[fem][die]") {
   const double x = 0.02;
   const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
       {"Scene/Type", "die"}, {"Loading/Control", "displacement"}, {"Loading/Target displacement", "0.3"},
@@ -224,7 +247,7 @@ TEST_CASE("frictionless die pressing is homogeneous and equals the point driver'
   CHECK(worst < 1e-5);
 }
 
-TEST_CASE("isostatic pressing of a homogeneous block follows the point driver's 1;1 path", "[fem][isostatic]") {
+TEST_CASE("isostatic pressing of a homogeneous block follows the point driver's 1:1 path", "[fem][isostatic]") {
   const double pmax = 0.5;
   const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
       {"Scene/Type", "isostatic"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
