@@ -15,7 +15,7 @@ target_compile_definitions(test_dem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOUR
 include(Catch)
 # OpenMP threads spin while they wait (GOMP's default); two such test processes side by side
 # under ctest -j2 on 2 cores slowed each other down 30-fold. Passive waiting costs nothing here.
-catch_discover_tests(test_dem PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+catch_discover_tests(test_dem EXTRA_ARGS -w NoTests PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # Command-line behaviour: bad input is refused with a message naming the problem.
 set(NP $<TARGET_FILE:nanopress>)
@@ -50,7 +50,7 @@ add_executable(test_fem fem/test_fem_main.cpp fem/test_fem.cpp)
 DEAL_II_SETUP_TARGET(test_fem)
 target_link_libraries(test_fem nanopress_fem Catch2::Catch2)   # plain signature, as deal.II's macro uses
 target_compile_definitions(test_fem PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(test_fem WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES LABELS fem)
+catch_discover_tests(test_fem EXTRA_ARGS -w NoTests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES LABELS fem)
 set(PRESS_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 add_test(NAME fem.print_parameters COMMAND sh -c "$<TARGET_FILE:nanopress> press --print-parameters | grep -q 'set Coefficient'")
 add_test(NAME fem.missing_scene COMMAND ${FAIL} "cannot" ${NP} press /nonexistent/scene.prm)
@@ -84,7 +84,7 @@ target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_
 # the local problem's internal headers (test_local_jacobian.cpp)
 target_include_directories(test_constitutive PRIVATE ${PROJECT_SOURCE_DIR}/constitutive/src)
 target_compile_definitions(test_constitutive PRIVATE NANOPRESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(test_constitutive)
+catch_discover_tests(test_constitutive EXTRA_ARGS -w NoTests)
 
 # `nanopress point` and `bench material`
 # `nanopress press` (homogeneous block) against `nanopress point`, CSV against CSV
@@ -113,5 +113,6 @@ add_test(NAME docs.input_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR
 add_test(NAME cli.press_kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_kill_resume
   ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Mesh/Refinement=0" --set "Loading/Strain increment=0.02" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
 
-# every Catch2 test case reaches CTest under its full name (a ';' cut the name: never run)
+# every Catch2 test case reaches CTest under its full name (a ";" cut the name: never run; and
+# -w NoTests above makes a name that matches no test case fail instead of pass)
 add_test(NAME tests.names_run_in_ctest COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.sh ${CMAKE_CURRENT_SOURCE_DIR})
