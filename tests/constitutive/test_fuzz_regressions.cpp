@@ -13,6 +13,24 @@
 
 using namespace nanopress::constitutive;
 
+namespace {
+
+/// Replays a fuzzer's chain of strain increments (Mandel rows) from s; each must succeed, and
+/// `check` sees every result (s ends at the last).
+template <std::size_t N, class Check>
+void replay(const NanopowderMaterial& mat, MaterialState& s, const double (&de_all)[N][6], Check check) {
+  for (const auto& d : de_all) {
+    Vector6 de;
+    for (int i = 0; i < 6; ++i) de[i] = d[i];
+    MaterialState n;
+    const UpdateResult r = mat.update(s, de, n, nullptr);
+    REQUIRE(r.success);
+    check(r, n);
+    s = n;
+  }
+}
+
+}  // namespace
 
 TEST_CASE("fuzz: a number that overflows a double is a clean model-file error, not a json exception", "[model][fuzz]") {
   // fuzz_model_file crash-900965d5...: "1e400008" made nlohmann throw out_of_range.406, which
@@ -127,12 +145,7 @@ TEST_CASE("fuzz: a tension cut-off at a tiny extrapolated p_a stays on or inside
        -7.5495588378893967e-10, 8.8978926945969776e-10},
       {-0.0012988343447363714, -0.0012988343447363714, -0.0012988343447363714, 0, 0, 0},
       {-0.016612690290314761, -0.016612690290314761, -0.016612690290314761, 0, 0, 0}};
-  for (const auto& d : de_all) {
-    Vector6 de;
-    for (int i = 0; i < 6; ++i) de[i] = d[i];
-    MaterialState n;
-    const UpdateResult r = mat.update(s, de, n, nullptr);
-    REQUIRE(r.success);
+  replay(mat, s, de_all, [&](const UpdateResult& r, const MaterialState& n) {
     const YieldPoint y = mat.surface().at(n.density_plast);
     INFO("p " << pressure(n.stress) << " tau " << tau_norm(n.stress) << " p_a " << y.p_a << " p_cut " << y.p_cut
               << " tension " << r.tension_cutoff << " f " << mat.yield_function(n));
@@ -140,8 +153,7 @@ TEST_CASE("fuzz: a tension cut-off at a tiny extrapolated p_a stays on or inside
     // the stored stress is the return's own: f as converged (1e-11), not 9.4e-10 off it as when
     // the trial direction was taken from the deviator of the 0.83 GPa trial stress (R3)
     if (r.plastic) CHECK(std::fabs(mat.yield_function(n)) <= 1e-11);
-    s = n;
-  }
+  });
 }
 
 TEST_CASE("fuzz: a large isotropic extension onto the cut-off keeps the stress exactly on it", "[return][fuzz]") {
@@ -163,16 +175,10 @@ TEST_CASE("fuzz: a large isotropic extension onto the cut-off keeps the stress e
                                {0.0044192725226918188, 0.005685028149281901, -0.0043992718207714913,
                                 0.0058361165480486582, 0.0050386765868478357, 0.0041272158236528482},
                                {0.18375208027033268, 0.18375208027033268, 0.18375208027033268, 0, 0, 0}};
-  for (const auto& d : de_all) {
-    Vector6 de;
-    for (int i = 0; i < 6; ++i) de[i] = d[i];
-    MaterialState n;
-    const UpdateResult r = mat.update(s, de, n, nullptr);
-    REQUIRE(r.success);
+  replay(mat, s, de_all, [&](const UpdateResult& r, const MaterialState& n) {
     const double f = mat.yield_function(n);
     INFO("p " << pressure(n.stress) << " tau " << tau_norm(n.stress) << " tension " << r.tension_cutoff << " f " << f);
     CHECK(f <= 1e-12);
-    s = n;
-  }
+  });
   CHECK(pressure(s.stress) < 0.0);  // it did end on the tension side
 }
