@@ -48,7 +48,8 @@ struct LocalEval {
   /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
   /// (the tangent's at the Newton's solution): p_a(rho_plast) and k at rho_plast = rho_key, and
   /// expm1(-k), expm1(k (x - 1)) at x = x_key.
-  double rho_key = -1, ln_pa = 0, dln_pa = 0, k = 0, x_key = std::numeric_limits<double>::quiet_NaN(), em_k = 0, em_x = 0;
+  double rho_key = std::numeric_limits<double>::quiet_NaN(), ln_pa = 0, dln_pa = 0, k = 0;
+  double x_key = std::numeric_limits<double>::quiet_NaN(), em_k = 0, em_x = 0;
 };
 
 /// A value with its gradient in (p, tau).

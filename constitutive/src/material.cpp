@@ -509,7 +509,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       const double dp = x[0] - h.p_n, dt = (t.isotropic ? 0.0 : x[1]) - tau_n;
       if (dp == 0.0 && dt == 0.0) return false;
       g = wrap(std::atan2(dt, dp) - theta);
-      if (std::fabs(g) < std::fabs(best_g)) {
+      // a fallback candidate must be a usable return: not across the hydrostatic axis (which
+      // the checks after the return refuse, failing the whole step)
+      if (std::fabs(g) < std::fabs(best_g) && (t.isotropic || x[1] >= -1e-10 * c.scale)) {
         best_g = g;
         best_theta = theta;
         std::copy(x, x + 3, x_best);

@@ -2,6 +2,7 @@
 // same code at full size (docs/material.md).
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <sstream>
 #include <string>
 
 #include "nanopress/constitutive/stress_tests.hpp"
@@ -28,7 +29,9 @@ TEST_CASE("10^4 random increments of 1e-6 to 10 % strain: no NaN, yield holds, l
 TEST_CASE("backward Euler converges at first order under step refinement", "[convergence]") {
   const NanopowderMaterial mat(testing::paper_model());
   const ConvergenceReport r = convergence_study(mat, 256, 8192);
-  for (const ConvergencePoint& p : r.points) INFO(p.steps << " steps: error " << p.error);
+  std::ostringstream errors;  // (an INFO inside the loop would end with the loop's scope)
+  for (const ConvergencePoint& p : r.points) errors << p.steps << " steps: error " << p.error << "; ";
+  INFO(errors.str());
   INFO("order " << r.order << ", constant " << r.constant << ", cut difference " << r.cut_difference);
   CHECK(r.order > 0.85);
   CHECK(r.order < 1.3);
@@ -132,7 +135,9 @@ TEST_CASE("implicit rule on the calibrated model: a path cut into unequal increm
   o.flow_direction = FlowDirection::implicit;
   const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"), o);
   const ConvergenceReport r = convergence_study(mat, 1024, 4096);
-  for (const ConvergencePoint& p : r.points) INFO(p.steps << " steps: error " << p.error);
+  std::ostringstream errors;  // (an INFO inside the loop would end with the loop's scope)
+  for (const ConvergencePoint& p : r.points) errors << p.steps << " steps: error " << p.error << "; ";
+  INFO(errors.str());
   INFO("order " << r.order << ", cut difference " << r.cut_difference);
   CHECK(r.order > 0.85);
   CHECK(r.cut_difference < 2e-3);
