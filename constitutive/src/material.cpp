@@ -161,12 +161,22 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   UpdateResult r = single_step(old, de, updated, tangent);
   if (r.success) return finite_result(r);
   int iterations = r.iterations;
+  // The end stress of the increment d cut into n equal single steps (the map whose derivative
+  // is the tangent of a substepped update).
+  auto substepped_stress = [&](const Vector6& d, int n, Vector6& stress) {
+    MaterialState s = old, next;
+    for (int k = 0; k < n; ++k) {
+      if (!single_step(s, d / double(n), next, nullptr).success) return false;
+      s = next;
+    }
+    stress = to_mandel(s.stress);
+    return stress.allFinite();
+  };
   // Sub-stepping: the same increment in n equal parts, n = 2, 4, ...
   for (int n = 2; n <= options_.max_substeps; n *= 2) {
     MaterialState s = old, next;
     UpdateResult total;
     total.substeps = n;
-    total.tangent_approximate = tangent != nullptr;
     bool ok = true;
     for (int k = 0; k < n && ok; ++k) {
       const UpdateResult sub = single_step(s, de / double(n), next, k == n - 1 ? tangent : nullptr);
@@ -189,6 +199,25 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
     total.iterations = iterations;
     if (ok) {
       updated = s;
+      if (tangent) {
+        // The last substep's tangent (d sigma / d of that substep's increment, which is d_eps / n)
+        // leaves out how the earlier substeps move its start: the tangent of the whole update is
+        // taken by central differences of the substepped map instead (12 n single steps; 2 of
+        // 10^5 fuzz increments substep). Where a perturbed run fails (a branch within h), the
+        // last substep's tangent is kept and flagged.
+        constexpr double h = 1e-7;
+        Matrix6 F;
+        bool fd_ok = true;
+        for (int j = 0; j < 6 && fd_ok; ++j) {
+          Vector6 plus = de, minus = de, sp, sm;
+          plus[j] += h;
+          minus[j] -= h;
+          fd_ok = substepped_stress(plus, n, sp) && substepped_stress(minus, n, sm);
+          if (fd_ok) F.col(j) = (sp - sm) / (2.0 * h);
+        }
+        if (fd_ok) *tangent = F;
+        total.tangent_approximate = !fd_ok;
+      }
       return finite_result(total);
     }
     r.reason = total.reason;

@@ -1,7 +1,9 @@
 // Stress tests of numerical stability in their CI size; `nanopress bench material` runs the
 // same code at full size (docs/material.md).
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -141,4 +143,70 @@ TEST_CASE("implicit rule on the calibrated model: a path cut into unequal increm
   INFO("order " << r.order << ", cut difference " << r.cut_difference);
   CHECK(r.order > 0.85);
   CHECK(r.cut_difference < 2e-3);
+}
+
+TEST_CASE("a substepped update returns the tangent of the whole increment", "[tangent]") {
+  // Large increments from loaded states that the single step refuses (substeps 2 or 4); the
+  // tangent is checked against central differences of the same substepped map at another h. The last
+  // substep's tangent, which update() returned before session 11, is d sigma / d(d_eps / n) of
+  // the last substep alone: it misses the dependence of that substep's start on d_eps.
+  for (const char* file : {"/data/models/paper.json", "/data/models/calibrated.json"}) {
+    UpdateOptions o;
+    o.flow_direction = FlowDirection::secant;
+    const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + file), o);
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    int checked = 0;
+    double worst = 0.0, worst_last_substep = 0.0;
+    for (int k = 0; k < 5000 && checked < 5; ++k) {
+      const double pz = std::exp(std::log(0.01) + u(rng) * std::log(300.0));
+      const MaterialState s = random_loaded_state(mat, rng(), pz, 0.0);
+      Vector6 de;
+      for (int i = 0; i < 6; ++i) de[i] = 2 * u(rng) - 1;
+      de *= 0.1 * u(rng);
+      de.head<3>().array() -= 0.05 * u(rng);
+      MaterialState n;
+      Matrix6 D;
+      const UpdateResult r = mat.update(s, de, n, &D);
+      if (!r.success || r.substeps == 1 || r.tangent_approximate) continue;
+      // the same n substeps by hand (update() alone might choose another n for a perturbed
+      // increment: a jump of the discretisation error within h), each a single step
+      auto by_hand = [&](const Vector6& d, Vector6& stress) {
+        MaterialState t = s, next;
+        for (int q = 0; q < r.substeps; ++q) {
+          const UpdateResult rq = mat.update(t, Vector6(d / r.substeps), next, nullptr);
+          if (!rq.success || rq.substeps != 1) return false;
+          t = next;
+        }
+        stress = to_mandel(t.stress);
+        return true;
+      };
+      Matrix6 F;
+      bool ok = true;
+      for (int j = 0; j < 6 && ok; ++j) {
+        const double h = 1e-6;
+        Vector6 p = de, m = de, sp, sm;
+        p[j] += h;
+        m[j] -= h;
+        ok = by_hand(p, sp) && by_hand(m, sm);
+        if (ok) F.col(j) = (sp - sm) / (2 * h);
+      }
+      if (!ok) continue;
+      ++checked;
+      worst = std::max(worst, (D - F).norm() / F.norm());
+      // the last substep's tangent, as before: the substeps by hand, the tangent of the last
+      MaterialState t = s, next;
+      Matrix6 last;
+      for (int q = 0; q < r.substeps; ++q) {
+        REQUIRE(mat.update(t, Vector6(de / r.substeps), next, q == r.substeps - 1 ? &last : nullptr).success);
+        t = next;
+      }
+      worst_last_substep = std::max(worst_last_substep, (last - F).norm() / F.norm());
+    }
+    INFO(file << ": " << checked << " substepped updates, tangent error " << worst << ", the last substep's "
+              << worst_last_substep);
+    CHECK(checked >= 3);
+    CHECK(worst < 1e-4);
+    CHECK(worst_last_substep > 10 * worst);  // what the difference tangent improves on
+  }
 }

@@ -44,7 +44,7 @@ struct UpdateResult {
   bool plastic = false;             ///< a plastic return on Eq. (14)
   bool tension_cutoff = false;      ///< the state was put on the tension cut-off
   bool extrapolated = false;        ///< rho_plast left the model's valid range (stated extrapolation)
-  bool tangent_approximate = false; ///< substepped: the tangent is that of the last substep
+  bool tangent_approximate = false; ///< substepped, and the difference tangent failed: the tangent is that of the last substep
   bool lagged_direction = false;    ///< the fallback flow direction (last step's stress path) was used
   bool angle_search = false;        ///< the implicit return was found by the root search on the path angle
   int iterations = 0;               ///< Newton iterations, all substeps
