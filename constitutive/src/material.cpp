@@ -202,18 +202,19 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
       if (tangent) {
         // The last substep's tangent (d sigma / d of that substep's increment, which is d_eps / n)
         // leaves out how the earlier substeps move its start: the tangent of the whole update is
-        // taken by central differences of the substepped map instead (12 n single steps; 2 of
-        // 10^5 fuzz increments substep). Where a perturbed run fails (a branch within h), the
-        // last substep's tangent is kept and flagged.
+        // taken by forward differences of the substepped map instead (6 n single steps; central
+        // ones cost twice that, and in the die scene at d_eps = 0.01, where many quadrature
+        // points substep, the run took 2.5 x as long). Where a perturbed run fails (a branch
+        // within h), the last substep's tangent is kept and flagged.
         constexpr double h = 1e-7;
+        const Vector6 base = to_mandel(s.stress);
         Matrix6 F;
         bool fd_ok = true;
         for (int j = 0; j < 6 && fd_ok; ++j) {
-          Vector6 plus = de, minus = de, sp, sm;
+          Vector6 plus = de, sp;
           plus[j] += h;
-          minus[j] -= h;
-          fd_ok = substepped_stress(plus, n, sp) && substepped_stress(minus, n, sm);
-          if (fd_ok) F.col(j) = (sp - sm) / (2.0 * h);
+          fd_ok = substepped_stress(plus, n, sp);
+          if (fd_ok) F.col(j) = (sp - base) / h;
         }
         if (fd_ok) *tangent = F;
         total.tangent_approximate = !fd_ok;
