@@ -517,11 +517,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       while (a <= -pi) a += 2 * pi;
       return a;
     };
-    // the return with t, omega held at theta, warm-started from xw (then from the trial);
-    // writes the solution to xw and g(theta)
     // the held return nearest to self-consistency seen in the search: the fallback where g has
     // no root (|g| smallest; the last step's direction is one of the candidates)
-    double best_theta = 0.0, best_g = 10.0, x_best[3] = {0, 0, 0};
+    bool have_best = false;
+    double best_theta = 0.0, best_g = 0.0, x_best[3] = {0, 0, 0};
+    // the return with t, omega held at theta, warm-started from xw (then from the trial);
+    // writes the solution to xw and g(theta)
     auto held_return = [&](double theta, double* xw, double& g) {
       c.direction = detail::Context::Direction::held;
       h.dir_p = std::cos(theta);
@@ -541,7 +542,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       g = wrap(std::atan2(dt, dp) - theta);
       // a fallback candidate must be a usable return: not across the hydrostatic axis (which
       // the checks after the return refuse, failing the whole step)
-      if (std::fabs(g) < std::fabs(best_g) && (t.isotropic || x[1] >= -1e-10 * c.scale)) {
+      if ((!have_best || std::fabs(g) < std::fabs(best_g)) && (t.isotropic || x[1] >= -1e-10 * c.scale)) {
+        have_best = true;
         best_g = g;
         best_theta = theta;
         std::copy(x, x + 3, x_best);
@@ -615,7 +617,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
         if (okk) std::copy(xk, xk + 3, x_prev[sd]);
       }
     }
-    if (!found && std::fabs(best_g) <= pi) {
+    if (!found && have_best) {
       // no root: narrow the nearest held return down by a golden-section search on |g| between
       // the scan's neighbours of the best angle (the scan's offsets double, so the best sample
       // can be 90 degrees from the minimum; each trial is one held return from the best's x)
@@ -657,7 +659,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       std::copy(x_found, x_found + 3, x);
       o = eval3(x);
       converged = true;
-    } else if (std::fabs(best_g) <= pi) {  // some held return succeeded
+    } else if (have_best) {
       // no implicit root (the path turns within the step, or the stress barely moves and its
       // direction is noise): the held return whose own path is nearest to its direction, flagged.
       // (The last step's direction alone, the fallback before session 11, took whatever
@@ -783,7 +785,6 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const Vector6 v = t.dev_de * (t.mod.dG2_drho_new * drho);  // + tr dK/drho drho 1, kept as v_i
     const double v_i = t.tr * t.mod.dK_drho_new * drho;
     const double one_v = 3.0 * v_i;  // 1 . v (dev_de is deviatoric)
-    const Vector6 d = t.isotropic ? Vector6::Zero() : Vector6(deviator(old.fabric) - rs.c * t.s_hat);
     Row dh;
     if (!t.isotropic && rs.dh_dc != 0.0) {
       // dc/d_eps = (m - c s)^T A / tau_tr; (m - c s) . 1 = tr m
@@ -807,15 +808,15 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // D = -1 dp + s dtau + (tau / tau_tr) (P_dev - s s^T) A
     const double r = t.isotropic ? 0.0 : tau / t.tau;
     double G2_dir = r * G2a;  // coefficient of (P_dev - s s^T)
-    Vector6 u_i = -dp.i * I1() + dtau.i * t.s_hat, pv = v;  // P_dev v = v (deviatoric)
+    Vector6 u_i = -dp.i * I1() + dtau.i * t.s_hat;  // (P_dev v = v: v is deviatoric)
     if (t.isotropic) {
       // tau = ratio tau_tr near the axis with ratio = d tau / d tau_tr, evaluated with tau free:
       // D = -1 dp + ratio P_dev A
       const double ratio = -Eigen::PartialPivLU<Eigen::Matrix3d>(J_free).solve(Eigen::Vector3d(B_free.col(1)))[1];
       G2_dir = ratio * G2a;
-      u_i.noalias() += ratio * pv;
+      u_i.noalias() += ratio * v;
     } else {
-      u_i.noalias() += r * (pv - t.s_hat * t.s_hat.dot(v));
+      u_i.noalias() += r * (v - t.s_hat * t.s_hat.dot(v));
     }
     Matrix6& T = *D;
     T = G2_dir * Pdev();
@@ -823,7 +824,10 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     T.noalias() += u_i * I1().transpose();
     if (!t.isotropic) {
       T.noalias() += (-dp.s * I1() + dtau.s * t.s_hat) * t.s_hat.transpose();
-      if (dp.d != 0.0 || dtau.d != 0.0) T.noalias() += (-dp.d * I1() + dtau.d * t.s_hat) * d.transpose();
+      if (dp.d != 0.0 || dtau.d != 0.0) {  // reverse loading only
+        const Vector6 d = deviator(old.fabric) - rs.c * t.s_hat;
+        T.noalias() += (-dp.d * I1() + dtau.d * t.s_hat) * d.transpose();
+      }
     }
   }
   return res;
