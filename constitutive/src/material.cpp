@@ -1,6 +1,7 @@
 #include "nanopress/constitutive/material.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -357,7 +358,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   double x[3];
   detail::LocalEval o;
   const double tol = options_.tolerance;
-  auto eval3 = [&](const double* xv) {
+  // The tangent needs R_y at the solution: near convergence (below) the Newton evaluates its
+  // next point with R_y as well, and where that point is the solution the tangent takes it as it
+  // is instead of evaluating again (one evaluation of about six per plastic update with a tangent).
+  detail::LocalEval with_inputs;  // as residual_jacobian<true> gives it (rows not rescaled)
+  double with_inputs_x[3] = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
+  detail::Context::Direction with_inputs_direction = c.direction;
+  const bool eval_inputs_possible = D != nullptr && !h_of_p;
+  auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;
     if (h_of_p) {
       // h follows p: the template on duals (local_jacobian.hpp has no h(p)), with the unscaled
@@ -376,7 +384,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       r.h = d.h.v;
       return r;
     }
-    detail::residual_jacobian(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
+    if (inputs) {
+      detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
+      with_inputs = r;
+      std::copy(xv, xv + 3, with_inputs_x);
+      with_inputs_direction = c.direction;
+    } else {
+      detail::residual_jacobian(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
+    }
     // Isotropic trial: tau is not an unknown (no deviator direction), R1 is replaced by tau = 0
     // in the Newton system, so it must not enter the convergence test and the merit either (it
     // did: with a flow direction that has a deviatoric part the return could never converge).
@@ -424,9 +439,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       if (!dx.allFinite()) return false;
       double alpha = 1.0;
       bool accepted = false;
+      // quadratic convergence from here lands below the tolerance: the next point is likely the
+      // solution (1e-5: the bench's last residuals before the solution are 1e-6 ... 1e-10)
+      const bool likely_last = eval_inputs_possible && std::fabs(o.R[0]) < 1e-5 && std::fabs(o.R[1]) < 1e-5 &&
+                               std::fabs(o.R[2]) < 1e-5;
       for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
         const double xt[3] = {x[0] + alpha * dx[0], x[1] + alpha * dx[1], x[2] + alpha * dx[2]};
-        const detail::LocalEval ot = eval3(xt);
+        const detail::LocalEval ot = eval3(xt, likely_last && ls == 0);
         if (!admissible(ot)) continue;
         const double phit = merit(ot);
         if (phit <= (1.0 - 1e-4 * alpha) * phi) {
@@ -756,7 +775,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // the solution (local_jacobian.hpp; on 8- or 9-slot duals of the template before session 11:
     // 7.0e5 plastic updates/s with the tangent on the calibrated model, secant rule).
     detail::LocalEval e;
-    detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, e, &o);
+    // the held direction reads h.dir_*, which the fallback has changed since (so not that one)
+    if (with_inputs_x[0] == p && with_inputs_x[1] == x[1] && with_inputs_x[2] == lam &&
+        with_inputs_direction == c.direction && c.direction != detail::Context::Direction::held)
+      e = with_inputs;
+    else
+      detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, e, &o);
     Eigen::Matrix3d J;
     Eigen::Matrix<double, 3, 6> B;
     for (int i = 0; i < 3; ++i) {
