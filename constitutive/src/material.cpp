@@ -8,6 +8,7 @@
 #include <type_traits>
 
 #include "local_jacobian.hpp"
+#include "local_jacobian_reverse.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
 
 namespace nanopress::constitutive {
@@ -365,24 +366,20 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   double with_inputs_x[3] = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
   detail::Context::Direction with_inputs_direction = c.direction;
   const bool eval_inputs_possible = D != nullptr && !h_of_p;
+  detail::ReverseEval reverse_eval;  // the last evaluation where h follows p, and where it was
+  double reverse_eval_x[3] = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
+  detail::Context::Direction reverse_eval_direction = c.direction;
   auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;
     if (h_of_p) {
-      // h follows p: the template on duals (local_jacobian.hpp has no h(p)), with the unscaled
-      // tau_tr, 2G and tau_n; its R1 is in the units of R0 already
-      using D3 = Dual<3>;
-      const detail::LocalOut<D3> d = detail::residual<D3, double>(
-          c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1), D3::variable(xv[2], 2), t.p, t.tau, K, t.mod.G2_GPa,
-          rho_new, tau_old, rs.c);
-      for (int i = 0; i < 3; ++i) {
-        r.R[i] = d.R[i].v;
-        for (int j = 0; j < 3; ++j) r.J[i][j] = d.R[i].d[j];
-      }
-      r.rho_plast = d.rho_plast.v;
-      r.omega = d.omega.v;
-      r.p_a = d.p_a;
-      r.h = d.h.v;
-      return r;
+      // h follows p (local_jacobian_reverse.hpp), with the unscaled tau_tr, 2G and tau_n; its R1
+      // is in the units of R0 already. It always has the input partials: the tangent takes the
+      // evaluation at the solution from here.
+      detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
+                                        rs.c, reverse_eval);
+      std::copy(xv, xv + 3, reverse_eval_x);
+      reverse_eval_direction = c.direction;
+      return reverse_eval.e;
     }
     if (inputs) {
       detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
@@ -738,49 +735,30 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     }
   }
 
-  if (D && h_of_p) {
-    // h follows p: the inputs are the unscaled tau_tr, 2G and the trial direction's c = n . m
-    // (tau_n = tau_old does not depend on the increment), and tau = h tau~ with h a function of
-    // x and y: dtau = h dtau~ + tau~ (h_x dx + h_y dy), all from one evaluation on 9-slot duals.
-    using D9 = Dual<9>;
-    const detail::LocalOut<D9> oN = detail::residual<D9>(
-        c, h, D9::variable(p, 0), D9::variable(x[1], 1), D9::variable(lam, 2), D9::variable(t.p, 3),
-        D9::variable(t.tau, 4), D9::variable(K, 5), D9::variable(t.mod.G2_GPa, 6), D9::variable(rho_new, 7),
-        D9(tau_old), D9::variable(rs.c, 8));
-    Eigen::Matrix3d J;
-    Eigen::Matrix<double, 3, 6> B;
-    Eigen::Matrix<double, 1, 3> h_x;
-    Eigen::Matrix<double, 1, 6> h_y;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) J(i, j) = oN.R[i].d[j];
-      for (int j = 0; j < 6; ++j) B(i, j) = oN.R[i].d[3 + j];
-    }
-    for (int j = 0; j < 3; ++j) h_x[j] = oN.h.d[j];
-    for (int j = 0; j < 6; ++j) h_y[j] = oN.h.d[3 + j];
-    const Eigen::Matrix<double, 3, 6> dxdy = -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
-    const Matrix6 A = trial_tangent(t);
-    Eigen::Matrix<double, 6, 6> Y;
-    Y.row(0) = -(I1().transpose() * A) / 3.0;
-    Y.row(1) = t.s_hat.transpose() * A;
-    Y.row(2) = (-t.rho_new * t.mod.dK_drho_new) * I1().transpose();
-    Y.row(3) = (-t.rho_new * t.mod.dG2_drho_new) * I1().transpose();
-    Y.row(4) = -t.rho_new * I1().transpose();
-    Y.row(5) = dc_ddeps(A);
-    const Eigen::Matrix<double, 3, 6> dx = dxdy * Y;
-    const Eigen::Matrix<double, 1, 6> dh = h_x * dx + h_y * Y;
-    const Eigen::Matrix<double, 1, 6> dtau = h_end * dx.row(1) + x[1] * dh;
-    *D = -I1() * dx.row(0) + t.s_hat * dtau + (tau / t.tau) * (Pdev() - t.s_hat * t.s_hat.transpose()) * A;
-  } else if (D) {
+  if (D) {
     // Consistent tangent: dx/dy = -R_x^{-1} R_y, R_x and R_y from one hand-derived evaluation at
     // the solution (local_jacobian.hpp; on 8- or 9-slot duals of the template before session 11:
     // 7.0e5 plastic updates/s with the tangent on the calibrated model, secant rule).
+    // Where h follows p (h_of_p) the inputs are the unscaled tau_tr, 2G and the trial direction's
+    // c = n . m in place of tau_n (tau_old does not depend on the increment), and tau = h tau~
+    // with h a function of x and y: dtau = h dtau~ + tau~ (h_x dx + h_y dy)
+    // (local_jacobian_reverse.hpp; on 9-slot duals of the template and 6x6 products before
+    // session 12: 5.3e5 plastic updates/s with the tangent on a `loading` model, secant rule).
+    // The held direction reads h.dir_*, which the fallback has changed since: never reused.
+    const bool reusable = c.direction != detail::Context::Direction::held;
     detail::LocalEval e;
-    // the held direction reads h.dir_*, which the fallback has changed since (so not that one)
-    if (with_inputs_x[0] == p && with_inputs_x[1] == x[1] && with_inputs_x[2] == lam &&
-        with_inputs_direction == c.direction && c.direction != detail::Context::Direction::held)
+    if (h_of_p) {
+      if (!(reusable && reverse_eval_x[0] == p && reverse_eval_x[1] == x[1] && reverse_eval_x[2] == lam &&
+            reverse_eval_direction == c.direction))
+        detail::residual_jacobian_reverse(c, h, p, x[1], lam, t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
+                                          reverse_eval);
+      e = reverse_eval.e;
+    } else if (reusable && with_inputs_x[0] == p && with_inputs_x[1] == x[1] && with_inputs_x[2] == lam &&
+               with_inputs_direction == c.direction) {
       e = with_inputs;
-    else
+    } else {
       detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, e, &o);
+    }
     Eigen::Matrix3d J;
     Eigen::Matrix<double, 3, 6> B;
     for (int i = 0; i < 3; ++i) {
@@ -805,30 +783,48 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       Row operator+(const Row& o) const { return {i + o.i, s + o.s, d + o.d}; }
       Row operator*(double a) const { return {a * i, a * s, a * d}; }
     };
+    Row dp_row;
     const double G2a = t.mod.G2_GPa, drho = -t.rho_new;
     const Vector6 v = t.dev_de * (t.mod.dG2_drho_new * drho);  // + tr dK/drho drho 1, kept as v_i
     const double v_i = t.tr * t.mod.dK_drho_new * drho;
     const double one_v = 3.0 * v_i;  // 1 . v (dev_de is deviatoric)
-    Row dh;
-    if (!t.isotropic && rs.dh_dc != 0.0) {
-      // dc/d_eps = (m - c s)^T A / tau_tr; (m - c s) . 1 = tr m
+    Row dc;  // dc/d_eps = (m - c s)^T A / tau_tr; (m - c s) . 1 = tr m
+    if (!t.isotropic && (rs.dh_dc != 0.0 || h_of_p)) {
       const Vector6 mc = old.fabric - rs.c * t.s_hat;
       const double mc_v = mc.dot(v) + v_i * (mc[0] + mc[1] + mc[2]);
-      dh = Row{mc_v + t.mod.K_GPa * (mc[0] + mc[1] + mc[2]), 0.0, G2a} * (rs.dh_dc / t.tau);
+      dc = Row{mc_v + t.mod.K_GPa * (mc[0] + mc[1] + mc[2]), 0.0, G2a} * (1.0 / t.tau);
     }
     Row Y[6];
     Y[0] = Row{-(t.mod.K_GPa + one_v / 3.0), 0, 0};
-    if (!t.isotropic) Y[1] = Row{t.s_hat.dot(v) / hs, G2a / hs, 0} + dh * (-tau_s / hs);
     Y[2] = Row{-t.rho_new * t.mod.dK_drho_new, 0, 0};
-    Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new / (hs * hs), 0, 0} + dh * (-2.0 * G2 / hs);
     Y[4] = Row{-t.rho_new, 0, 0};
-    Y[5] = dh * (-h.tau_n / hs);  // tau_n = tau_old / h
-    Row dp, dtau_s;
-    for (int k = 0; k < 6; ++k) {
-      dp = dp + Y[k] * dxdy(0, k);
-      dtau_s = dtau_s + Y[k] * dxdy(1, k);
+    Row dtau;
+    if (h_of_p) {
+      Y[1] = Row{t.s_hat.dot(v), G2a, 0};
+      Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new, 0, 0};
+      Y[5] = dc;
+      Row dp, dtau_s, dh_y;
+      for (int k = 0; k < 6; ++k) {
+        dp = dp + Y[k] * dxdy(0, k);
+        dtau_s = dtau_s + Y[k] * dxdy(1, k);
+        dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
+      }
+      dtau = dtau_s * h_end + (dp * reverse_eval.h_p + dh_y) * x[1];
+      dp_row = dp;
+    } else {
+      const Row dh = dc * rs.dh_dc;
+      if (!t.isotropic) Y[1] = Row{t.s_hat.dot(v) / hs, G2a / hs, 0} + dh * (-tau_s / hs);
+      Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new / (hs * hs), 0, 0} + dh * (-2.0 * G2 / hs);
+      Y[5] = dh * (-h.tau_n / hs);  // tau_n = tau_old / h
+      Row dp, dtau_s;
+      for (int k = 0; k < 6; ++k) {
+        dp = dp + Y[k] * dxdy(0, k);
+        dtau_s = dtau_s + Y[k] * dxdy(1, k);
+      }
+      dtau = dtau_s * hs + dh * x[1];
+      dp_row = dp;
     }
-    const Row dtau = dtau_s * hs + dh * x[1];
+    const Row dp = dp_row;
     // D = -1 dp + s dtau + (tau / tau_tr) (P_dev - s s^T) A
     const double r = t.isotropic ? 0.0 : tau / t.tau;
     double G2_dir = r * G2a;  // coefficient of (P_dev - s s^T)

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "local_jacobian.hpp"
+#include "local_jacobian_reverse.hpp"
 #include "test_helpers_material.hpp"
 
 using namespace nanopress::constitutive;
@@ -136,4 +137,93 @@ TEST_CASE("return residual: the hand-derived Jacobian and input derivatives equa
     INFO("branch bit " << bit << " never visited in " << total << " samples");
     CHECK((all & (1u << bit)) != 0);
   }
+}
+
+TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input derivatives and h gradient equal the "
+          "dual-number ones",
+          "[return]") {
+  // Context::h_of_p (`yield.reverse.reference = loading`): local_jacobian_reverse.hpp against the
+  // template on Dual<9> with (p, tau, lambda, p_tr, tau_tr, K, 2G, rho_new, c) as variables, the
+  // way material.cpp used it before. Random fabric norms, trial directions c = n . m across the
+  // whole range, reverse limits from a twentieth to twice p_a.
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  constexpr double pi = 3.14159265358979323846;
+  long total = 0, clamped = 0, unit_h = 0;
+  double max_error = 0;
+  for (const std::string& file : {src + "/data/models/calibrated.json", src + "/tests/data/model_steep_cap_small.json",
+                                  src + "/tests/data/paper_model_fixture.json"}) {
+    const ModelParameters m = read_model_file(file);
+    const YieldSurface surface(m);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (long n = 0; n < 20000; ++n) {
+      Context c = detail::make_context(m, surface);
+      const int dir = int(3 * u(rng));
+      c.direction = dir == 0 ? Context::Direction::step : dir == 1 ? Context::Direction::held : Context::Direction::state;
+      c.h_of_p = true;
+      History h;
+      h.rho_plast_n = 0.4 + 0.34 * u(rng);
+      const double pa0 = surface.apex().p_a_GPa(h.rho_plast_n), K = 20 * pa0 * std::pow(100.0, u(rng));
+      const double G2 = K * (0.1 + 1.9 * u(rng)), rho_new = 0.3 + 0.5 * u(rng);
+      const double p = pa0 * (-0.3 + 1.7 * u(rng)), tau = pa0 * 1.2 * u(rng), lam = 0.3 * pa0 / K * u(rng);
+      const double p_tr = p + pa0 * (-0.3 + 1.3 * u(rng)), tau_tr = tau + pa0 * (0.05 + 1.3 * u(rng));
+      const double theta = pi * (2 * u(rng) - 1), r = pa0 * 0.3 * u(rng);
+      h.p_n = p - r * std::cos(theta);
+      const double tau_n = std::max(0.0, tau - r * std::sin(theta));
+      h.tau_n = tau_n;
+      const double held = pi * (2 * u(rng) - 1);
+      h.dir_p = std::cos(held);
+      h.dir_tau = std::sin(held);
+      c.scale = std::max(pa0, std::fabs(p_tr));
+      c.rev_m2 = u(rng);
+      const double rev_c = std::sqrt(c.rev_m2) * (2 * u(rng) - 1);
+      c.rev_limit = pa0 * 0.05 * std::pow(40.0, u(rng));
+      const detail::LocalOut<D9> d = detail::residual<D9>(
+          c, h, D9::variable(p, 0), D9::variable(tau, 1), D9::variable(lam, 2), D9::variable(p_tr, 3),
+          D9::variable(tau_tr, 4), D9::variable(K, 5), D9::variable(G2, 6), D9::variable(rho_new, 7), D9(tau_n),
+          D9::variable(rev_c, 8));
+      if (!(std::isfinite(d.R[0].v) && std::isfinite(d.R[1].v) && std::isfinite(d.R[2].v) && d.h.v > 0)) continue;
+      detail::ReverseEval a;
+      detail::residual_jacobian_reverse(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, a);
+      ++total;
+      if (d.h.v == 1.0) ++unit_h;
+      if (std::fabs(d.h.d[0]) == 0.0 && d.h.v != 1.0) ++clamped;
+      CHECK(a.e.h == Approx(d.h.v).epsilon(1e-13));
+      CHECK(a.e.rho_plast == Approx(d.rho_plast.v).epsilon(1e-14));
+      CHECK(a.e.omega == Approx(d.omega.v).epsilon(1e-11).margin(1e-12));
+      // h's gradient: x = (p, tau, lambda) then the six inputs, in units of each variable
+      const double unit[9] = {pa0, pa0, pa0 / K, pa0, pa0, K, G2, rho_new, 1.0};
+      const double hg[9] = {a.h_p, 0, 0, a.h_y[0], a.h_y[1], a.h_y[2], a.h_y[3], a.h_y[4], a.h_y[5]};
+      for (int j = 0; j < 9; ++j) {
+        const double e = std::fabs(hg[j] - d.h.d[j]) * unit[j];
+        max_error = std::max(max_error, e);
+        if (!(e < 1e-9)) {
+          INFO(file << " sample " << n << " dh/d" << j << ": hand " << hg[j] << ", dual " << d.h.d[j]);
+          CHECK(e < 1e-9);
+        }
+      }
+      for (int i = 0; i < 3; ++i) {
+        const double er = std::fabs(a.e.R[i] - d.R[i].v) / (1.0 + std::fabs(d.R[i].v));
+        CHECK(er < 1e-12);
+        double row = 1.0;
+        for (int j = 0; j < 9; ++j) row = std::max(row, std::fabs(d.R[i].d[j] * unit[j]));
+        const double hand[9] = {a.e.J[i][0], a.e.J[i][1], a.e.J[i][2], a.e.B[i][0], a.e.B[i][1],
+                                a.e.B[i][2], a.e.B[i][3], a.e.B[i][4], a.e.B[i][5]};
+        for (int j = 0; j < 9; ++j) {
+          const double e = std::fabs(hand[j] - d.R[i].d[j]) * unit[j] / row;
+          max_error = std::max(max_error, e);
+          if (!(e < 1e-9)) {
+            INFO(file << " sample " << n << " row " << i << " variable " << j << ": hand " << hand[j] << ", dual "
+                      << d.R[i].d[j] << ", branches " << a.e.branches);
+            CHECK(e < 1e-9);
+          }
+        }
+      }
+    }
+  }
+  INFO(total << " samples, " << unit_h << " with h = 1, " << clamped << " with the ratio clamped, largest error "
+             << max_error * 1e12 << "e-12");
+  CHECK(total > 50000);
+  CHECK(unit_h > 100);   // where phi <= 0 or g <= 0 (beyond the apex, tension)
+  CHECK(total - unit_h > 40000);
 }

@@ -1,0 +1,164 @@
+#pragma once
+// The return's residual, Jacobian and input derivatives where the reverse-loading scale h follows
+// the return's own pressure (Context::h_of_p, `yield.reverse.reference = loading`), by hand.
+//
+// There the residual is the plain one (local_jacobian.hpp) in the scaled inputs
+//     T = tau_tr / h,  G = 2G / h^2,  N = tau_n / h,   R1 multiplied by h,
+// with h = H(p, rho_plast; c) (local_problem.hpp, the h_of_p block): the ratio
+// limit / sqrt(p_a^2 g^2 phi + limit^2) depends on p and rho_plast only, c = n . m is an input of
+// the increment. So the derivatives compose: the plain evaluation with inputs gives dR/dx at
+// fixed (T, G, N) and dR/d(T, G, N); h's own partials carry p, rho_plast and c into T, G, N.
+// Before this the Newton evaluated the template on Dual<3> and the tangent on Dual<9>: 7.2e5
+// plastic updates/s without and 5.3e5 with the tangent on a `loading` model (secant rule).
+// tests/constitutive/test_local_jacobian.cpp compares it with the Dual<9> template.
+#include <cmath>
+
+#include "local_jacobian.hpp"
+
+namespace nanopress::constitutive::detail {
+
+/// The evaluation of residual_jacobian_reverse(): LocalEval with B in the inputs
+/// y = (p_tr, tau_tr, K, 2G, rho_new, c) (c replaces tau_n, which is fixed by the old state),
+/// and the gradient of h itself, which the tangent needs for tau = h x_1.
+struct ReverseEval {
+  LocalEval e;
+  double h_p = 0;         ///< dh/dp along the return (through rho_plast(p) too)
+  double h_y[6] = {0, 0, 0, 0, 0, 0};  ///< dh/dy
+};
+
+/// h of local_problem.hpp at (p, rho_plast) with its partials: h_p at fixed rho_plast, h_r at
+/// fixed p, h_c in the input c. `cache` receives the transcendental values (rho_key, x_key, ...)
+/// so that the plain evaluation at the same point reuses them.
+struct ReverseH {
+  double h = 1, h_p = 0, h_r = 0, h_c = 0;
+};
+
+inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, LocalEval& cache) {
+  double ln_pa, dln_pa;
+  c.apex->evaluate(rho, ln_pa, dln_pa);
+  cache.rho_key = rho;
+  cache.ln_pa = ln_pa;
+  cache.dln_pa = dln_pa;
+  const double pa = std::exp(ln_pa), pa_r = pa * dln_pa;
+  double t1, t2, k = 0.0, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
+  if (rho >= c.rho_min && rho <= c.rho_max) {
+    t1 = c.tau1.c0 + c.tau1.c1 * rho;
+    t2 = c.tau2.c0 + c.tau2.c1 * rho;
+    t1_r = c.tau1.c1;
+    t2_r = c.tau2.c1;
+    if (c.has_apex_steepness) {
+      k = std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
+      k_r = k * c.ln_apex_steepness.c1;
+    }
+  } else {
+    const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
+    t1 = c.tau1.at(r);
+    t2 = c.tau2.at(r);
+    if (c.has_apex_steepness) k = std::exp(c.ln_apex_steepness.at(r));
+  }
+  cache.k = k;
+  // x exactly as residual_jacobian() forms it, so that its x_key matches
+  const double inv_pa = 1.0 / pa, x = p * inv_pa, x_p = inv_pa, x_r = -x * pa_r * inv_pa;
+  const double g = t1 + t2 * x, g_p = t2 * x_p, g_r = t1_r + t2_r * x + t2 * x_r;
+  double phi, phi_x, phi_k = 0.0;
+  if (k == 0.0) {
+    phi = 1.0 - x;
+    phi_x = -1.0;
+  } else {
+    const double E = std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
+    cache.em_k = E;
+    const double u = x - 1.0;
+    if (u > 0.0) {
+      phi_x = k * inv_em;
+      phi = u * phi_x;
+      phi_k = u * (inv_em + k * inv_em_k);
+    } else {
+      const double em = std::expm1(k * u), e = em + 1.0;
+      cache.x_key = x;
+      cache.em_x = em;
+      phi = em * inv_em;
+      phi_x = k * e * inv_em;
+      phi_k = u * e * inv_em + em * inv_em_k;
+    }
+  }
+  ReverseH out;
+  double ratio = 1.0, ratio_p = 0.0, ratio_r = 0.0;
+  if (phi > 0 && g > 0) {
+    const double L = c.rev_limit, S = pa * pa * g * g * phi + L * L;
+    ratio = L / std::sqrt(S);
+    if (ratio < 0.02) {
+      ratio = 0.02;
+    } else {
+      const double dr_dS = -0.5 * ratio / S;
+      const double phi_p = phi_x * x_p, phi_r = phi_x * x_r + phi_k * k_r;
+      ratio_p = dr_dS * pa * pa * (2.0 * g * g_p * phi + g * g * phi_p);
+      ratio_r = dr_dS * (2.0 * pa * pa_r * g * g * phi + pa * pa * (2.0 * g * g_r * phi + g * g * phi_r));
+    }
+  }
+  const double sm = std::sqrt(c.rev_m2);
+  const double a = 0.5 * (1.0 - ratio), b = 1.0 - a * sm, gap = c.rev_m2 - rev_c * rev_c;
+  const double inner = b * b - a * a * gap;
+  // d/d ratio of a, b, inner
+  const double a_q = -0.5, b_q = -sm * a_q, inner_q = 2.0 * b * b_q - 2.0 * a * a_q * gap;
+  const double root = inner > 0 ? std::sqrt(inner) : 0.0;
+  const double root_q = inner > 0 ? inner_q / (2.0 * root) : 0.0;
+  out.h = a * rev_c + root;
+  const double h_q = a_q * rev_c + root_q;
+  out.h_p = h_q * ratio_p;
+  out.h_r = h_q * ratio_r;
+  out.h_c = a + (inner > 0 ? a * a * rev_c / root : 0.0);
+  return out;
+}
+
+/// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),
+/// tau the scaled tau (the actual deviator norm is h tau); tau_tr, G2 and tau_n unscaled.
+inline void residual_jacobian_reverse(const Context& c, const History& hist, double p, double tau, double lam,
+                                      double p_tr, double tau_tr, double K, double G2, double rho_new, double tau_n,
+                                      double rev_c, ReverseEval& out) {
+  const double ep = (p_tr - p) / K;
+  const bool hardens = ep > 0;
+  const double rho = hardens ? hist.rho_plast_n + rho_new * ep : hist.rho_plast_n;
+  LocalEval cache;
+  const ReverseH H = reverse_h(c, p, rho, rev_c, cache);
+  const double h = H.h, inv_h = 1.0 / h;
+  const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
+  LocalEval& s = out.e;
+  residual_jacobian<true>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
+  // rho_plast's partials (residual_jacobian's r_ptr, r_K, r_rho and d rho / dp)
+  const double rho_p = hardens ? -rho_new / K : 0.0;
+  const double r_y[6] = {hardens ? rho_new / K : 0.0, 0.0, hardens ? -rho_new * ep / K : 0.0, 0.0,
+                         hardens ? ep : 0.0, 0.0};
+  const double H_p = H.h_p + H.h_r * rho_p;
+  for (int j = 0; j < 6; ++j) out.h_y[j] = H.h_r * r_y[j];
+  out.h_y[5] = H.h_c;
+  out.h_p = H_p;
+  // d(T, G, N) along p and along each input
+  const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
+  double T_y[6], G_y[6], N_y[6];
+  for (int j = 0; j < 6; ++j) {
+    T_y[j] = -T * out.h_y[j] * inv_h;
+    G_y[j] = -2.0 * G * out.h_y[j] * inv_h;
+    N_y[j] = -N * out.h_y[j] * inv_h;
+  }
+  T_y[1] += inv_h;
+  G_y[3] += inv_h * inv_h;
+  const double R1s = s.R[1];
+  double B[3][6];
+  for (int i = 0; i < 3; ++i) {
+    s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
+    for (int j = 0; j < 6; ++j) {
+      const double direct = (j == 0 || j == 2 || j == 4) ? s.B[i][j] : 0.0;
+      B[i][j] = direct + s.B[i][1] * T_y[j] + s.B[i][3] * G_y[j] + s.B[i][5] * N_y[j];
+    }
+  }
+  // R1 = h R1s: in the units of R0
+  s.R[1] = h * R1s;
+  for (int j = 0; j < 3; ++j) s.J[1][j] *= h;
+  s.J[1][0] += R1s * H_p;
+  for (int j = 0; j < 6; ++j) B[1][j] = h * B[1][j] + R1s * out.h_y[j];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 6; ++j) s.B[i][j] = B[i][j];
+  s.h = h;
+}
+
+}  // namespace nanopress::constitutive::detail
