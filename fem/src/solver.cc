@@ -1210,7 +1210,8 @@ void PressSolver<dim>::run_die() {
     s.load.wall_gap += s.dg;
     AssemblyInfo info;
     int it = 0;
-    const double scale = s.last_d != 0 ? 1.0 : 0;
+    // the predictor extrapolates the last accepted opening, scaled to this one (a cut halves it)
+    const double scale = s.last_d != 0 ? s.dg / s.last_d : 0;
     if (!do_increment(s.load, scale, info, it)) {
       s.load.wall_gap -= s.dg;
       s.dg *= 0.5;
@@ -1221,6 +1222,10 @@ void PressSolver<dim>::run_die() {
     s.last_d = s.dg;
     const IncrementRecord r = record("eject", info, it);
     s.cuts = 0;
+    // grow back after a cut as the loading does: without it one hard first opening left the rest
+    // of the ejection at 1/64 of the opening (calibrated model with reference = loading: 334
+    // increments instead of 6, 8 s of the single-action scene's 14 s)
+    s.dg = std::min(prm.eject_increment * R0, 2.0 * s.dg);
     if (r.wall_force_r <= 1e-12 * std::max(1.0, s.F_max)) next_phase();
     increment_done();
   }
