@@ -28,7 +28,7 @@ struct CalibrateOptions {
   bool no_reverse_loading = false;
   bool no_apex_steepness = false;
   std::string unloading_level = "forward";
-  std::string reverse_reference = "surface";
+  std::string reverse_reference = "loading";
 };
 
 void write_text(const std::string& path, const std::string& text) {

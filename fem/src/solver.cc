@@ -1105,7 +1105,11 @@ void PressSolver<dim>::run_die() {
         s.load.top_active = false;
         s.load.top = 0;
         s.load.bottom = 0;
-        s.dg = prm.eject_increment * R0;
+        // the first opening small, then x2 per increment up to `Eject increment` (below): the
+        // first one releases the top punch as well and takes the radial springback's first
+        // reverse yielding, where a full opening failed 6 times on a calibrated model with
+        // reference = loading (an elastic predictor from the closed die)
+        s.dg = prm.eject_increment * R0 / 16;
         s.last_d = 0;
         s.n = 0;
         return;

@@ -5,6 +5,9 @@
 # wall_time, and the wall profile and both field files byte for byte. On 1 rank it is killed
 # twice (in the load phase, then the resumed run again in unloading or ejection); then once on
 # 2 MPI ranks. Also: the note when a checkpoint exists, --resume without one, another rank count.
+# A run that finishes before the poll sees its checkpoint (a loaded machine: the scene takes half
+# a second, its unloading and ejection a tenth) is not a failure of the product: that rank count's
+# part is redone with the strain increment halved, up to three times (CI failed once that way).
 set -u
 exe=$1; dir=$2; scene=$3; shift 3
 mkdir -p "$dir" && cd "$dir" && rm -rf a b a2 b2 none
@@ -30,7 +33,7 @@ run_and_kill() {
   kill -9 $(descendants $pid) $pid 2>/dev/null
   wait $pid 2>/dev/null
   [ -e "$out/$name.checkpoint/metadata.txt" ] || { echo "$out: no checkpoint before the kill"; cat "$out.log"; exit 1; }
-  [ ! -e "$out/$name.csv" ] || { echo "$out: the run finished before it could be killed: make it longer"; exit 1; }
+  [ ! -e "$out/$name.csv" ] || { echo "$out: the run finished before it could be killed: again, longer"; return 2; }
   echo "$out: killed with the checkpoint of step $step in place"
 }
 # same <reference dir> <resumed dir>: the outputs agree (all CSV columns but the last, wall_time)
@@ -52,28 +55,49 @@ expect_fail() {  # <regex> <command...>
 }
 
 # --- 1 rank
-"$exe" "${opts[@]}" "${off[@]}" --set "Scene/Output directory=a" > a.log 2>&1 || { echo "uninterrupted run failed"; cat a.log; exit 1; }
-first_unload=$(awk -F, 'NR > 1 && $2 != "load" { print $1; exit }' "a/$name.csv")
-[ -n "$first_unload" ] || { echo "the scene has no unloading"; exit 1; }
-b=("${opts[@]}" --set "Scene/Output directory=b")
-run_and_kill b 10 "$exe" "${b[@]}"
-# without --resume: a note says how to resume (this quick run of another target writes nothing)
-out=$("$exe" "${b[@]}" "${off[@]}" --set "Loading/Target pressure=0.02" --set "Loading/Unload=false" \
-      --set "Scene/Write csv=false" --set "Solver/Log=false" 2>&1) || { echo "$out"; exit 1; }
-grep -q "holds a checkpoint of step .* run the same command with --resume" <<<"$out" || { echo "no note: $out"; exit 1; }
-run_and_kill b "$first_unload" "$exe" "${b[@]}" --resume
-grep -q "resuming from step" b.log || { echo "the resumed run did not say so"; cat b.log; exit 1; }
-"$exe" "${b[@]}" --resume > b.log 2>&1 || { echo "resume failed"; cat b.log; exit 1; }
-from=$(sed -n 's/.*resuming from step \([0-9]*\).*/\1/p' b.log)
-[ "${from:-0}" -ge "$first_unload" ] || { echo "resumed from step '$from', not in unloading (>= $first_unload)"; exit 1; }
-same a b
-expect_fail "no checkpoint to resume" "$exe" "${opts[@]}" --set "Scene/Output directory=none" --resume
+one_rank() {  # <extra press arguments...>
+  rm -rf a b none
+  local o=("${opts[@]}" "$@")
+  "$exe" "${o[@]}" "${off[@]}" --set "Scene/Output directory=a" > a.log 2>&1 || { echo "uninterrupted run failed"; cat a.log; exit 1; }
+  first_unload=$(awk -F, 'NR > 1 && $2 != "load" { print $1; exit }' "a/$name.csv")
+  [ -n "$first_unload" ] || { echo "the scene has no unloading"; exit 1; }
+  local b=("${o[@]}" --set "Scene/Output directory=b")
+  run_and_kill b 10 "$exe" "${b[@]}" || return $?
+  # without --resume: a note says how to resume (this quick run of another target writes nothing)
+  out=$("$exe" "${b[@]}" "${off[@]}" --set "Loading/Target pressure=0.02" --set "Loading/Unload=false" \
+        --set "Scene/Write csv=false" --set "Solver/Log=false" 2>&1) || { echo "$out"; exit 1; }
+  grep -q "holds a checkpoint of step .* run the same command with --resume" <<<"$out" || { echo "no note: $out"; exit 1; }
+  run_and_kill b "$first_unload" "$exe" "${b[@]}" --resume || return $?
+  grep -q "resuming from step" b.log || { echo "the resumed run did not say so"; cat b.log; exit 1; }
+  "$exe" "${b[@]}" --resume > b.log 2>&1 || { echo "resume failed"; cat b.log; exit 1; }
+  from=$(sed -n 's/.*resuming from step \([0-9]*\).*/\1/p' b.log)
+  [ "${from:-0}" -ge "$first_unload" ] || { echo "resumed from step '$from', not in unloading (>= $first_unload)"; exit 1; }
+  same a b
+  expect_fail "no checkpoint to resume" "$exe" "${o[@]}" --set "Scene/Output directory=none" --resume
+}
 
 # --- 2 MPI ranks
-"${mpi[@]}" "$exe" "${opts[@]}" "${off[@]}" --set "Scene/Output directory=a2" > a2.log 2>&1 || { echo "2-rank run failed"; cat a2.log; exit 1; }
-b2=("${opts[@]}" --set "Scene/Output directory=b2")
-run_and_kill b2 10 "${mpi[@]}" "$exe" "${b2[@]}"
-expect_fail "written by 2 MPI rank\(s\), this run has 1: resuming requires the same number of ranks" "$exe" "${b2[@]}" --resume
-"${mpi[@]}" "$exe" "${b2[@]}" --resume > b2.log 2>&1 || { echo "2-rank resume failed"; cat b2.log; exit 1; }
-same a2 b2
+two_ranks() {  # <extra press arguments...>
+  rm -rf a2 b2
+  local o=("${opts[@]}" "$@")
+  "${mpi[@]}" "$exe" "${o[@]}" "${off[@]}" --set "Scene/Output directory=a2" > a2.log 2>&1 || { echo "2-rank run failed"; cat a2.log; exit 1; }
+  local b2=("${o[@]}" --set "Scene/Output directory=b2")
+  run_and_kill b2 10 "${mpi[@]}" "$exe" "${b2[@]}" || return $?
+  expect_fail "written by 2 MPI rank\(s\), this run has 1: resuming requires the same number of ranks" "$exe" "${b2[@]}" --resume
+  "${mpi[@]}" "$exe" "${b2[@]}" --resume > b2.log 2>&1 || { echo "2-rank resume failed"; cat b2.log; exit 1; }
+  same a2 b2
+}
+
+# the scene's own strain increment, then halved: the last of "$@"'s Loading/Strain increment
+inc=$(printf '%s\n' "$@" | sed -n 's|^Loading/Strain increment=||p' | tail -1)
+for part in one_rank two_ranks; do
+  extra=() rc=2 i=${inc:-0.02}
+  for attempt in 1 2 3 4; do
+    "$part" "${extra[@]}"; rc=$?
+    [ $rc -eq 2 ] || break
+    i=$(awk -v x="$i" 'BEGIN { print x / 2 }')
+    extra=(--set "Loading/Strain increment=$i")
+  done
+  [ $rc -eq 0 ] || { echo "$part: every run finished before it could be killed"; exit 1; }
+done
 echo "ok: killed and resumed on 1 rank (twice) and on 2 ranks, results identical"

@@ -34,12 +34,11 @@ struct Settings {
   double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
   bool reverse_loading = true;      ///< fit yield.reverse (ratio, memory strain) to the sheared unloadings
-  /// yield.reverse.reference of that fit. On data/dem `loading` fits the unloading branches
-  /// better (the fit's RMS in rho 0.00347 against 0.00414) and the unloaded densities of the 13
-  /// sheared processes too (RMS 0.0020 against 0.0032, largest miss 0.0040 against 0.0067), but
-  /// all of them too dense, and 2 of 13 end within 2 SEM against 5 (docs/material.md): `surface`
-  /// stays the default until that trade is settled.
-  ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::surface;
+  /// yield.reverse.reference of that fit. On data/dem `loading` (the default since session 12)
+  /// ends the 14 processes' unloadings within RMS 0.0015 of the DEM's densities, largest miss
+  /// 0.0026, 6 within 2 SEM; `surface` fits them to RMS 0.0027, largest 0.0056, 4 within 2 SEM
+  /// (docs/material.md, "Against the DEM").
+  ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::loading;
   bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
   double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
 };

@@ -1,0 +1,86 @@
+#!/usr/bin/env python3
+"""The material point driver against the averaged DEM curves, one row per process.
+
+usage: scripts/point_vs_dem_table.py [--nanopress build/cli/nanopress] [--model data/models/calibrated.json]
+                                     [--data data/dem] [--strain-step 0.0005]
+                                     [--flow-direction implicit|secant]
+
+Runs `nanopress point --compare data/dem/<process>.csv` for every averaged curve and prints the
+markdown table of docs/material.md, "Against the DEM": the unloaded density against the DEM's
+(last row, +- 2 SEM), how many error bars apart, the unloading p_z RMS at equal density, and the
+loading density error at p_z = 0.1, 1 and 5 GPa. Then the summary line (RMS, largest miss, how many
+within 2 SEM). Only the standard library; nothing is written but stdout.
+"""
+import argparse
+import csv
+import glob
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+
+def last_row(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return rows[-1]
+
+
+def run_point(np_bin, model, curve, step, flow, workdir):
+    out = os.path.join(workdir, os.path.basename(curve) + ".point.csv")
+    cmd = [np_bin, "point", "--model", model, "--compare", curve, "--strain-step", str(step), "--flow-direction", flow,
+           "--csv", out]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed:\n{r.stdout}\n{r.stderr}")
+    text = r.stdout + r.stderr
+    unload = re.search(r"unloaded density: DEM ([0-9.]+), model ([0-9.]+)", text)
+    pz_unload = re.search(r"^\s*unload\s+p_z\s+\d+\s+([0-9.eE+-]+)", text, re.M)
+    at = {float(m.group(1)): float(m.group(2))
+          for m in re.finditer(r"p_z =\s*([0-9.]+) GPa: rho_model - rho_DEM = ([+-][0-9.]+)", text)}
+    if not unload:
+        sys.exit(f"no unloaded density in the output of {' '.join(cmd)}")
+    return float(unload.group(1)), float(unload.group(2)), (float(pz_unload.group(1)) if pz_unload else math.nan), at
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--nanopress", default="build/cli/nanopress")
+    ap.add_argument("--model", default="data/models/calibrated.json")
+    ap.add_argument("--data", default="data/dem")
+    ap.add_argument("--strain-step", type=float, default=0.0005)
+    ap.add_argument("--flow-direction", choices=["implicit", "secant"], default="implicit")
+    a = ap.parse_args()
+    curves = sorted(glob.glob(os.path.join(a.data, "kx*_ky*.csv")))
+    if not curves:
+        sys.exit(f"{a.data}: no averaged curves kx*_ky*.csv")
+    rows = []
+    with tempfile.TemporaryDirectory() as work:
+        for c in curves:
+            sem = float(last_row(c)["density_sem"])
+            # the process as the file names it: kx0_ky-0.1.csv -> 0:-0.1
+            m = re.match(r"kx(.+)_ky(.+)\.csv$", os.path.basename(c))
+            process = f"{m.group(1)}:{m.group(2)}"
+            dem, model, pz_rms, at = run_point(a.nanopress, a.model, c, a.strain_step, a.flow_direction, work)
+            rows.append((process, dem, 2 * sem, model, pz_rms, at))
+    print("| process | ρ unloaded, DEM ± 2 SEM | model | model − DEM | error bars apart | unloading p_z at equal ρ, RMS [GPa] "
+          "| loading ρ, model − DEM, at p_z = 0.1 / 1 / 5 GPa |")
+    print("|---|---|---|---|---|---|---|")
+    misses, inside = [], 0
+    for process, dem, two_sem, model, pz_rms, at in rows:
+        d = model - dem
+        misses.append(d)
+        ratio = abs(d) / two_sem if two_sem > 0 else math.inf
+        inside += ratio <= 1.0
+        loads = " / ".join(f"{at.get(p, math.nan):+.4f}" for p in (0.1, 1.0, 5.0))
+        print(f"| {process} | {dem:.4f} ± {two_sem:.4f} | {model:.4f} | {d:+.4f} | {ratio:.1f} | {pz_rms:.3g} | {loads} |")
+    rms = math.sqrt(sum(d * d for d in misses) / len(misses))
+    worst = max(misses, key=abs)
+    print(f"\nunloaded density: RMS {rms:.4f}, largest miss {worst:+.4f}, {inside} of {len(rows)} within 2 SEM "
+          f"({a.model}, strain step {a.strain_step}, {a.flow_direction} flow direction)")
+
+
+if __name__ == "__main__":
+    main()
