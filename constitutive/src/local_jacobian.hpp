@@ -12,8 +12,8 @@
 // cap, beyond the apex, rho_plast outside the calibrated range). With `inputs` it also gives
 // dR/dy, y = (p_tr, tau_tr, K, 2G, rho_new, tau_n), for the consistent tangent: most of R
 // depends on y only through rho_plast, so one partial in rho_plast (the "_r" values) serves
-// p_tr, K and rho_new at once. The Newton and the tangent where the reverse-loading scale h
-// follows p (Context::h_of_p), which this function does not know, differentiate the template.
+// p_tr, K and rho_new at once. Where the reverse-loading scale h follows p (Context::h_of_p),
+// which this function does not know, local_jacobian_reverse.hpp composes it with h's partials.
 #include <cmath>
 #include <limits>
 

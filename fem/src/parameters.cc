@@ -95,7 +95,8 @@ void declare_parameters(ParameterHandler& prm) {
                     "die: after unloading, release the top punch and open the die wall until the "
                     "part is free (quasi-static ejection; the springback follows).");
   prm.declare_entry("Eject increment", "0.002", P::Double(0),
-                    "die: wall opening per increment / radius.");
+                    "die: largest wall opening per increment / radius; the ejection starts at 1/16 of it and "
+                    "doubles per accepted increment (halved on a cut).");
   prm.declare_entry("Process", "0;0", P::Anything(),
                     "homogeneous: DEM strain path kx;ky, d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz.");
   prm.declare_entry("Pressure surfaces", "all", P::Selection("all|outer"),

@@ -1226,10 +1226,12 @@ void PressSolver<dim>::run_die() {
     s.last_d = s.dg;
     const IncrementRecord r = record("eject", info, it);
     s.cuts = 0;
-    // grow back after a cut as the loading does: without it one hard first opening left the rest
-    // of the ejection at 1/64 of the opening (calibrated model with reference = loading: 334
-    // increments instead of 6, 8 s of the single-action scene's 14 s)
-    s.dg = std::min(prm.eject_increment * R0, 2.0 * s.dg);
+    // grow back after a cut: without it one hard first opening left the rest of the ejection at
+    // 1/64 of the opening (calibrated model with reference = loading: 334 increments instead of
+    // 6, 8 s of the single-action scene's 14 s). Only after an easy increment: where the part
+    // comes free of the wall the Newton takes 12-20 iterations at any opening, and doubling after
+    // each of those cut 9 times on the refinement-3 mesh instead of 3.
+    if (it <= prm.max_newton / 3) s.dg = std::min(prm.eject_increment * R0, 2.0 * s.dg);
     if (r.wall_force_r <= 1e-12 * std::max(1.0, s.F_max)) next_phase();
     increment_done();
   }

@@ -5,9 +5,10 @@
 # wall_time, and the wall profile and both field files byte for byte. On 1 rank it is killed
 # twice (in the load phase, then the resumed run again in unloading or ejection); then once on
 # 2 MPI ranks. Also: the note when a checkpoint exists, --resume without one, another rank count.
-# A run that finishes before the poll sees its checkpoint (a loaded machine: the scene takes half
-# a second, its unloading and ejection a tenth) is not a failure of the product: that rank count's
-# part is redone with the strain increment halved, up to three times (CI failed once that way).
+# A run that finishes (successfully) before the poll sees its checkpoint (a loaded machine: the
+# scene takes half a second, its unloading and ejection a tenth) is not a failure of the product:
+# that rank count's part is redone with every phase twice as long (strain and ejection increments
+# halved, unloading increments doubled), up to three times (CI failed once that way).
 set -u
 exe=$1; dir=$2; scene=$3; shift 3
 mkdir -p "$dir" && cd "$dir" && rm -rf a b a2 b2 none
@@ -32,8 +33,14 @@ run_and_kill() {
   done
   kill -9 $(descendants $pid) $pid 2>/dev/null
   wait $pid 2>/dev/null
+  local status=$?
   [ -e "$out/$name.checkpoint/metadata.txt" ] || { echo "$out: no checkpoint before the kill"; cat "$out.log"; exit 1; }
-  [ ! -e "$out/$name.csv" ] || { echo "$out: the run finished before it could be killed: again, longer"; return 2; }
+  if [ -e "$out/$name.csv" ]; then
+    # a failed solve also writes its CSV (and keeps its checkpoint): only a clean finish is a retry
+    [ $status -eq 0 ] || { echo "$out: the run failed (exit $status) before the kill"; cat "$out.log"; exit 1; }
+    echo "$out: the run finished before it could be killed: again, longer"
+    return 2
+  fi
   echo "$out: killed with the checkpoint of step $step in place"
 }
 # same <reference dir> <resumed dir>: the outputs agree (all CSV columns but the last, wall_time)
@@ -88,15 +95,27 @@ two_ranks() {  # <extra press arguments...>
   same a2 b2
 }
 
-# the scene's own strain increment, then halved: the last of "$@"'s Loading/Strain increment
-inc=$(printf '%s\n' "$@" | sed -n 's|^Loading/Strain increment=||p' | tail -1)
+# value <Section/Entry>: the last --set of it in "$@", else the scene file's, else the default
+value() {
+  local v entry=${1#*/}
+  v=$(printf '%s\n' "$@" | sed -n "s|^$1=||p" | tail -1)
+  [ -n "$v" ] || v=$(sed -n "s/^ *set $entry *= *\([^ #]*\).*/\1/p" "$scene" | tail -1)
+  [ -n "$v" ] || v=$("$exe" press "$scene" --print-parameters | sed -n "s/^ *set $entry *= *\([^ #]*\).*/\1/p" | head -1)
+  echo "$v"
+}
+inc=$(value "Loading/Strain increment" "$@") unl=$(value "Loading/Unload increments" "$@")
+ej=$(value "Loading/Eject increment" "$@")
 for part in one_rank two_ranks; do
-  extra=() rc=2 i=${inc:-0.02}
+  rc=2 k=1
   for attempt in 1 2 3 4; do
-    "$part" "${extra[@]}"; rc=$?
+    if [ $attempt -eq 1 ]; then "$part"; else
+      "$part" --set "Loading/Strain increment=$(awk -v x="$inc" -v k=$k 'BEGIN { print x / k }')" \
+              --set "Loading/Unload increments=$((unl * k))" \
+              --set "Loading/Eject increment=$(awk -v x="$ej" -v k=$k 'BEGIN { print x / k }')"
+    fi
+    rc=$?
     [ $rc -eq 2 ] || break
-    i=$(awk -v x="$i" 'BEGIN { print x / 2 }')
-    extra=(--set "Loading/Strain increment=$i")
+    k=$((k * 2))
   done
   [ $rc -eq 0 ] || { echo "$part: every run finished before it could be killed"; exit 1; }
 done

@@ -145,7 +145,7 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
   // Context::h_of_p (`yield.reverse.reference = loading`): local_jacobian_reverse.hpp against the
   // template on Dual<9> with (p, tau, lambda, p_tr, tau_tr, K, 2G, rho_new, c) as variables, the
   // way material.cpp used it before. Random fabric norms, trial directions c = n . m across the
-  // whole range, reverse limits from a twentieth to twice p_a.
+  // whole range, reverse limits from 0.005 to twice p_a (the smallest clamp the ratio at 0.02).
   const std::string src = NANOPRESS_SOURCE_DIR;
   constexpr double pi = 3.14159265358979323846;
   long total = 0, clamped = 0, unit_h = 0;
@@ -177,7 +177,8 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
       c.scale = std::max(pa0, std::fabs(p_tr));
       c.rev_m2 = u(rng);
       const double rev_c = std::sqrt(c.rev_m2) * (2 * u(rng) - 1);
-      c.rev_limit = pa0 * 0.05 * std::pow(40.0, u(rng));
+      // down to 0.005 p_a: ratio = limit / tau_f reaches its clamp 0.02 (tau_f <~ 1.4 p_a)
+      c.rev_limit = pa0 * 0.005 * std::pow(400.0, u(rng));
       const detail::LocalOut<D9> d = detail::residual<D9>(
           c, h, D9::variable(p, 0), D9::variable(tau, 1), D9::variable(lam, 2), D9::variable(p_tr, 3),
           D9::variable(tau_tr, 4), D9::variable(K, 5), D9::variable(G2, 6), D9::variable(rho_new, 7), D9(tau_n),
@@ -226,4 +227,5 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
   CHECK(total > 50000);
   CHECK(unit_h > 100);   // where phi <= 0 or g <= 0 (beyond the apex, tension)
   CHECK(total - unit_h > 40000);
+  CHECK(clamped > 100);  // the ratio's clamp branch (h's partials in p and rho_plast vanish there)
 }

@@ -516,7 +516,9 @@ TEST_CASE("FE with the calibrated model: unloaded densities of the DEM point-tes
   // data/models/calibrated.json (softening inside the surface, reverse loading) along "1;1",
   // "0;0.5" and "0;0", homogeneous block, load to 5 GPa and unload: the FE end density against
   // the DEM's (last row of data/dem/<process>.csv). Stated tolerance 0.002 (the point driver at
-  // this increment: +0.0008, +0.0003, -0.0010; the DEM's 2 SEM is 0.0009-0.0011); without
+  // this increment: +0.0008, -0.0003, -0.0016 with reverse reference `loading`, session 12;
+  // +0.0008, +0.0003, -0.0010 with session 11's `surface` model; the DEM's 2 SEM is
+  // 0.0009-0.0011); without
   // reverse loading "0;0" ended 0.048 too dense, without the softening "1;1" 0.032.
   if (!nanopowder_material_available()) return;
   // the implicit flow rule, the one the calibration's point runs use (the pressing scenes' default,

@@ -35,9 +35,9 @@ struct Settings {
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
   bool reverse_loading = true;      ///< fit yield.reverse (ratio, memory strain) to the sheared unloadings
   /// yield.reverse.reference of that fit. On data/dem `loading` (the default since session 12)
-  /// ends the 14 processes' unloadings within RMS 0.0015 of the DEM's densities, largest miss
-  /// 0.0026, 6 within 2 SEM; `surface` fits them to RMS 0.0027, largest 0.0056, 4 within 2 SEM
-  /// (docs/material.md, "Against the DEM").
+  /// ends the 14 processes' unloadings (point driver, implicit rule, d eps 0.0005) at RMS 0.0018
+  /// from the DEM's densities, largest miss 0.0041, 5 within 2 SEM; `surface` at RMS 0.0027,
+  /// largest 0.0056, 3 within 2 SEM (docs/material.md, "Against the DEM").
   ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::loading;
   bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
   double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
