@@ -46,8 +46,8 @@ struct LocalEval {
   unsigned branches;  ///< LocalBranch bits
   double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
   /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
-  /// (the tangent's at the Newton's solution): p_a(rho_plast) and k at rho_plast = rho_key, and
-  /// expm1(-k), expm1(k (x - 1)) at x = x_key.
+  /// (the tangent's at the Newton's solution): ln p_a, its slope, p_a (the field above) and k at
+  /// rho_plast = rho_key, and expm1(-k), expm1(k (x - 1)) at x = x_key.
   double rho_key = std::numeric_limits<double>::quiet_NaN(), ln_pa = 0, dln_pa = 0, k = 0;
   double x_key = std::numeric_limits<double>::quiet_NaN(), em_k = 0, em_x = 0;
 };
@@ -84,7 +84,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   o.rho_key = rho;
   o.ln_pa = ln_pa;
   o.dln_pa = dln_pa;
-  const double pa = std::exp(ln_pa), pa_r = pa * dln_pa, pa_p = pa_r * rho_p;
+  const double pa = same_rho ? prior->p_a : std::exp(ln_pa), pa_r = pa * dln_pa, pa_p = pa_r * rho_p;
   o.p_a = pa;
   double t1, t2, k = 0.0, t1_p = 0.0, t2_p = 0.0, k_p = 0.0, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
   if (rho >= c.rho_min && rho <= c.rho_max) {

@@ -40,6 +40,7 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
   cache.ln_pa = ln_pa;
   cache.dln_pa = dln_pa;
   const double pa = std::exp(ln_pa), pa_r = pa * dln_pa;
+  cache.p_a = pa;
   double t1, t2, k = 0.0, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
   if (rho >= c.rho_min && rho <= c.rho_max) {
     t1 = c.tau1.c0 + c.tau1.c1 * rho;
