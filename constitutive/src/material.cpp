@@ -1,10 +1,10 @@
 #include "nanopress/constitutive/material.hpp"
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <type_traits>
 
 #include "local_jacobian.hpp"
@@ -362,13 +362,24 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // The tangent needs R_y at the solution: near convergence (below) the Newton evaluates its
   // next point with R_y as well, and where that point is the solution the tangent takes it as it
   // is instead of evaluating again (one evaluation of about six per plastic update with a tangent).
+  // Where an evaluation with input partials was taken (x and the flow direction, which is all
+  // of the residual that changes within this step), so that the tangent can tell it is its own.
+  struct EvalKey {
+    double x[3] = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
+    detail::Context::Direction direction = detail::Context::Direction::step;
+    void set(const double* xv, detail::Context::Direction d) {
+      std::copy(xv, xv + 3, x);
+      direction = d;
+    }
+    bool is(double p, double tau, double lam, detail::Context::Direction d) const {
+      return x[0] == p && x[1] == tau && x[2] == lam && direction == d;
+    }
+  };
   detail::LocalEval with_inputs;  // as residual_jacobian<true> gives it (rows not rescaled)
-  double with_inputs_x[3] = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
-  detail::Context::Direction with_inputs_direction = c.direction;
+  EvalKey with_inputs_at;
   const bool eval_inputs_possible = D != nullptr && !h_of_p;
-  detail::ReverseEval reverse_eval;  // the last evaluation where h follows p, and where it was
-  double reverse_eval_x[3] = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
-  detail::Context::Direction reverse_eval_direction = c.direction;
+  detail::ReverseEval reverse_eval;  // the last evaluation where h follows p
+  EvalKey reverse_eval_at;
   auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;
     if (h_of_p) {
@@ -377,15 +388,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       // evaluation at the solution from here.
       detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
                                         rs.c, reverse_eval);
-      std::copy(xv, xv + 3, reverse_eval_x);
-      reverse_eval_direction = c.direction;
+      reverse_eval_at.set(xv, c.direction);
       return reverse_eval.e;
     }
     if (inputs) {
       detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
       with_inputs = r;
-      std::copy(xv, xv + 3, with_inputs_x);
-      with_inputs_direction = c.direction;
+      with_inputs_at.set(xv, c.direction);
     } else {
       detail::residual_jacobian(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
     }
@@ -748,13 +757,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const bool reusable = c.direction != detail::Context::Direction::held;
     detail::LocalEval e;
     if (h_of_p) {
-      if (!(reusable && reverse_eval_x[0] == p && reverse_eval_x[1] == x[1] && reverse_eval_x[2] == lam &&
-            reverse_eval_direction == c.direction))
+      if (!(reusable && reverse_eval_at.is(p, x[1], lam, c.direction)))
         detail::residual_jacobian_reverse(c, h, p, x[1], lam, t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
                                           reverse_eval);
       e = reverse_eval.e;
-    } else if (reusable && with_inputs_x[0] == p && with_inputs_x[1] == x[1] && with_inputs_x[2] == lam &&
-               with_inputs_direction == c.direction) {
+    } else if (reusable && with_inputs_at.is(p, x[1], lam, c.direction)) {
       e = with_inputs;
     } else {
       detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, e, &o);
@@ -783,7 +790,6 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       Row operator+(const Row& o) const { return {i + o.i, s + o.s, d + o.d}; }
       Row operator*(double a) const { return {a * i, a * s, a * d}; }
     };
-    Row dp_row;
     const double G2a = t.mod.G2_GPa, drho = -t.rho_new;
     const Vector6 v = t.dev_de * (t.mod.dG2_drho_new * drho);  // + tr dK/drho drho 1, kept as v_i
     const double v_i = t.tr * t.mod.dK_drho_new * drho;
@@ -798,33 +804,24 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     Y[0] = Row{-(t.mod.K_GPa + one_v / 3.0), 0, 0};
     Y[2] = Row{-t.rho_new * t.mod.dK_drho_new, 0, 0};
     Y[4] = Row{-t.rho_new, 0, 0};
-    Row dtau;
+    Row dh;  // dh/d_eps through c, where h is fixed over the return (not h_of_p)
     if (h_of_p) {
       Y[1] = Row{t.s_hat.dot(v), G2a, 0};
       Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new, 0, 0};
       Y[5] = dc;
-      Row dp, dtau_s, dh_y;
-      for (int k = 0; k < 6; ++k) {
-        dp = dp + Y[k] * dxdy(0, k);
-        dtau_s = dtau_s + Y[k] * dxdy(1, k);
-        dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
-      }
-      dtau = dtau_s * h_end + (dp * reverse_eval.h_p + dh_y) * x[1];
-      dp_row = dp;
     } else {
-      const Row dh = dc * rs.dh_dc;
+      dh = dc * rs.dh_dc;
       if (!t.isotropic) Y[1] = Row{t.s_hat.dot(v) / hs, G2a / hs, 0} + dh * (-tau_s / hs);
       Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new / (hs * hs), 0, 0} + dh * (-2.0 * G2 / hs);
       Y[5] = dh * (-h.tau_n / hs);  // tau_n = tau_old / h
-      Row dp, dtau_s;
-      for (int k = 0; k < 6; ++k) {
-        dp = dp + Y[k] * dxdy(0, k);
-        dtau_s = dtau_s + Y[k] * dxdy(1, k);
-      }
-      dtau = dtau_s * hs + dh * x[1];
-      dp_row = dp;
     }
-    const Row dp = dp_row;
+    Row dp, dtau_s, dh_y;
+    for (int k = 0; k < 6; ++k) {
+      dp = dp + Y[k] * dxdy(0, k);
+      dtau_s = dtau_s + Y[k] * dxdy(1, k);
+      if (h_of_p) dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
+    }
+    const Row dtau = h_of_p ? dtau_s * h_end + (dp * reverse_eval.h_p + dh_y) * x[1] : dtau_s * hs + dh * x[1];
     // D = -1 dp + s dtau + (tau / tau_tr) (P_dev - s s^T) A
     const double r = t.isotropic ? 0.0 : tau / t.tau;
     double G2_dir = r * G2a;  // coefficient of (P_dev - s s^T)

@@ -1228,7 +1228,7 @@ void PressSolver<dim>::run_die() {
     s.cuts = 0;
     // grow back after a cut: without it one hard first opening left the rest of the ejection at
     // 1/64 of the opening (calibrated model with reference = loading: 334 increments instead of
-    // 6, 8 s of the single-action scene's 14 s). Only after an easy increment: where the part
+    // 6; the single-action scene 13.9 s against 5.4 s). Only after an easy increment: where the part
     // comes free of the wall the Newton takes 12-20 iterations at any opening, and doubling after
     // each of those cut 9 times on the refinement-3 mesh instead of 3.
     if (it <= prm.max_newton / 3) s.dg = std::min(prm.eject_increment * R0, 2.0 * s.dg);
