@@ -163,42 +163,45 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   UpdateResult r = single_step(old, de, updated, tangent);
   if (r.success) return finite_result(r);
   int iterations = r.iterations;
-  // The end stress of the increment d cut into n equal single steps (the map whose derivative
-  // is the tangent of a substepped update).
-  auto substepped_stress = [&](const Vector6& d, int n, Vector6& stress) {
+  // The increment d cut into n equal single steps from `old`: the end state in `end`, the last
+  // step's tangent in `last_tangent`, and the steps' flags, multipliers and iterations summed into
+  // `total` (both optional). The map whose derivative is the tangent of a substepped update.
+  auto run_substeps = [&](const Vector6& d, int n, MaterialState& end, Matrix6* last_tangent, UpdateResult* total) {
     MaterialState s = old, next;
     for (int k = 0; k < n; ++k) {
-      if (!single_step(s, d / double(n), next, nullptr).success) return false;
+      const UpdateResult sub = single_step(s, d / double(n), next, k == n - 1 ? last_tangent : nullptr);
+      if (total) {
+        total->iterations += sub.iterations;
+        if (!sub.success) total->reason = sub.reason;
+        total->plastic |= sub.plastic;
+        total->tension_cutoff |= sub.tension_cutoff;
+        total->extrapolated |= sub.extrapolated;
+        total->lambda += sub.lambda;
+        if (sub.plastic) {
+          total->omega = sub.omega;
+          total->yield_value = sub.yield_value;
+        }
+      }
+      if (!sub.success) return false;
       s = next;
     }
-    stress = to_mandel(s.stress);
+    end = s;
+    return true;
+  };
+  auto substepped_stress = [&](const Vector6& d, int n, Vector6& stress) {
+    MaterialState end;
+    if (!run_substeps(d, n, end, nullptr, nullptr)) return false;
+    stress = to_mandel(end.stress);
     return stress.allFinite();
   };
   // Sub-stepping: the same increment in n equal parts, n = 2, 4, ...
   for (int n = 2; n <= options_.max_substeps; n *= 2) {
-    MaterialState s = old, next;
+    MaterialState s;
     UpdateResult total;
     total.substeps = n;
-    bool ok = true;
-    for (int k = 0; k < n && ok; ++k) {
-      const UpdateResult sub = single_step(s, de / double(n), next, k == n - 1 ? tangent : nullptr);
-      iterations += sub.iterations;
-      ok = sub.success;
-      if (!ok) {
-        total.reason = sub.reason;
-        break;
-      }
-      total.plastic |= sub.plastic;
-      total.tension_cutoff |= sub.tension_cutoff;
-      total.extrapolated |= sub.extrapolated;
-      total.lambda += sub.lambda;
-      if (sub.plastic) {
-        total.omega = sub.omega;
-        total.yield_value = sub.yield_value;
-      }
-      s = next;
-    }
     total.iterations = iterations;
+    const bool ok = run_substeps(de, n, s, tangent, &total);
+    iterations = total.iterations;
     if (ok) {
       updated = s;
       if (tangent) {

@@ -1,6 +1,7 @@
 #include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/common/atomic_write.hpp"
 #include "nanopress/common/branch_landing.hpp"
+#include "nanopress/common/strain_path.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,37 +13,14 @@
 namespace nanopress::constitutive {
 
 PointProcess PointProcess::parse(const std::string& text) {
-  // the same rules and wording as dem::Process::parse (not linked: constitutive knows no DEM)
-  const auto sep = text.find_first_of(":;,");
-  auto fail = [&](const std::string& why) {
-    throw std::invalid_argument("process '" + text + "': " + why +
-                                " (expected \"kx:ky\" with kx, ky <= 1 and kx + ky > -1, e.g. 1:1, 0:0, 0:-0.3)");
-  };
-  if (sep == std::string::npos) fail("missing ':' between kx and ky");
+  const common::StrainPath path = common::parse_strain_path(text);
   PointProcess pr;
-  try {
-    std::size_t used = 0;
-    const std::string a = text.substr(0, sep), b = text.substr(sep + 1);
-    pr.kappa_x = std::stod(a, &used);
-    if (used != a.size()) fail("kx is not a number");
-    pr.kappa_y = std::stod(b, &used);
-    if (used != b.size()) fail("ky is not a number");
-  } catch (const std::invalid_argument&) {
-    fail("kx or ky is not a number");
-  } catch (const std::out_of_range&) {
-    fail("kx or ky is out of range");
-  }
-  if (!std::isfinite(pr.kappa_x) || !std::isfinite(pr.kappa_y)) fail("kx and ky must be finite");
-  if (pr.kappa_x > 1.0 || pr.kappa_y > 1.0) fail("Oz must be the axis of largest compression");
-  if (pr.kappa_x + pr.kappa_y + 1.0 <= 0.0) fail("the process must reduce the cell volume");
+  pr.kappa_x = path.kappa_x;
+  pr.kappa_y = path.kappa_y;
   return pr;
 }
 
-std::string PointProcess::name() const {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g:%.6g", kappa_x, kappa_y);
-  return buf;
-}
+std::string PointProcess::name() const { return common::strain_path_name(kappa_x, kappa_y); }
 
 namespace {
 

@@ -1,5 +1,7 @@
 #include "nanopress/dem/process.hpp"
 
+#include "nanopress/common/strain_path.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -8,39 +10,15 @@
 namespace nanopress::dem {
 
 Process Process::parse(const std::string& text) {
-  const auto sep = text.find_first_of(":;,");
-  auto fail = [&](const std::string& why) {
-    throw std::invalid_argument("process '" + text + "': " + why +
-                                " (expected \"kx:ky\" with kx, ky <= 1 and kx + ky > -1, e.g. 1:1, 0:0, 0:-0.3)");
-  };
-  if (sep == std::string::npos) fail("missing ':' between kx and ky");
+  const common::StrainPath path = common::parse_strain_path(text);
   Process pr;
-  try {
-    std::size_t used = 0;
-    const std::string a = text.substr(0, sep), b = text.substr(sep + 1);
-    pr.kappa_x = std::stod(a, &used);
-    if (used != a.size()) fail("kx is not a number");
-    pr.kappa_y = std::stod(b, &used);
-    if (used != b.size()) fail("ky is not a number");
-  } catch (const std::invalid_argument&) {
-    fail("kx or ky is not a number");
-  } catch (const std::out_of_range&) {
-    fail("kx or ky is out of range");
-  }
-  if (!std::isfinite(pr.kappa_x) || !std::isfinite(pr.kappa_y)) fail("kx and ky must be finite");
-  if (pr.kappa_x > 1.0 || pr.kappa_y > 1.0) fail("Oz must be the axis of largest compression");
-  if (pr.kappa_x + pr.kappa_y + 1.0 <= 0.0) fail("the process must reduce the cell volume");
+  pr.kappa_x = path.kappa_x;
+  pr.kappa_y = path.kappa_y;
   return pr;
 }
 
-static std::string format_kappa(double k) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", k);
-  return buf;
-}
-
-std::string Process::name() const { return format_kappa(kappa_x) + ":" + format_kappa(kappa_y); }
-std::string Process::file_tag() const { return "kx" + format_kappa(kappa_x) + "_ky" + format_kappa(kappa_y); }
+std::string Process::name() const { return common::strain_path_name(kappa_x, kappa_y); }
+std::string Process::file_tag() const { return "kx" + common::format_kappa(kappa_x) + "_ky" + common::format_kappa(kappa_y); }
 
 double Process::gamma_over_eps() const {
   const Vec3 e = increment(-1.0);
