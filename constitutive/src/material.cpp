@@ -128,12 +128,12 @@ MaterialState NanopowderMaterial::initial_state(double density, double p) const 
 }
 
 UpdateResult NanopowderMaterial::update(const MaterialState& old, const Eigen::Matrix3d& de, MaterialState& updated,
-                                        Matrix6* tangent) const {
-  return update(old, to_mandel(0.5 * (de + de.transpose())), updated, tangent);
+                                        Matrix6* tangent, const ReturnStart* start) const {
+  return update(old, to_mandel(0.5 * (de + de.transpose())), updated, tangent, start);
 }
 
 UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6& de, MaterialState& updated,
-                                        Matrix6* tangent) const {
+                                        Matrix6* tangent, const ReturnStart* start) const {
   auto refuse = [](const char* why) {
     UpdateResult r;
     r.success = false;
@@ -160,7 +160,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
     bad.reason = "non-finite result";
     return bad;
   };
-  UpdateResult r = single_step(old, de, updated, tangent);
+  UpdateResult r = single_step(old, de, updated, tangent, start);
   if (r.success) return finite_result(r);
   int iterations = r.iterations;
   // The increment d cut into n equal single steps from `old`: the end state in `end`, the last
@@ -234,7 +234,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
 }
 
 UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vector6& de, MaterialState& out,
-                                             Matrix6* D) const {
+                                             Matrix6* D, const ReturnStart* start) const {
   UpdateResult res;
   Trial t;
   t.tr = de[0] + de[1] + de[2];
@@ -493,6 +493,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // fuzz_mean_iterations 2.24 (calibrated) and 2.23 (paper's), 2.69 and 2.58 without the cap,
   // 1.76 and 1.57 with the trial start alone (session 8).
   bool converged = false;
+  // A root of this step's implicit return near `start` (ReturnStart): taken as it is, before
+  // the rules below choose among the roots.
+  bool from_start = false;
+  if (start && !secant_rule && !t.isotropic) {
+    c.direction = detail::Context::Direction::step;
+    from_start = newton(start->root, options_.max_iterations);
+    converged = from_start;
+  }
   if (secant_rule) {
     const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
     converged = newton(x_old, std::min(15, options_.max_iterations));
@@ -505,7 +513,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // cone (omega = omega_min, t at the upper edge; the associated return for the default clamp)
   // is itself a root (its own path lies above the cone), it is the one taken: it exists on a
   // whole neighbourhood of increments and is the same for all of them.
-  if (!secant_rule && !t.isotropic && !(converged && o.omega <= params_.flow.omega_min)) {
+  if (!secant_rule && !t.isotropic && !from_start && !(converged && o.omega <= params_.flow.omega_min)) {
     const double x_keep[3] = {x[0], x[1], x[2]};
     const detail::LocalEval o_keep = o;
     c.direction = detail::Context::Direction::held;
@@ -726,6 +734,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.omega = o.omega;
   res.yield_value = o.R[2];
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
+  if (!res.lagged_direction) {
+    res.has_root = true;
+    res.root[0] = x[0];
+    res.root[1] = x[1];
+    res.root[2] = lam;
+  }
   finish(p, tau, rp);
   // a forward plastic step (the deviator not against the fabric) raises the reference of
   // `loading`: the largest forward deviator, so that the surface of the new state (with the new

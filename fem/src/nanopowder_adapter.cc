@@ -3,6 +3,7 @@
 #include <nanopress/constitutive/material.hpp>
 #include <nanopress/constitutive/model_parameters.hpp>
 
+#include <algorithm>
 #include <sstream>
 
 #include "nanopress/fem/material.hpp"
@@ -66,13 +67,20 @@ class NanopowderAdapter final : public Material {
     return s;
   }
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
-                     MaterialState& updated, SymmetricTensor<4, 3>* tangent) const override {
+                     MaterialState& updated, SymmetricTensor<4, 3>* tangent,
+                     const LocalResult* previous) const override {
     cm::MaterialState out;
     cm::Matrix6 D;
-    const cm::UpdateResult r = law_.update(to_material(old), to_eigen(deps), out, tangent ? &D : nullptr);
+    cm::ReturnStart start;
+    const bool have_start = previous && previous->has_root;
+    if (have_start) std::copy(previous->root.begin(), previous->root.end(), start.root);
+    const cm::UpdateResult r =
+        law_.update(to_material(old), to_eigen(deps), out, tangent ? &D : nullptr, have_start ? &start : nullptr);
     LocalResult res;
     res.ok = r.success;
     res.iterations = r.iterations;
+    res.has_root = r.has_root;
+    std::copy(r.root, r.root + 3, res.root.begin());
     if (!r.success) {
       std::ostringstream m;
       m << "nanopowder return failed: " << r.reason << " (old: p " << -dealii::trace(old.stress) / 3

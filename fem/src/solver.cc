@@ -79,6 +79,9 @@ constexpr types::boundary_id kSymX = 10, kSymY = 11, kSymZ = 12, kLoaded = 1, kT
 struct QPData {
   MaterialState old_state, new_state;
   LocalResult last;
+  /// the increment attempt that `last` belongs to (PressSolver::attempt): only its own
+  /// iterates start the local return from `last`'s root
+  unsigned long attempt = 0;
 };
 
 /// What the boundary does during one increment.
@@ -231,6 +234,7 @@ class PressSolver {
   double stiffness_scale = 1, cell_size = 1, max_force_level = 0;
   bool have_prev = false;
   int step = 0;
+  unsigned long attempt = 0;  ///< increments tried, cuts included (QPData::attempt)
   SceneResult result;
   std::vector<std::pair<double, std::string>> pvd;
   std::ofstream newton_log;
@@ -501,7 +505,12 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
       const double w = fv.JxW(q) * radius_weight(x);
       const SymmetricTensor<2, 3> deps = symmetrize(grad3(vals[q], grads[q], r));
       QPData& d = *qpd[q];
-      d.last = material.update(d.old_state, deps, d.new_state, matrix ? &C : nullptr);
+      // From the root of this point's last iterate in this attempt: the implicit rule's local
+      // roots then do not swap under the global corrections (material.hpp, ReturnStart).
+      const LocalResult* previous = d.attempt == attempt ? &d.last : nullptr;
+      LocalResult local = material.update(d.old_state, deps, d.new_state, matrix ? &C : nullptr, previous);
+      d.last = std::move(local);
+      d.attempt = attempt;
       if (!d.last.ok) {
         if (ok) msg = d.last.message;
         ok = false;
@@ -639,6 +648,7 @@ void PressSolver<dim>::solve_linear(Vec& x, const Vec& b) {
 template <int dim>
 bool PressSolver<dim>::solve_increment(const IncrementLoad& load, double prediction_scale,
                                        int& iterations, std::string& message, AssemblyInfo& info) {
+  ++attempt;  // a new increment, or a cut one again: no local root of before is a start
   // geometry of the increment: the configuration at mid-increment predicted from the previous
   // increment (or the start configuration)
   const bool predict = have_prev && prediction_scale != 0;

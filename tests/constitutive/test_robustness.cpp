@@ -202,6 +202,62 @@ TEST_CASE("soft states of the die scene: neighbouring increments give neighbouri
     }
 }
 
+TEST_CASE("a return started near a root of the implicit rule ends on that root, and on a root", "[robustness]") {
+  // The three-root state above. A finite-element Newton starts each point's return from the
+  // root of its previous iterate (ReturnStart) so that the point does not swap roots under a
+  // small global correction. Every start must end on a root of this step's implicit return (on
+  // the surface, omega Eq. (22) of its own path), a root started from itself stays put, and the
+  // starts reach more than the one root that the return from the trial takes.
+  const ModelParameters& mp = fixture("model_soft_low_density.json");
+  const NanopowderMaterial mat(mp);
+  const double stress[6] = {-0.0005101852864901527, -0.00050923932458173636, -0.0019235591616655703, 0,
+                            -4.7296998374338675e-05, 0};
+  const MaterialState s = state_from(stress, 0.31388122216138625, 0.31398946454287097, 0.76991115075546224,
+                                     0.6381510949159297);
+  Vector6 de;
+  de << 5.4802559917080122e-07, 5.558442054564418e-07, -0.00011504706747878185, 0, -3.9748815578941125e-06, 0;
+  MaterialState n;
+  const UpdateResult r = mat.update(s, de, n, nullptr);
+  REQUIRE(r.success);
+  REQUIRE(r.has_root);
+  std::vector<Vector6> roots{to_mandel(n.stress)};
+  auto is_implicit_root = [&](const MaterialState& m, const UpdateResult& u) {
+    if (!u.success || !u.plastic || u.lagged_direction) return false;
+    const double slope = (tau_norm(m.stress) - tau_norm(s.stress)) / (pressure(m.stress) - pressure(s.stress));
+    const double omega = std::clamp(mp.flow.omega1 - mp.flow.omega2 * slope, mp.flow.omega_min, mp.flow.omega_max);
+    return std::fabs(mat.yield_function(m)) < 1e-9 && std::fabs(u.omega - omega) < 1e-8;
+  };
+  CHECK(is_implicit_root(n, r));
+  int started = 0;
+  for (double fp : {0.9, 0.97, 1.0, 1.03, 1.1})
+    for (double ft : {0.9, 0.97, 1.0, 1.03, 1.1})
+      for (double fl : {0.0, 0.5, 1.0, 2.0}) {
+        ReturnStart st;
+        st.root[0] = fp * r.root[0];
+        st.root[1] = ft * r.root[1];
+        st.root[2] = fl * r.root[2];
+        MaterialState m;
+        const UpdateResult u = mat.update(s, de, m, nullptr, &st);
+        REQUIRE(u.success);
+        INFO("start p x " << fp << ", tau x " << ft << ", lambda x " << fl);
+        REQUIRE(is_implicit_root(m, u));
+        ++started;
+        const Vector6 sm = to_mandel(m.stress);
+        bool known = false;
+        for (const Vector6& k : roots) known = known || (sm - k).norm() < 1e-9 * k.norm();
+        if (!known) roots.push_back(sm);
+        // started from its own root, a return stays there
+        REQUIRE(u.has_root);
+        ReturnStart own;
+        std::copy(u.root, u.root + 3, own.root);
+        MaterialState again;
+        REQUIRE(mat.update(s, de, again, nullptr, &own).success);
+        CHECK((to_mandel(again.stress) - sm).norm() <= 1e-12 * sm.norm());
+      }
+  INFO(started << " starts, " << roots.size() << " distinct roots");
+  CHECK(roots.size() >= 2);
+}
+
 TEST_CASE("the die path 0:0 at strain steps 0.02 ... 0.0025 succeeds and converges at first order", "[robustness]") {
   const NanopowderMaterial paper(testing::paper_model());
   check_first_order(step_study(paper, "0:0", false));

@@ -330,6 +330,32 @@ TEST_CASE("steep cap from loose fill: the die with wall friction presses without
   CHECK(last.max_density > last.min_density * 1.01);
 }
 
+TEST_CASE("implicit flow rule: the die with wall friction presses without a cut at every increment", "[fem][friction][robustness]") {
+  // The paper's implicit rule has several local roots at the soft states near the top outer edge
+  // early in pressing. When each local return started from the elastic trial, the root it found
+  // could swap under a global correction of 1e-7, the residual stalled at |R|/F ~ 1e-4 and this
+  // scene (paper model, 0.5 GPa, 4 x 4 cells) took 583 increments, 504 cuts and 58 s. Started
+  // from the root of the point's previous iterate in the same increment (ReturnStart), measured:
+  // 89 increments, 5 cuts, 0.43 s, the same mean density 0.5633.
+  if (!nanopowder_material_available()) return;
+  const KV scene = quiet() + KV{
+      {"Material/Model", "nanopowder"},
+      {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json"},
+      {"Material/Flow direction", "implicit"}, {"Material/Initial density", "0.24"}, {"Scene/Type", "die"},
+      {"Loading/Action", "single"}, {"Loading/Control", "pressure"}, {"Loading/Target pressure", "0.5"},
+      {"Loading/Strain increment", "0.01"}, {"Loading/Unload", "false"}, {"Friction/Coefficient", "0.2"},
+      {"Geometry/Height", "10"}, {"Geometry/Diameter", "10"}, {"Mesh/Cells radial", "4"},
+      {"Mesh/Cells axial", "4"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "2"}};
+  const SceneResult r = run_scene_text(prm(scene));
+  REQUIRE(r.success);
+  INFO("cuts " << r.total_cuts << ", increments " << r.curve.size());
+  CHECK(r.total_cuts <= 20);
+  const auto& last = r.curve.back();
+  CHECK(last.punch_pressure == Approx(0.5).epsilon(0.01));
+  CHECK(last.mean_density == Approx(0.5633).margin(5e-4));
+  CHECK(last.bottom_force < last.top_force);
+}
+
 TEST_CASE("double action with wall friction: symmetric punches and a low-density neutral zone", "[fem][friction]") {
   const SceneResult r = run_scene_text(prm(die_friction("double", 0.3, 2, 0.03, 0.5)));
   REQUIRE(r.success);

@@ -53,6 +53,22 @@ struct UpdateResult {
   double omega = 0.0;               ///< flow weight of the (last) plastic return, Eq. (18)
   double yield_value = 0.0;         ///< f at the end of a plastic return (should be ~0)
   const char* reason = "";          ///< why it failed (static string)
+  /// The return's unknowns (p, tau in the return's scale, lambda) where it ended on a root of
+  /// the implicit return in one step (not substepped, not the lagged fallback): a ReturnStart
+  /// for another update of the same increment.
+  bool has_root = false;
+  double root[3] = {0.0, 0.0, 0.0};
+};
+
+/// Where the implicit rule's return starts when the caller knows a root of a nearby update of
+/// the same step: the previous iterate of a global Newton at this point. The implicit rule can
+/// have several roots at soft states (docs/material.md, "Robustness"); which one the return from
+/// the trial finds can change between neighbouring increments, and a finite-element Newton then
+/// sees a response that jumps by more than its tolerance under corrections of 1e-7 (the die
+/// scene cut 640 times). Started from the root it found before, the return stays on that
+/// root while it exists. The secant rule has one root and ignores it.
+struct ReturnStart {
+  double root[3] = {0.0, 0.0, 0.0};
 };
 
 /// The stress-path direction that sets t and omega = omega1 - omega2 tau_p of a plastic step
@@ -85,9 +101,9 @@ class NanopowderMaterial {
   /// One strain increment from `old`; writes `updated` and, if `tangent` is not null,
   /// d sigma_new / d d_eps (Mandel).
   UpdateResult update(const MaterialState& old, const Eigen::Matrix3d& strain_increment, MaterialState& updated,
-                      Matrix6* tangent) const;
+                      Matrix6* tangent, const ReturnStart* start = nullptr) const;
   UpdateResult update(const MaterialState& old, const Vector6& strain_increment_mandel, MaterialState& updated,
-                      Matrix6* tangent) const;
+                      Matrix6* tangent, const ReturnStart* start = nullptr) const;
 
   /// Isotropic state at `density` under pressure p >= 0 (default stress free). rho_plast is
   /// the density with the elastic part of the pressure removed; if p exceeds p_a there the
@@ -109,7 +125,8 @@ class NanopowderMaterial {
   const YieldSurface& surface() const { return surface_; }
 
  private:
-  UpdateResult single_step(const MaterialState& old, const Vector6& de, MaterialState& out, Matrix6* D) const;
+  UpdateResult single_step(const MaterialState& old, const Vector6& de, MaterialState& out, Matrix6* D,
+                           const ReturnStart* start = nullptr) const;
 
   ModelParameters params_;
   YieldSurface surface_;

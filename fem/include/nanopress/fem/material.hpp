@@ -26,6 +26,10 @@ struct LocalResult {
   bool ok = true;
   int iterations = 0;
   std::string message;
+  /// The local return's unknowns where it ended on a root that another update of the same
+  /// increment can start from (the nanopowder law's implicit rule; constitutive ReturnStart).
+  bool has_root = false;
+  std::array<double, 3> root{};
 };
 
 class Material {
@@ -37,8 +41,11 @@ class Material {
   /// configuration of the increment; compression negative). Writes the consistent tangent
   /// d sigma / d deps (not necessarily major-symmetric) when `tangent` is not null. Must not
   /// throw; reports failure through LocalResult.ok so that the solver can cut the increment.
+  /// `previous`: this point's result at an earlier iterate of the same increment, whose root a
+  /// law with several roots starts from (so that the response does not jump between them).
   virtual LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
-                             MaterialState& updated, SymmetricTensor<4, 3>* tangent) const = 0;
+                             MaterialState& updated, SymmetricTensor<4, 3>* tangent,
+                             const LocalResult* previous = nullptr) const = 0;
 };
 
 /// Isotropic linear elasticity, sigma = sigma_old + C : deps; density = rho_old exp(-tr deps).
@@ -48,7 +55,8 @@ class LinearElastic final : public Material {
   std::string name() const override { return "elastic"; }
   MaterialState initial_state(double density) const override;
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
-                     MaterialState& updated, SymmetricTensor<4, 3>* tangent) const override;
+                     MaterialState& updated, SymmetricTensor<4, 3>* tangent,
+                     const LocalResult* previous = nullptr) const override;
   double K, G;
 };
 
@@ -63,7 +71,8 @@ class VolumetricCap final : public Material {
   std::string name() const override { return "cap"; }
   MaterialState initial_state(double density) const override;
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
-                     MaterialState& updated, SymmetricTensor<4, 3>* tangent) const override;
+                     MaterialState& updated, SymmetricTensor<4, 3>* tangent,
+                     const LocalResult* previous = nullptr) const override;
   double K, G, p0, lambda, max_increment;
 };
 
