@@ -41,7 +41,9 @@ void declare_parameters(ParameterHandler& prm) {
                     "secant: the state's (p, tau), tau_p = tau/p: unique and smooth in the "
                     "increment, so the solution converges under increment refinement. implicit: "
                     "the step's own stress increment (the paper's literal definition; several "
-                    "roots at soft states, hence cuts and no increment convergence).");
+                    "roots at soft states: each point's return continues the root of its "
+                    "previous iterate, so the Newton converges, with a few cuts from the loose "
+                    "fill; costlier per update than secant).");
   prm.declare_entry("Initial density", "0.24", P::Double(0.05, 0.9),
                     "Relative density (solid fraction) of the fill, in [0.05, 0.9].");
   prm.declare_entry("Bulk modulus", "3.0", P::Double(0), "elastic, cap: K [GPa].");
