@@ -7,6 +7,7 @@
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/base/quadrature_point_data.h>
 #include <deal.II/base/tensor.h>
+#include <deal.II/base/timer.h>
 #include <deal.II/base/utilities.h>
 #include <deal.II/distributed/tria.h>
 #include <deal.II/dofs/dof_handler.h>
@@ -173,6 +174,8 @@ class PressSolver {
   SceneResult run();
 
  private:
+  /// the timer's sections: summary on the console (Verbosity >= 1) and lines in the Newton log
+  void report_timing();
   static constexpr bool axi = (dim == 2);
   // setup
   void make_grid();
@@ -216,6 +219,9 @@ class PressSolver {
   const Material& material;
   MPI_Comm comm;
   ConditionalOStream pcout;
+  /// where the run time goes (summary at the end with Verbosity >= 1, and in the Newton log):
+  /// the local returns are inside "assemble", the Trilinos solve in "linear solve"
+  TimerOutput timer;
   parallel::distributed::Triangulation<dim> tria;
   FESystem<dim> fe;
   DoFHandler<dim> dof_handler;
@@ -253,6 +259,7 @@ PressSolver<dim>::PressSolver(const SceneParameters& p, const Material& m, MPI_C
       material(m),
       comm(c),
       pcout(std::cout, Utilities::MPI::this_mpi_process(c) == 0 && p.verbosity > 0),
+      timer(c, pcout, TimerOutput::never, TimerOutput::wall_times),
       tria(c),
       fe(FE_Q<dim>(p.degree), dim),
       dof_handler(tria),
@@ -378,6 +385,7 @@ void PressSolver<dim>::make_grid() {
 
 template <int dim>
 void PressSolver<dim>::setup_system() {
+  TimerOutput::Scope scope(timer, "setup");
   dof_handler.distribute_dofs(fe);
   owned = dof_handler.locally_owned_dofs();
   DoFTools::extract_locally_relevant_dofs(dof_handler, relevant);
@@ -468,6 +476,7 @@ void PressSolver<dim>::make_constraints(const IncrementLoad& load) {
 template <int dim>
 AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad& load, bool matrix,
                                         const AffineConstraints<double>& constraints) {
+  TimerOutput::Scope scope(timer, "assemble (with the local returns)");
   AssemblyInfo info;
   du_ghost = du_owned;
   if (matrix) K = 0;
@@ -614,6 +623,7 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
 
 template <int dim>
 void PressSolver<dim>::solve_linear(Vec& x, const Vec& b) {
+  TimerOutput::Scope scope(timer, "linear solve");
   x = 0;
   auto direct = [&]() {
     SolverControl sc(1, 0);
@@ -801,6 +811,7 @@ bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iter
 
 template <int dim>
 void PressSolver<dim>::accept_increment() {
+  TimerOutput::Scope scope(timer, "accept (stress rotation, mesh motion)");
   // stress rotation (Hughes-Winget) with the spin of the increment, then old <- new
   du_ghost = du;
   FEValues<dim> fv(*mapping_geom, fe, quadrature, update_values | update_gradients | update_quadrature_points);
@@ -1006,6 +1017,7 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
 
 template <int dim>
 void PressSolver<dim>::write_output(const std::string& phase) {
+  TimerOutput::Scope scope(timer, "output (vtu, csv)");
   if (!prm.write_vtu) return;
   DataOut<dim> data_out;
   data_out.attach_dof_handler(dof_handler);
@@ -1454,6 +1466,7 @@ void PressSolver<dim>::io_state(Archive& a) {
 
 template <int dim>
 void PressSolver<dim>::write_checkpoint() {
+  TimerOutput::Scope scope(timer, "checkpoint");
   const auto t0 = std::chrono::steady_clock::now();
   Archive a;
   io_state(a);
@@ -1497,6 +1510,17 @@ int PressSolver<dim>::restore_checkpoint() {
   }
   throw_if_any_failed(ok, message, comm);
   return saved_step;
+}
+
+template <int dim>
+void PressSolver<dim>::report_timing() {
+  if (prm.verbosity > 0) timer.print_summary();
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  // wall seconds of rank 0 (the sections' timers synchronise nothing: each rank's own time)
+  for (const auto& [section, seconds] : timer.get_summary_data(TimerOutput::total_wall_time))
+    newton_log << "# time: " << section << " " << std::setprecision(4) << seconds << " s ("
+               << std::setprecision(3) << 100.0 * seconds / std::max(total, 1e-300) << " %)\n";
+  newton_log << "# time: total " << std::setprecision(4) << total << " s\n";
 }
 
 template <int dim>
@@ -1550,11 +1574,13 @@ SceneResult PressSolver<dim>::run() {
     result.final_field = sample_field();
     result.run_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     result.success = false;
+    report_timing();
     return result;
   }
   result.final_field = sample_field();
   result.run_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   result.success = true;
+  report_timing();
   return result;
 }
 
