@@ -498,7 +498,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   bool from_start = false;
   if (start && !secant_rule && !t.isotropic) {
     c.direction = detail::Context::Direction::step;
-    from_start = newton(start->root, options_.max_iterations);
+    // a root across the hydrostatic axis (tau < 0) is no usable return: the rules below then
+    // choose as if there were no start
+    from_start = newton(start->root, options_.max_iterations) && x[1] >= -1e-10 * c.scale;
     converged = from_start;
   }
   if (secant_rule) {

@@ -73,6 +73,7 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
   }
   FuzzReport r;
   long iterations = 0;
+  std::mt19937_64 start_rng(fs.seed + 1);  // its own stream: the increments drawn are those without it
   const double lmin = std::log(fs.min_strain), lmax = std::log(fs.max_strain);
   Matrix6 D;
   for (long k = 0; k < fs.increments; ++k) {
@@ -118,6 +119,17 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
       ++r.yield_violations;
     r.min_lambda = std::min(r.min_lambda, res.lambda);
     if (res.lambda < 0.0) ++r.negative_lambda;
+    if (res.plastic && res.has_root && res.substeps == 1) {
+      ReturnStart start;
+      for (int c = 0; c < 3; ++c) start.root[c] = res.root[c] * (1.0 + 0.1 * (2.0 * u(start_rng) - 1.0));
+      MaterialState m;
+      const UpdateResult again = mat.update(s, de, m, nullptr, &start);
+      ++r.started;
+      if (!again.success || !m.stress.allFinite()) ++r.started_failed;
+      else if ((again.plastic && again.substeps == 1 && std::fabs(mat.yield_function(m, s)) > fs.f_tolerance) ||
+               mat.yield_function(m) > fs.f_tolerance || again.lambda < 0.0)
+        ++r.started_violations;
+    }
     if (compressive) {
       ++r.compressive_increments;
       if (n.density_plast < s.density_plast - 1e-14) ++r.rho_plast_decrease_in_compression;
