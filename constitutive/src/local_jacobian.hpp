@@ -57,6 +57,84 @@ struct Grad2 {
   double v, p, t;
 };
 
+/// The surface at (rho_plast, p): p_a, tau1, tau2, k and phi(x; k) of apex_shape.hpp with their
+/// partials in rho_plast at fixed p (`_r`) and in x and k (phi_x = dphi, dphi_x, ...): the stage
+/// that residual_jacobian() and reverse_h() (local_jacobian_reverse.hpp) share. Writes the
+/// transcendental values to `cache` (LocalEval's keys) and reuses those of `prior` where its
+/// rho_plast and x are the same to the last bit.
+struct SurfaceStage {
+  double pa, pa_r, inv_pa, x;
+  double t1, t2, k, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
+  double phi, dphi, phi_x, phi_k = 0.0, dphi_x = 0.0, dphi_k = 0.0;
+  bool outside = false, beyond_apex = false;
+};
+
+inline SurfaceStage surface_stage(const Context& c, double rho, double p, const LocalEval* prior, LocalEval& cache) {
+  SurfaceStage st;
+  const bool same_rho = prior && prior->rho_key == rho;
+  double ln_pa, dln_pa;
+  if (same_rho) {
+    ln_pa = prior->ln_pa;
+    dln_pa = prior->dln_pa;
+  } else {
+    c.apex->evaluate(rho, ln_pa, dln_pa);
+  }
+  cache.rho_key = rho;
+  cache.ln_pa = ln_pa;
+  cache.dln_pa = dln_pa;
+  const double pa = same_rho ? prior->p_a : std::exp(ln_pa);
+  st.pa = pa;
+  st.pa_r = pa * dln_pa;
+  cache.p_a = pa;
+  double k = 0.0;
+  if (rho >= c.rho_min && rho <= c.rho_max) {
+    st.t1 = c.tau1.c0 + c.tau1.c1 * rho;
+    st.t2 = c.tau2.c0 + c.tau2.c1 * rho;
+    st.t1_r = c.tau1.c1;
+    st.t2_r = c.tau2.c1;
+    if (c.has_apex_steepness) {
+      k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
+      st.k_r = k * c.ln_apex_steepness.c1;
+    }
+  } else {
+    st.outside = true;
+    const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
+    st.t1 = c.tau1.at(r);
+    st.t2 = c.tau2.at(r);
+    if (c.has_apex_steepness) k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.at(r));
+  }
+  st.k = k;
+  cache.k = k;
+  st.inv_pa = 1.0 / pa;
+  const double x = p * st.inv_pa;
+  st.x = x;
+  if (k == 0.0) {
+    st.phi = 1.0 - x;
+    st.dphi = st.phi_x = -1.0;
+  } else {
+    const double E = same_rho ? prior->em_k : std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
+    cache.em_k = E;
+    const double u = x - 1.0;
+    if (u > 0.0) {  // the tangent at the apex
+      st.beyond_apex = true;
+      st.dphi = st.phi_x = k * inv_em;
+      st.phi = u * st.dphi;
+      st.dphi_k = inv_em + k * inv_em_k;
+      st.phi_k = u * st.dphi_k;
+    } else {
+      const double em = same_rho && prior->x_key == x ? prior->em_x : std::expm1(k * u), e = em + 1.0;
+      cache.x_key = x;
+      cache.em_x = em;
+      st.phi = em * inv_em;
+      st.dphi = st.phi_x = k * e * inv_em;
+      st.phi_k = u * e * inv_em + em * inv_em_k;
+      st.dphi_x = k * st.dphi;
+      st.dphi_k = e * (inv_em * (1.0 + k * u) + k * inv_em_k);
+    }
+  }
+  return st;
+}
+
 template <bool inputs = false>
 /// `prior`: an evaluation whose transcendental values are reused where its rho_plast and x are
 /// the same to the last bit (then they are the same values; nothing else is taken from it).
@@ -73,71 +151,17 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     rho_p = -rho_new / K;
   }
   o.rho_plast = rho;
-  const bool same_rho = prior && prior->rho_key == rho;
-  double ln_pa, dln_pa;
-  if (same_rho) {
-    ln_pa = prior->ln_pa;
-    dln_pa = prior->dln_pa;
-  } else {
-    c.apex->evaluate(rho, ln_pa, dln_pa);
-  }
-  o.rho_key = rho;
-  o.ln_pa = ln_pa;
-  o.dln_pa = dln_pa;
-  const double pa = same_rho ? prior->p_a : std::exp(ln_pa), pa_r = pa * dln_pa, pa_p = pa_r * rho_p;
-  o.p_a = pa;
-  double t1, t2, k = 0.0, t1_p = 0.0, t2_p = 0.0, k_p = 0.0, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
-  if (rho >= c.rho_min && rho <= c.rho_max) {
-    t1 = c.tau1.c0 + c.tau1.c1 * rho;
-    t2 = c.tau2.c0 + c.tau2.c1 * rho;
-    t1_r = c.tau1.c1;
-    t2_r = c.tau2.c1;
-    t1_p = t1_r * rho_p;
-    t2_p = t2_r * rho_p;
-    if (c.has_apex_steepness) {
-      k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
-      k_r = k * c.ln_apex_steepness.c1;
-      k_p = k_r * rho_p;
-    }
-  } else {
-    br |= rho_outside;
-    const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
-    t1 = c.tau1.at(r);
-    t2 = c.tau2.at(r);
-    if (c.has_apex_steepness) k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.at(r));
-  }
-  o.k = k;
-  const double inv_pa = 1.0 / pa;
-  const double x = p * inv_pa, x_p = (1.0 - x * pa_p) * inv_pa;
+  const SurfaceStage ss = surface_stage(c, rho, p, prior, o);
+  if (ss.outside) br |= rho_outside;
+  if (ss.beyond_apex) br |= beyond_apex;
+  const double pa_r = ss.pa_r, pa_p = pa_r * rho_p, inv_pa = ss.inv_pa;
+  const double t1 = ss.t1, t2 = ss.t2, t1_r = ss.t1_r, t2_r = ss.t2_r, k_r = ss.k_r;
+  const double t1_p = t1_r * rho_p, t2_p = t2_r * rho_p, k_p = k_r * rho_p;
+  const double x = ss.x, x_p = (1.0 - x * pa_p) * inv_pa;
   const double g = t1 + t2 * x, g_p = t1_p + t2_p * x + t2 * x_p;
   const double q = tau * inv_pa, q_p = -q * pa_p * inv_pa, q_t = inv_pa;
-
-  // phi(x; k) of apex_shape.hpp with d/dx, d/dk, and dphi = d phi / dx with its d/dx, d/dk
-  double phi, dphi, phi_x, phi_k = 0.0, dphi_x = 0.0, dphi_k = 0.0;
-  if (k == 0.0) {
-    phi = 1.0 - x;
-    dphi = phi_x = -1.0;
-  } else {
-    const double E = same_rho ? prior->em_k : std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
-    o.em_k = E;
-    const double u = x - 1.0;
-    if (u > 0.0) {  // the tangent at the apex
-      br |= beyond_apex;
-      dphi = phi_x = k * inv_em;
-      phi = u * dphi;
-      dphi_k = inv_em + k * inv_em_k;
-      phi_k = u * dphi_k;
-    } else {
-      const double em = same_rho && prior->x_key == x ? prior->em_x : std::expm1(k * u), e = em + 1.0;
-      o.x_key = x;
-      o.em_x = em;
-      phi = em * inv_em;
-      dphi = phi_x = k * e * inv_em;
-      phi_k = u * e * inv_em + em * inv_em_k;
-      dphi_x = k * dphi;
-      dphi_k = e * (inv_em * (1.0 + k * u) + k * inv_em_k);
-    }
-  }
+  const double phi = ss.phi, dphi = ss.dphi, phi_x = ss.phi_x, phi_k = ss.phi_k, dphi_x = ss.dphi_x,
+               dphi_k = ss.dphi_k;
   const double phi_p = phi_x * x_p + phi_k * k_p, dphi_p = dphi_x * x_p + dphi_k * k_p;
   // partials in rho_plast at fixed p, tau (inputs only)
   double x_r = 0, g_r = 0, q_r = 0, phi_r = 0, dphi_r = 0;

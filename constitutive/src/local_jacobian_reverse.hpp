@@ -34,54 +34,13 @@ struct ReverseH {
 };
 
 inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, LocalEval& cache) {
-  double ln_pa, dln_pa;
-  c.apex->evaluate(rho, ln_pa, dln_pa);
-  cache.rho_key = rho;
-  cache.ln_pa = ln_pa;
-  cache.dln_pa = dln_pa;
-  const double pa = std::exp(ln_pa), pa_r = pa * dln_pa;
-  cache.p_a = pa;
-  double t1, t2, k = 0.0, t1_r = 0.0, t2_r = 0.0, k_r = 0.0;
-  if (rho >= c.rho_min && rho <= c.rho_max) {
-    t1 = c.tau1.c0 + c.tau1.c1 * rho;
-    t2 = c.tau2.c0 + c.tau2.c1 * rho;
-    t1_r = c.tau1.c1;
-    t2_r = c.tau2.c1;
-    if (c.has_apex_steepness) {
-      k = std::exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
-      k_r = k * c.ln_apex_steepness.c1;
-    }
-  } else {
-    const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
-    t1 = c.tau1.at(r);
-    t2 = c.tau2.at(r);
-    if (c.has_apex_steepness) k = std::exp(c.ln_apex_steepness.at(r));
-  }
-  cache.k = k;
-  // x exactly as residual_jacobian() forms it, so that its x_key matches
-  const double inv_pa = 1.0 / pa, x = p * inv_pa, x_p = inv_pa, x_r = -x * pa_r * inv_pa;
-  const double g = t1 + t2 * x, g_p = t2 * x_p, g_r = t1_r + t2_r * x + t2 * x_r;
-  double phi, phi_x, phi_k = 0.0;
-  if (k == 0.0) {
-    phi = 1.0 - x;
-    phi_x = -1.0;
-  } else {
-    const double E = std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
-    cache.em_k = E;
-    const double u = x - 1.0;
-    if (u > 0.0) {
-      phi_x = k * inv_em;
-      phi = u * phi_x;
-      phi_k = u * (inv_em + k * inv_em_k);
-    } else {
-      const double em = std::expm1(k * u), e = em + 1.0;
-      cache.x_key = x;
-      cache.em_x = em;
-      phi = em * inv_em;
-      phi_x = k * e * inv_em;
-      phi_k = u * e * inv_em + em * inv_em_k;
-    }
-  }
+  // the surface exactly as residual_jacobian() forms it (one stage), so that its keys match
+  const SurfaceStage ss = surface_stage(c, rho, p, nullptr, cache);
+  const double pa = ss.pa, pa_r = ss.pa_r, inv_pa = ss.inv_pa, x = ss.x;
+  const double t2 = ss.t2, k_r = ss.k_r;
+  const double x_p = inv_pa, x_r = -x * pa_r * inv_pa;
+  const double g = ss.t1 + t2 * x, g_p = t2 * x_p, g_r = ss.t1_r + ss.t2_r * x + t2 * x_r;
+  const double phi = ss.phi, phi_x = ss.phi_x, phi_k = ss.phi_k;
   ReverseH out;
   double ratio = 1.0, ratio_p = 0.0, ratio_r = 0.0;
   if (phi > 0 && g > 0) {
