@@ -40,5 +40,7 @@ TEST_CASE("process syntax and range errors are explained", "[process]") {
   CHECK_THROWS_WITH(Process::parse("a:1"), Catch::Contains("not a number"));
   CHECK_THROWS_WITH(Process::parse("1.5:1"), Catch::Contains("largest compression"));
   CHECK_THROWS_WITH(Process::parse("-1:-0.5"), Catch::Contains("reduce the cell volume"));
-  CHECK_THROWS_WITH(Process::parse("1:2x"), Catch::Contains("not a number"));
+  CHECK_THROWS_WITH(Process::parse("1:2x"), Catch::Contains("ky is not a number"));
+  CHECK_THROWS_WITH(Process::parse("1e:1"), Catch::Contains("kx is not a number"));
+  CHECK_THROWS_WITH(Process::parse("1:1e999"), Catch::Contains("ky is out of range"));
 }

@@ -157,6 +157,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
     if (ok) return r;
     UpdateResult bad = r;
     bad.success = false;
+    bad.has_root = false;
     bad.reason = "non-finite result";
     return bad;
   };
@@ -736,7 +737,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.omega = o.omega;
   res.yield_value = o.R[2];
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
-  if (!res.lagged_direction) {
+  if (!secant_rule && !t.isotropic && !res.lagged_direction) {  // where a ReturnStart is used
     res.has_root = true;
     res.root[0] = x[0];
     res.root[1] = x[1];

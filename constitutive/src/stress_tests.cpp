@@ -119,13 +119,15 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
       ++r.yield_violations;
     r.min_lambda = std::min(r.min_lambda, res.lambda);
     if (res.lambda < 0.0) ++r.negative_lambda;
+    // (only the implicit rule has roots to start from: has_root is false for the secant rule)
     if (res.plastic && res.has_root && res.substeps == 1) {
       ReturnStart start;
       for (int c = 0; c < 3; ++c) start.root[c] = res.root[c] * (1.0 + 0.1 * (2.0 * u(start_rng) - 1.0));
       MaterialState m;
-      const UpdateResult again = mat.update(s, de, m, nullptr, &start);
+      Matrix6 Ds;  // with the tangent, as a finite-element iterate asks for it
+      const UpdateResult again = mat.update(s, de, m, &Ds, &start);
       ++r.started;
-      if (!again.success || !m.stress.allFinite()) ++r.started_failed;
+      if (!again.success || !m.stress.allFinite() || !Ds.allFinite()) ++r.started_failed;
       else if ((again.plastic && again.substeps == 1 && std::fabs(mat.yield_function(m, s)) > fs.f_tolerance) ||
                mat.yield_function(m) > fs.f_tolerance || again.lambda < 0.0)
         ++r.started_violations;

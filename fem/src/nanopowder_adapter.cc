@@ -79,7 +79,7 @@ class NanopowderAdapter final : public Material {
     LocalResult res;
     res.ok = r.success;
     res.iterations = r.iterations;
-    res.has_root = r.has_root;
+    res.has_root = r.success && r.has_root;
     std::copy(r.root, r.root + 3, res.root.begin());
     if (!r.success) {
       std::ostringstream m;

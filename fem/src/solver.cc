@@ -79,10 +79,12 @@ constexpr types::boundary_id kSymX = 10, kSymY = 11, kSymZ = 12, kLoaded = 1, kT
 
 struct QPData {
   MaterialState old_state, new_state;
-  LocalResult last;
-  /// the increment attempt that `last` belongs to (PressSolver::attempt): only its own
-  /// iterates start the local return from `last`'s root
-  unsigned long attempt = 0;
+  LocalResult last;  ///< of the last evaluation (a rejected line-search trial included)
+  /// The local root of the last *accepted* iterate of increment attempt `start_attempt`
+  /// (PressSolver::attempt), the start of this point's return at the next evaluations of that
+  /// attempt: a rejected trial whose return swapped roots must not pass the swap on.
+  LocalResult start;
+  unsigned long start_attempt = 0;
 };
 
 /// What the boundary does during one increment.
@@ -176,6 +178,9 @@ class PressSolver {
  private:
   /// the timer's sections: summary on the console (Verbosity >= 1) and lines in the Newton log
   void report_timing();
+  /// the iterate just evaluated is accepted: its local roots become the starts of the next
+  /// evaluations of this increment attempt (QPData::start)
+  void accept_local_roots();
   static constexpr bool axi = (dim == 2);
   // setup
   void make_grid();
@@ -220,8 +225,10 @@ class PressSolver {
   MPI_Comm comm;
   ConditionalOStream pcout;
   /// where the run time goes (summary at the end with Verbosity >= 1, and in the Newton log):
-  /// the local returns are inside "assemble", the Trilinos solve in "linear solve"
+  /// the local returns are inside "assemble", the Trilinos solve in "linear solve". Rank 0's
+  /// own wall times: built without the communicator, so that its sections add no barriers.
   TimerOutput timer;
+  std::chrono::steady_clock::time_point timer_start = std::chrono::steady_clock::now();
   parallel::distributed::Triangulation<dim> tria;
   FESystem<dim> fe;
   DoFHandler<dim> dof_handler;
@@ -259,7 +266,7 @@ PressSolver<dim>::PressSolver(const SceneParameters& p, const Material& m, MPI_C
       material(m),
       comm(c),
       pcout(std::cout, Utilities::MPI::this_mpi_process(c) == 0 && p.verbosity > 0),
-      timer(c, pcout, TimerOutput::never, TimerOutput::wall_times),
+      timer(pcout, TimerOutput::never, TimerOutput::wall_times),
       tria(c),
       fe(FE_Q<dim>(p.degree), dim),
       dof_handler(tria),
@@ -514,12 +521,11 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
       const double w = fv.JxW(q) * radius_weight(x);
       const SymmetricTensor<2, 3> deps = symmetrize(grad3(vals[q], grads[q], r));
       QPData& d = *qpd[q];
-      // From the root of this point's last iterate in this attempt: the implicit rule's local
-      // roots then do not swap under the global corrections (material.hpp, ReturnStart).
-      const LocalResult* previous = d.attempt == attempt ? &d.last : nullptr;
-      LocalResult local = material.update(d.old_state, deps, d.new_state, matrix ? &C : nullptr, previous);
-      d.last = std::move(local);
-      d.attempt = attempt;
+      // From the root of this point's last accepted iterate in this attempt: the implicit
+      // rule's local roots then do not swap under the global corrections (material.hpp,
+      // ReturnStart).
+      const LocalResult* previous = d.start_attempt == attempt && d.start.has_root ? &d.start : nullptr;
+      d.last = material.update(d.old_state, deps, d.new_state, matrix ? &C : nullptr, previous);
       if (!d.last.ok) {
         if (ok) msg = d.last.message;
         ok = false;
@@ -727,14 +733,16 @@ bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iter
     constraints_inhom.distribute(du);
     info = assemble(du, load, true, constraints_hom);
     started = info.ok;
-    if (!started) log << "  predictor refused by the material: " << info.message << '\n';
+    if (started) accept_local_roots();
+    else log << "  predictor refused by the material: " << info.message << '\n';
   }
   if (!started && !have_prev && prm.type == "die" && load.top_active) {
     die_lift(load, du);
     constraints_inhom.distribute(du);
     info = assemble(du, load, true, constraints_hom);
     started = info.ok;
-    if (!started) log << "  die lift refused by the material: " << info.message << '\n';
+    if (started) accept_local_roots();
+    else log << "  die lift refused by the material: " << info.message << '\n';
   }
   if (!started) {
     // tangent predictor: linearised step from du = 0 with the prescribed boundary increments
@@ -755,6 +763,7 @@ bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iter
       newton_log << log.str();
       return false;
     }
+    accept_local_roots();
   }
   log_line(iterations, info, du.l2_norm(), 1.0);
   const double tol = prm.newton_tolerance;
@@ -793,6 +802,7 @@ bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iter
     }
     du = trial;
     info = ti;
+    accept_local_roots();
     log_line(iterations + 1, info, alpha * dnorm, alpha);
     if (!std::isfinite(info.residual_norm)) break;
     // small correction with a near-converged residual: accept
@@ -1017,7 +1027,7 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
 
 template <int dim>
 void PressSolver<dim>::write_output(const std::string& phase) {
-  TimerOutput::Scope scope(timer, "output (vtu, csv)");
+  TimerOutput::Scope scope(timer, "output (vtu, pvd)");
   if (!prm.write_vtu) return;
   DataOut<dim> data_out;
   data_out.attach_dof_handler(dof_handler);
@@ -1513,14 +1523,26 @@ int PressSolver<dim>::restore_checkpoint() {
 }
 
 template <int dim>
+void PressSolver<dim>::accept_local_roots() {
+  for (const auto& cell : tria.active_cell_iterators())
+    if (cell->is_locally_owned())
+      for (auto& d : history.get_data(cell)) {
+        d->start.has_root = d->last.ok && d->last.has_root;
+        d->start.root = d->last.root;
+        d->start_attempt = attempt;
+      }
+}
+
+template <int dim>
 void PressSolver<dim>::report_timing() {
   if (prm.verbosity > 0) timer.print_summary();
-  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  // wall seconds of rank 0 (the sections' timers synchronise nothing: each rank's own time)
+  // this process's time (t_start is moved back by a resumed run's earlier time)
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - timer_start).count();
   for (const auto& [section, seconds] : timer.get_summary_data(TimerOutput::total_wall_time))
     newton_log << "# time: " << section << " " << std::setprecision(4) << seconds << " s ("
                << std::setprecision(3) << 100.0 * seconds / std::max(total, 1e-300) << " %)\n";
-  newton_log << "# time: total " << std::setprecision(4) << total << " s\n";
+  newton_log << "# time: total " << std::setprecision(4) << total << " s (this process" << (prm.resume ? ", resumed" : "")
+             << ")\n";
 }
 
 template <int dim>

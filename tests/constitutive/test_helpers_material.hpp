@@ -102,7 +102,8 @@ inline FuzzReport check_fuzz_clean(const NanopowderMaterial& mat, long increment
   CHECK(r.rho_plast_decrease_in_compression == 0);
   // the same returns started near their own roots (ReturnStart, as a finite-element iterate)
   INFO("started " << r.started << ", failed " << r.started_failed << ", violations " << r.started_violations);
-  CHECK(r.started > 0);
+  if (mat.options().flow_direction == FlowDirection::implicit) CHECK(r.started > 0);
+  else CHECK(r.started == 0);
   CHECK(r.started_failed == 0);
   CHECK(r.started_violations == 0);
   return r;

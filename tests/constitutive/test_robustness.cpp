@@ -207,7 +207,8 @@ TEST_CASE("a return started near a root of the implicit rule ends on that root, 
   // root of its previous iterate (ReturnStart) so that the point does not swap roots under a
   // small global correction. Every start must end on a root of this step's implicit return (on
   // the surface, omega Eq. (22) of its own path), a root started from itself stays put, and the
-  // starts reach more than the one root that the return from the trial takes.
+  // starts reach more than the one root that the return from the trial takes (its neighbour),
+  // but none far from it.
   const ModelParameters& mp = fixture("model_soft_low_density.json");
   const NanopowderMaterial mat(mp);
   const double stress[6] = {-0.0005101852864901527, -0.00050923932458173636, -0.0019235591616655703, 0,
@@ -256,6 +257,29 @@ TEST_CASE("a return started near a root of the implicit rule ends on that root, 
       }
   INFO(started << " starts, " << roots.size() << " distinct roots");
   CHECK(roots.size() >= 2);
+  double farthest = 0.0;
+  for (const Vector6& k : roots) farthest = std::max(farthest, (k - roots.front()).norm());
+  INFO("farthest root from the trial-start one: " << farthest << " GPa");
+  // starts within 10 % stay near it: only its neighbour 1.2e-7 GPa away is reached, never the
+  // roots 39.8 degrees away in path angle that the trial start swaps to (test above)
+  CHECK(farthest <= 1e-4 * roots.front().norm());
+  // from near the trial-start root the return stays there, what keeps a finite-element point on
+  // its root under small corrections: on it, or on the neighbouring root, 1.2e-7 GPa (6e-5 of
+  // |sigma|) away, which the Newton reaches from 0.1 % off (no jump of the response to speak
+  // of: the roots 39.8 degrees away in path angle, a jump 13 x the tangent's prediction in the
+  // test above, are not reached from here)
+  for (double fp : {0.999, 1.001})
+    for (double ft : {0.999, 1.001})
+      for (double fl : {0.999, 1.001}) {
+        ReturnStart st;
+        st.root[0] = fp * r.root[0];
+        st.root[1] = ft * r.root[1];
+        st.root[2] = fl * r.root[2];
+        MaterialState m;
+        REQUIRE(mat.update(s, de, m, nullptr, &st).success);
+        INFO("start p x " << fp << ", tau x " << ft << ", lambda x " << fl);
+        CHECK((to_mandel(m.stress) - roots.front()).norm() <= 1e-4 * roots.front().norm());
+      }
 }
 
 TEST_CASE("the die path 0:0 at strain steps 0.02 ... 0.0025 succeeds and converges at first order", "[robustness]") {

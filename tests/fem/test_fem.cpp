@@ -330,7 +330,7 @@ TEST_CASE("steep cap from loose fill: the die with wall friction presses without
   CHECK(last.max_density > last.min_density * 1.01);
 }
 
-TEST_CASE("implicit flow rule: the die with wall friction presses without a cut at every increment", "[fem][friction][robustness]") {
+TEST_CASE("implicit flow rule: the die with wall friction presses with few cuts, each point continuing its local root", "[fem][friction][robustness]") {
   // The paper's implicit rule has several local roots at the soft states near the top outer edge
   // early in pressing. When each local return started from the elastic trial, the root it found
   // could swap under a global correction of 1e-7, the residual stalled at |R|/F ~ 1e-4 and this

@@ -24,18 +24,23 @@ inline StrainPath parse_strain_path(const std::string& text) {
   };
   if (sep == std::string::npos) fail("missing ':' between kx and ky");
   StrainPath pr;
-  try {
+  // one coefficient: the whole text must be the number (the check outside the try, whose catch
+  // would otherwise replace its message)
+  auto number = [&](const std::string& part, const char* name) {
     std::size_t used = 0;
-    const std::string a = text.substr(0, sep), b = text.substr(sep + 1);
-    pr.kappa_x = std::stod(a, &used);
-    if (used != a.size()) fail("kx is not a number");
-    pr.kappa_y = std::stod(b, &used);
-    if (used != b.size()) fail("ky is not a number");
-  } catch (const std::invalid_argument&) {
-    fail("kx or ky is not a number");
-  } catch (const std::out_of_range&) {
-    fail("kx or ky is out of range");
-  }
+    double v = 0.0;
+    try {
+      v = std::stod(part, &used);
+    } catch (const std::invalid_argument&) {
+      fail(std::string(name) + " is not a number");
+    } catch (const std::out_of_range&) {
+      fail(std::string(name) + " is out of range");
+    }
+    if (used != part.size()) fail(std::string(name) + " is not a number");
+    return v;
+  };
+  pr.kappa_x = number(text.substr(0, sep), "kx");
+  pr.kappa_y = number(text.substr(sep + 1), "ky");
   if (!std::isfinite(pr.kappa_x) || !std::isfinite(pr.kappa_y)) fail("kx and ky must be finite");
   if (pr.kappa_x > 1.0 || pr.kappa_y > 1.0) fail("Oz must be the axis of largest compression");
   if (pr.kappa_x + pr.kappa_y + 1.0 <= 0.0) fail("the process must reduce the cell volume");

@@ -53,9 +53,9 @@ struct UpdateResult {
   double omega = 0.0;               ///< flow weight of the (last) plastic return, Eq. (18)
   double yield_value = 0.0;         ///< f at the end of a plastic return (should be ~0)
   const char* reason = "";          ///< why it failed (static string)
-  /// The return's unknowns (p, tau in the return's scale, lambda) where it ended on a root of
-  /// the implicit return in one step (not substepped, not the lagged fallback): a ReturnStart
-  /// for another update of the same increment.
+  /// The return's unknowns (p, tau in the return's scale, lambda) where the implicit rule's
+  /// return ended on a root in one step (not substepped, not the lagged fallback, not an
+  /// isotropic trial, not a failure): a ReturnStart for another update of the same increment.
   bool has_root = false;
   double root[3] = {0.0, 0.0, 0.0};
 };
@@ -122,6 +122,7 @@ class NanopowderMaterial {
   double reverse_ratio(double p, double rho_plast, double tau_load) const;
 
   const ModelParameters& parameters() const { return params_; }
+  const UpdateOptions& options() const { return options_; }
   const YieldSurface& surface() const { return surface_; }
 
  private:
