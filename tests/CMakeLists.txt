@@ -112,6 +112,10 @@ add_test(NAME docs.input_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR
 # FE checkpoint and resume: a press job killed with SIGKILL and resumed equals an uninterrupted run (1 and 2 ranks)
 add_test(NAME cli.press_kill_and_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_kill_resume
   ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Mesh/Refinement=0" --set "Loading/Strain increment=0.02" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
+# ... with the implicit flow rule, whose points start their returns from the roots of their accepted
+# iterates (none carried across an increment or a checkpoint: the resumed run must equal the other)
+add_test(NAME cli.press_kill_and_resume_implicit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_kill_resume.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_kill_resume_implicit
+  ${PROJECT_SOURCE_DIR}/examples/die_single_action.prm --set "Mesh/Refinement=0" --set "Loading/Strain increment=0.01" --set "Material/Flow direction=implicit" --set "Material/Model file=${PROJECT_SOURCE_DIR}/data/models/paper.json")
 
 # every Catch2 test case reaches CTest under its full name (a ";" cut the name: never run; and
 # -w NoTests above makes a name that matches no test case fail instead of pass)
