@@ -76,6 +76,20 @@ MaterialState state_from(const double stress[6], double density, double density_
   return m;
 }
 
+/// A quadrature-point state of the die scene near the top outer edge whose implicit return for
+/// three_root_increment() has three roots (path angles about 39.8, 42.0 and the associated 42.3
+/// degrees), with model_soft_low_density.json.
+MaterialState three_root_state() {
+  const double stress[6] = {-0.0005101852864901527, -0.00050923932458173636, -0.0019235591616655703, 0,
+                            -4.7296998374338675e-05, 0};
+  return state_from(stress, 0.31388122216138625, 0.31398946454287097, 0.76991115075546224, 0.6381510949159297);
+}
+Vector6 three_root_increment() {
+  Vector6 de;
+  de << 5.4802559917080122e-07, 5.558442054564418e-07, -0.00011504706747878185, 0, -3.9748815578941125e-06, 0;
+  return de;
+}
+
 }  // namespace
 
 TEST_CASE("a calibrated model with omega1 above its clamp integrates the isotropic path 1:1", "[robustness]") {
@@ -180,12 +194,8 @@ TEST_CASE("soft states of the die scene: neighbouring increments give neighbouri
   // for this increment but the 39.8-degree one when eps_xx changed by 1e-5 |de|: a jump 13 times
   // the tangent's prediction. The associated (above-cone) root is now taken wherever it is one.
   const NanopowderMaterial mat(fixture("model_soft_low_density.json"));
-  const double stress[6] = {-0.0005101852864901527, -0.00050923932458173636, -0.0019235591616655703, 0,
-                            -4.7296998374338675e-05, 0};
-  const MaterialState s = state_from(stress, 0.31388122216138625, 0.31398946454287097, 0.76991115075546224,
-                                     0.6381510949159297);
-  Vector6 de;
-  de << 5.4802559917080122e-07, 5.558442054564418e-07, -0.00011504706747878185, 0, -3.9748815578941125e-06, 0;
+  const MaterialState s = three_root_state();
+  const Vector6 de = three_root_increment();
   MaterialState n, m;
   Matrix6 D;
   const UpdateResult r = mat.update(s, de, n, &D);
@@ -211,12 +221,8 @@ TEST_CASE("a return started near a root of the implicit rule ends on that root, 
   // but none far from it.
   const ModelParameters& mp = fixture("model_soft_low_density.json");
   const NanopowderMaterial mat(mp);
-  const double stress[6] = {-0.0005101852864901527, -0.00050923932458173636, -0.0019235591616655703, 0,
-                            -4.7296998374338675e-05, 0};
-  const MaterialState s = state_from(stress, 0.31388122216138625, 0.31398946454287097, 0.76991115075546224,
-                                     0.6381510949159297);
-  Vector6 de;
-  de << 5.4802559917080122e-07, 5.558442054564418e-07, -0.00011504706747878185, 0, -3.9748815578941125e-06, 0;
+  const MaterialState s = three_root_state();
+  const Vector6 de = three_root_increment();
   MaterialState n;
   const UpdateResult r = mat.update(s, de, n, nullptr);
   REQUIRE(r.success);

@@ -306,6 +306,21 @@ TEST_CASE("single action with wall friction: force balance, mass, densest at the
   CHECK(last.max_density > last.min_density * 1.01);
 }
 
+namespace {
+/// The default die from the loose fill (H = D = 10, 4 x 4 cells, Q2, mu = 0.2) with a nanopowder
+/// model file (relative to the source tree), single action to `target` GPa, no unloading.
+KV die_from_fill(const std::string& model_file, double target, double increment) {
+  return quiet() + KV{{"Material/Model", "nanopowder"},
+                      {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + model_file},
+                      {"Material/Initial density", "0.24"}, {"Scene/Type", "die"}, {"Loading/Action", "single"},
+                      {"Loading/Control", "pressure"}, {"Loading/Target pressure", std::to_string(target)},
+                      {"Loading/Strain increment", std::to_string(increment)}, {"Loading/Unload", "false"},
+                      {"Friction/Coefficient", "0.2"}, {"Geometry/Height", "10"}, {"Geometry/Diameter", "10"},
+                      {"Mesh/Cells radial", "4"}, {"Mesh/Cells axial", "4"}, {"Mesh/Refinement", "0"},
+                      {"Mesh/Degree", "2"}};
+}
+}  // namespace
+
 TEST_CASE("steep cap from loose fill: the die with wall friction presses without a stall at the first increments", "[fem][friction][robustness]") {
   // tests/data/model_steep_cap_small.json: the small-data calibration of the pipeline test (k at
   // its bound 200, a near-corner cap) with omega1 = 0.77. The fill sits at the apex of a vanishing
@@ -313,13 +328,7 @@ TEST_CASE("steep cap from loose fill: the die with wall friction presses without
   // any increment size, then line-search steps of 1/32) and the run stopped with too many cuts
   // at step 1 (omega1 = 0.97 ran through 150 cuts). Measured now: 2 cuts.
   if (!nanopowder_material_available()) return;
-  const KV scene = quiet() + KV{
-      {"Material/Model", "nanopowder"},
-      {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/model_steep_cap_small.json"},
-      {"Material/Initial density", "0.24"}, {"Scene/Type", "die"}, {"Loading/Action", "single"},
-      {"Loading/Control", "pressure"}, {"Loading/Target pressure", "0.3"}, {"Loading/Strain increment", "0.02"},
-      {"Loading/Unload", "false"}, {"Friction/Coefficient", "0.2"}, {"Geometry/Height", "10"},
-      {"Geometry/Diameter", "10"}, {"Mesh/Cells radial", "4"}, {"Mesh/Cells axial", "4"}, {"Mesh/Refinement", "0"}};
+  const KV scene = die_from_fill("/tests/data/model_steep_cap_small.json", 0.3, 0.02);
   const SceneResult r = run_scene_text(prm(scene));
   REQUIRE(r.success);
   INFO("cuts " << r.total_cuts << ", increments " << r.curve.size());
@@ -335,17 +344,10 @@ TEST_CASE("implicit flow rule: the die with wall friction presses with few cuts,
   // early in pressing. When each local return started from the elastic trial, the root it found
   // could swap under a global correction of 1e-7, the residual stalled at |R|/F ~ 1e-4 and this
   // scene (paper model, 0.5 GPa, 4 x 4 cells) took 583 increments, 504 cuts and 58 s. Started
-  // from the root of the point's previous iterate in the same increment (ReturnStart), measured:
-  // 89 increments, 5 cuts, 0.43 s, the same mean density 0.5633.
+  // from the root of the point's last accepted iterate in the same increment (ReturnStart),
+  // measured: 87 increments, 3 cuts, 0.33 s, mean density 0.5631.
   if (!nanopowder_material_available()) return;
-  const KV scene = quiet() + KV{
-      {"Material/Model", "nanopowder"},
-      {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/paper.json"},
-      {"Material/Flow direction", "implicit"}, {"Material/Initial density", "0.24"}, {"Scene/Type", "die"},
-      {"Loading/Action", "single"}, {"Loading/Control", "pressure"}, {"Loading/Target pressure", "0.5"},
-      {"Loading/Strain increment", "0.01"}, {"Loading/Unload", "false"}, {"Friction/Coefficient", "0.2"},
-      {"Geometry/Height", "10"}, {"Geometry/Diameter", "10"}, {"Mesh/Cells radial", "4"},
-      {"Mesh/Cells axial", "4"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "2"}};
+  const KV scene = die_from_fill("/data/models/paper.json", 0.5, 0.01) + KV{{"Material/Flow direction", "implicit"}};
   const SceneResult r = run_scene_text(prm(scene));
   REQUIRE(r.success);
   INFO("cuts " << r.total_cuts << ", increments " << r.curve.size());
