@@ -3,9 +3,6 @@
 #include "nanopress/common/strain_path.hpp"
 
 #include <cmath>
-#include <cstdio>
-#include <sstream>
-#include <stdexcept>
 
 namespace nanopress::dem {
 

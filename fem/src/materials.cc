@@ -31,7 +31,7 @@ MaterialState LinearElastic::initial_state(double density) const {
 
 LocalResult LinearElastic::update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                                   MaterialState& updated, SymmetricTensor<4, 3>* tangent,
-                                  const LocalResult* /*previous: one root*/) const {
+                                  const LocalRoot* /*start: one root*/) const {
   const SymmetricTensor<4, 3> C = isotropic(K, G);
   updated = old;
   updated.stress = old.stress + C * deps;
@@ -55,7 +55,7 @@ MaterialState VolumetricCap::initial_state(double density) const {
 
 LocalResult VolumetricCap::update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                                   MaterialState& updated, SymmetricTensor<4, 3>* tangent,
-                                  const LocalResult* /*previous: one root*/) const {
+                                  const LocalRoot* /*start: one root*/) const {
   LocalResult res;
   if (!std::isfinite(deps.norm()) || deps.norm() > max_increment) {
     std::ostringstream m;

@@ -68,19 +68,19 @@ class NanopowderAdapter final : public Material {
   }
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                      MaterialState& updated, SymmetricTensor<4, 3>* tangent,
-                     const LocalResult* previous) const override {
+                     const LocalRoot* start_root) const override {
     cm::MaterialState out;
     cm::Matrix6 D;
     cm::ReturnStart start;
-    const bool have_start = previous && previous->has_root;
-    if (have_start) std::copy(previous->root.begin(), previous->root.end(), start.root);
+    const bool have_start = start_root && start_root->valid;
+    if (have_start) std::copy(start_root->x.begin(), start_root->x.end(), start.root);
     const cm::UpdateResult r =
         law_.update(to_material(old), to_eigen(deps), out, tangent ? &D : nullptr, have_start ? &start : nullptr);
     LocalResult res;
     res.ok = r.success;
     res.iterations = r.iterations;
-    res.has_root = r.success && r.has_root;
-    std::copy(r.root, r.root + 3, res.root.begin());
+    res.root.valid = r.success && r.has_root;
+    std::copy(r.root, r.root + 3, res.root.x.begin());
     if (!r.success) {
       std::ostringstream m;
       m << "nanopowder return failed: " << r.reason << " (old: p " << -dealii::trace(old.stress) / 3

@@ -83,7 +83,7 @@ struct QPData {
   /// The local root of the last *accepted* iterate of increment attempt `start_attempt`
   /// (PressSolver::attempt), the start of this point's return at the next evaluations of that
   /// attempt: a rejected trial whose return swapped roots must not pass the swap on.
-  LocalResult start;
+  LocalRoot start;
   unsigned long start_attempt = 0;
 };
 
@@ -247,7 +247,7 @@ class PressSolver {
   double stiffness_scale = 1, cell_size = 1, max_force_level = 0;
   bool have_prev = false;
   int step = 0;
-  unsigned long attempt = 0;  ///< increments tried, cuts included (QPData::attempt)
+  unsigned long attempt = 0;  ///< increments tried, cuts included (QPData::start_attempt)
   SceneResult result;
   std::vector<std::pair<double, std::string>> pvd;
   std::ofstream newton_log;
@@ -524,8 +524,8 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
       // From the root of this point's last accepted iterate in this attempt: the implicit
       // rule's local roots then do not swap under the global corrections (material.hpp,
       // ReturnStart).
-      const LocalResult* previous = d.start_attempt == attempt && d.start.has_root ? &d.start : nullptr;
-      d.last = material.update(d.old_state, deps, d.new_state, matrix ? &C : nullptr, previous);
+      const LocalRoot* start = d.start_attempt == attempt && d.start.valid ? &d.start : nullptr;
+      d.last = material.update(d.old_state, deps, d.new_state, matrix ? &C : nullptr, start);
       if (!d.last.ok) {
         if (ok) msg = d.last.message;
         ok = false;
@@ -1527,8 +1527,7 @@ void PressSolver<dim>::accept_local_roots() {
   for (const auto& cell : tria.active_cell_iterators())
     if (cell->is_locally_owned())
       for (auto& d : history.get_data(cell)) {
-        d->start.has_root = d->last.ok && d->last.has_root;
-        d->start.root = d->last.root;
+        d->start = d->last.ok ? d->last.root : LocalRoot{};
         d->start_attempt = attempt;
       }
 }

@@ -21,15 +21,19 @@ struct MaterialState {
   std::array<double, 9> internal{}; ///< material-specific internal variables
 };
 
+/// The local return's unknowns where it ended on a root that another update of the same
+/// increment can start from (the nanopowder law's implicit rule; constitutive ReturnStart).
+struct LocalRoot {
+  bool valid = false;
+  std::array<double, 3> x{};
+};
+
 /// Result of one local update.
 struct LocalResult {
   bool ok = true;
   int iterations = 0;
   std::string message;
-  /// The local return's unknowns where it ended on a root that another update of the same
-  /// increment can start from (the nanopowder law's implicit rule; constitutive ReturnStart).
-  bool has_root = false;
-  std::array<double, 3> root{};
+  LocalRoot root;
 };
 
 class Material {
@@ -41,11 +45,11 @@ class Material {
   /// configuration of the increment; compression negative). Writes the consistent tangent
   /// d sigma / d deps (not necessarily major-symmetric) when `tangent` is not null. Must not
   /// throw; reports failure through LocalResult.ok so that the solver can cut the increment.
-  /// `previous`: this point's result at an earlier iterate of the same increment, whose root a
-  /// law with several roots starts from (so that the response does not jump between them).
+  /// `start`: this point's root at an earlier iterate of the same increment, which a law with
+  /// several roots starts from (so that the response does not jump between them).
   virtual LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                              MaterialState& updated, SymmetricTensor<4, 3>* tangent,
-                             const LocalResult* previous = nullptr) const = 0;
+                             const LocalRoot* start = nullptr) const = 0;
 };
 
 /// Isotropic linear elasticity, sigma = sigma_old + C : deps; density = rho_old exp(-tr deps).
@@ -56,7 +60,7 @@ class LinearElastic final : public Material {
   MaterialState initial_state(double density) const override;
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                      MaterialState& updated, SymmetricTensor<4, 3>* tangent,
-                     const LocalResult* previous = nullptr) const override;
+                     const LocalRoot* start = nullptr) const override;
   double K, G;
 };
 
@@ -72,7 +76,7 @@ class VolumetricCap final : public Material {
   MaterialState initial_state(double density) const override;
   LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                      MaterialState& updated, SymmetricTensor<4, 3>* tangent,
-                     const LocalResult* previous = nullptr) const override;
+                     const LocalRoot* start = nullptr) const override;
   double K, G, p0, lambda, max_increment;
 };
 
