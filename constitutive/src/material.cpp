@@ -478,6 +478,49 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const detail::LocalEval r = eval3(xs);
     return std::fabs(r.R[0]) < tol && std::fabs(r.R[1]) < tol && std::fabs(r.R[2]) < tol && xs[2] >= -1e-14;
   };
+  // The held return above the cone (below) has one root. A plain Newton towards it from xs that
+  // has begun to contract and whose iterate lies farther from the region above the cone than a
+  // few of its steps proves that root is no implicit root without converging it. In `bench
+  // material` the check runs in 82 % (paper's model) and 48 % (calibrated) of the plastic
+  // updates and ends here in 99.9 % and 91 % of them, after 2.0 iterations instead of the full
+  // held Newton's 3.2 and the check's evaluation; the same results (`--stress-tests` counts
+  // equal). Anything else falls through to the full Newton.
+  auto held_root_clearly_not_above = [&](const double* xs) {
+    double xi[3] = {xs[0], xs[1], xs[2]};
+    double previous_step = std::numeric_limits<double>::infinity();
+    const double s = c.t_s_hi, line_norm = std::sqrt(1.0 + s * s);
+    for (int it = 0; it < 6; ++it) {
+      const detail::LocalEval r = eval3(xi);
+      if (!admissible(r)) return false;
+      ++res.iterations;
+      Eigen::Matrix3d J;
+      Eigen::Vector3d R;
+      for (int i = 0; i < 3; ++i) {
+        R[i] = r.R[i];
+        for (int j = 0; j < 3; ++j) J(i, j) = r.J[i][j];
+      }
+      const Eigen::Vector3d dx = solve3(J, R);
+      if (!dx.allFinite()) return false;
+      for (int i = 0; i < 3; ++i) xi[i] += dx[i];
+      const double step = std::hypot(dx[0], dx[1]);
+      if (it > 0 && step <= 0.5 * previous_step) {
+        const double tau_n = h_of_p ? tau_old / r.h : h.tau_n;
+        const double dp = xi[0] - h.p_n, dt = xi[1] - tau_n;
+        // a lower bound of the distance from (dp, dt) to {dp >= 0, dt > s dp} U {dp < 0, dt > 0}
+        double distance;
+        if (dp >= 0.0) {
+          if (dt > s * dp) return false;
+          distance = std::min((s * dp - dt) / line_norm, std::hypot(dp, std::max(-dt, 0.0)));
+        } else {
+          if (dt > 0.0) return false;
+          distance = std::min(-dt, std::max(-dp, (s * dp - dt) / line_norm));
+        }
+        return distance > 4.0 * step;
+      }
+      previous_step = step;
+    }
+    return false;
+  };
   const bool secant_rule = options_.flow_direction == FlowDirection::secant;
   if (secant_rule) c.direction = detail::Context::Direction::state;
   // The secant rule starts from the old stress, not from the elastic trial. At soft states
@@ -508,10 +551,31 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
     converged = newton(x_old, std::min(15, options_.max_iterations));
   }
+  // The implicit rule by continuation from the last step's direction: first the return with t and
+  // omega held at that direction (one smooth root, no clamp of omega switching between iterates),
+  // from the old stress, then the implicit Newton from its root. Where the implicit return has
+  // several roots (soft states near the cone's upper edge, "Robustness" in docs/material.md) this
+  // takes the one the path continues on, whatever the increment: the calibrated model's
+  // unloaded density on 0:-0.1 is 0.62356 / 0.62355 / 0.62337 at d_eps_zz = 0.001 / 0.0005 /
+  // 0.00025 (the Newton from the trial, before session 14: 0.6271 / 0.6249 / 0.6234), and the
+  // point driver's Newton iterations on the sheared processes fell 2-8x. Where the held return
+  // does not converge from the old stress (large increments), it starts from the trial; where
+  // the implicit Newton fails from its root, the trial start below is tried as before.
+  if (!converged && !secant_rule && !t.isotropic) {
+    c.direction = detail::Context::Direction::held;
+    const double x_old[3] = {h.p_n, h.tau_n, 0.0};
+    bool held_ok = newton(x_old, std::min(15, options_.max_iterations));
+    if (!held_ok) held_ok = newton(x_start, options_.max_iterations);
+    c.direction = detail::Context::Direction::step;
+    if (held_ok) {
+      const double x_held[3] = {x[0], x[1], x[2]};
+      converged = newton(x_held, options_.max_iterations);
+    }
+  }
   if (!converged) converged = newton(x_start, options_.max_iterations);
   // The implicit rule can have several roots: at soft states (p << K) whose path lies near the
   // upper edge s_hi of the cone there are up to three (docs/material.md, "Robustness"), and
-  // the Newton from the trial lands on one or another depending on the increment, so that the
+  // a Newton from the trial lands on one or another depending on the increment, so that the
   // response jumps between neighbouring increments. Where the return with the values above the
   // cone (omega = omega_min, t at the upper edge; the associated return for the default clamp)
   // is itself a root (its own path lies above the cone), it is the one taken: it exists on a
@@ -524,9 +588,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     h.dir_tau = 1.0;
     // from the root just found where there is one (on the same surface, nearer than the trial;
     // the held return has one root, so the start only changes the iterations), else the trial
-    bool above_solved = converged && newton(x_keep, options_.max_iterations);
-    if (!above_solved) above_solved = newton(x_start, options_.max_iterations);
-    const bool above = above_solved && implicit_converged(x);
+    bool above = false;
+    if (!(converged && held_root_clearly_not_above(x_keep))) {
+      bool above_solved = converged && newton(x_keep, options_.max_iterations);
+      if (!above_solved) above_solved = newton(x_start, options_.max_iterations);
+      above = above_solved && implicit_converged(x);
+    }
     h.dir_p = old.path_dp;
     h.dir_tau = old.path_dtau;
     c.direction = detail::Context::Direction::step;
