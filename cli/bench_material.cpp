@@ -36,9 +36,12 @@ void add_bench_material_command(CLI::App& bench) {
     const MaterialBenchmark b = run_material_benchmark(mat, o->updates, o->seed);
     std::printf("model: %s\nflow_direction: %s\nthreads: 1\nupdates_per_kind: %ld\nelastic_updates_per_second: %.4g\n"
                 "elastic_updates_with_tangent_per_second: %.4g\nplastic_updates_per_second: %.4g\n"
-                "plastic_updates_with_tangent_per_second: %.4g\nmean_newton_iterations_plastic: %.2f\n",
+                "plastic_updates_with_tangent_per_second: %.4g\nmean_newton_iterations_plastic: %.2f\n"
+                "plastic_started_updates_per_second: %.4g\nplastic_started_updates_with_tangent_per_second: %.4g\n"
+                "mean_newton_iterations_plastic_started: %.2f\n",
                 o->model.c_str(), o->flow_direction.c_str(), b.updates, b.elastic_per_second, b.elastic_tangent_per_second, b.plastic_per_second,
-                b.plastic_tangent_per_second, b.mean_plastic_iterations);
+                b.plastic_tangent_per_second, b.mean_plastic_iterations, b.plastic_started_per_second,
+                b.plastic_started_tangent_per_second, b.mean_plastic_started_iterations);
     if (!o->stress_tests) return;
     FuzzSettings fs;
     fs.increments = o->fuzz;

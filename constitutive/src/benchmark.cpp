@@ -1,5 +1,6 @@
 #include "nanopress/constitutive/benchmark.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <random>
 #include <vector>
@@ -30,18 +31,37 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
     }
     cases.push_back({s, de, Vector6(-0.2 * de)});
   }
+  // the started updates: each increment changed by up to 1 % (as between the iterates of a
+  // global Newton), from the root of the unchanged one where it has one
+  std::vector<Vector6> changed(cases.size());
+  std::vector<ReturnStart> starts(cases.size());
+  std::vector<char> has_start(cases.size(), 0);
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    Vector6 factor;
+    for (int j = 0; j < 6; ++j) factor[j] = 1.0 + 0.01 * (2.0 * u(rng) - 1.0);
+    changed[k] = cases[k].load.cwiseProduct(factor);
+    MaterialState out;
+    const UpdateResult r = mat.update(cases[k].s, cases[k].load, out, nullptr);
+    if (r.has_root) {
+      std::copy(r.root, r.root + 3, starts[k].root);
+      has_start[k] = 1;
+    }
+  }
   MaterialBenchmark b;
   b.updates = updates;
   using clock = std::chrono::steady_clock;
-  auto time = [&](bool plastic, bool tangent, long& iterations) {
+  auto time = [&](bool plastic, bool tangent, long& iterations, bool started = false) {
     Matrix6 D;
     MaterialState out;
     double sink = 0;
     iterations = 0;
     const auto t0 = clock::now();
     for (long n = 0; n < updates; ++n) {
-      const Case& c = cases[std::size_t(n) & 255];
-      const UpdateResult r = mat.update(c.s, plastic ? c.load : c.unload, out, tangent ? &D : nullptr);
+      const std::size_t k = std::size_t(n) & 255;
+      const Case& c = cases[k];
+      const UpdateResult r =
+          started ? mat.update(c.s, changed[k], out, tangent ? &D : nullptr, has_start[k] ? &starts[k] : nullptr)
+                  : mat.update(c.s, plastic ? c.load : c.unload, out, tangent ? &D : nullptr);
       iterations += r.iterations;
       sink += out.stress(2, 2) + (tangent ? D(2, 2) : 0.0);
     }
@@ -55,6 +75,9 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
   b.plastic_per_second = time(true, false, it);
   b.plastic_tangent_per_second = time(true, true, it);
   b.mean_plastic_iterations = double(it) / double(updates);
+  b.plastic_started_per_second = time(true, false, it, true);
+  b.plastic_started_tangent_per_second = time(true, true, it, true);
+  b.mean_plastic_started_iterations = double(it) / double(updates);
   return b;
 }
 

@@ -11,11 +11,16 @@ struct MaterialBenchmark {
   double elastic_per_second = 0, elastic_tangent_per_second = 0;
   double plastic_per_second = 0, plastic_tangent_per_second = 0;
   double mean_plastic_iterations = 0;
+  /// The same plastic increments changed by up to 1 % and started from the root of the
+  /// unchanged one (ReturnStart): what the finite-element solver's later Newton iterations of an
+  /// increment ask (the implicit rule; the secant rule takes no start).
+  double plastic_started_per_second = 0, plastic_started_tangent_per_second = 0;
+  double mean_plastic_started_iterations = 0;
 };
 
 /// Times updates from 256 states on the surface (DEM-like processes at 0.05-4 GPa): the
 /// next loading increment (plastic) and an unloading one (elastic), each with and without
-/// the tangent, single thread.
+/// the tangent, single thread; then the plastic ones again from a ReturnStart (above).
 MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long updates, std::uint64_t seed);
 
 }  // namespace nanopress::constitutive
