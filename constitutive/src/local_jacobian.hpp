@@ -135,9 +135,12 @@ inline SurfaceStage surface_stage(const Context& c, double rho, double p, const 
   return st;
 }
 
-template <bool inputs = false>
+template <bool inputs = false, bool rho_inputs = inputs>
 /// `prior`: an evaluation whose transcendental values are reused where its rho_plast and x are
 /// the same to the last bit (then they are the same values; nothing else is taken from it).
+/// `rho_inputs = false` (with `inputs`) leaves out the inputs' paths through rho_plast: B's columns
+/// tau_tr, 2G and tau_n are exact, the others lack their rho_plast terms (the reverse-loading
+/// Newton needs only those three, for the chain through h(p); local_jacobian_reverse.hpp).
 inline void residual_jacobian(const Context& c, const History& h, double p, double tau, double lam, double p_tr,
                               double tau_tr, double K, double G2, double rho_new, double tau_n, LocalEval& o,
                               const LocalEval* prior = nullptr) {
@@ -165,7 +168,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   const double phi_p = phi_x * x_p + phi_k * k_p, dphi_p = dphi_x * x_p + dphi_k * k_p;
   // partials in rho_plast at fixed p, tau (inputs only)
   double x_r = 0, g_r = 0, q_r = 0, phi_r = 0, dphi_r = 0;
-  if constexpr (inputs) {
+  if constexpr (rho_inputs) {
     x_r = -x * pa_r * inv_pa;
     g_r = t1_r + t2_r * x + t2 * x_r;
     q_r = -q * pa_r * inv_pa;
@@ -186,7 +189,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   const double np_p = (gp_p - np * sp) * inv_gn, nt_p = (gt_p - nt * sp) * inv_gn;
   const double np_t = -np * st * inv_gn, nt_t = (gt_t - nt * st) * inv_gn;
   double f_r = 0, np_r = 0, nt_r = 0;
-  if constexpr (inputs) {
+  if constexpr (rho_inputs) {
     f_r = 2.0 * q * q_r - 2.0 * g * g_r * phi - g * g * phi_r;
     const double gp_r = -g_r * w - g * (2.0 * t2_r * phi + 2.0 * t2 * phi_r + g_r * dphi + g * dphi_r);
     const double gt_r = 2.0 * q_r, sr = np * gp_r + nt * gt_r;
@@ -259,10 +262,8 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   } else if (np < c.dilatant_blend) {
     br |= dilatant_blend;
     const double b = 1.0 / c.dilatant_blend;
-    if constexpr (inputs) {
-      om_r = om.v * np_r * b;
-      om_n = om_n * np * b;
-    }
+    if constexpr (rho_inputs) om_r = om.v * np_r * b;
+    if constexpr (inputs) om_n = om_n * np * b;
     om = {om.v * np * b, (om.p * np + om.v * np_p) * b, (om.t * np + om.v * np_t) * b};
   }
   // well-posedness cap
@@ -276,10 +277,12 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
       const double b_t = K * (np_t * tp.v + np * tp.t) + G2 * (nt_t * tt.v + nt * tt.t);
       const double r = (1.0 - c.well_posed_beta) / ((a - b) * (a - b));
       om = {cap, r * (a * b_p - b * a_p), r * (a * b_t - b * a_t)};
-      if constexpr (inputs) {
+      if constexpr (rho_inputs) {
         const double a_r = 2.0 * (K * np * np_r + G2 * nt * nt_r), b_r = K * np_r * tp.v + G2 * nt_r * tt.v;
-        const double b_n = K * np * tp_n + G2 * nt * tt_n;
         om_r = r * (a * b_r - b * a_r);
+      }
+      if constexpr (inputs) {
+        const double b_n = K * np * tp_n + G2 * nt * tt_n;
         om_n = r * a * b_n;
         om_k = r * (a * np * tp.v - b * np * np);
         om_g = r * (a * nt * tt.v - b * nt * nt);

@@ -72,6 +72,9 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
 
 /// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),
 /// tau the scaled tau (the actual deviator norm is h tau); tau_tr, G2 and tau_n unscaled.
+/// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B, h_p and h_y are left as
+/// they were), a third less work: the plain evaluation skips its inputs' rho_plast paths.
+template <bool with_inputs = true>
 inline void residual_jacobian_reverse(const Context& c, const History& hist, double p, double tau, double lam,
                                       double p_tr, double tau_tr, double K, double G2, double rho_new, double tau_n,
                                       double rev_c, ReverseEval& out) {
@@ -83,9 +86,20 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   const double h = H.h, inv_h = 1.0 / h;
   const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
   LocalEval& s = out.e;
-  residual_jacobian<true>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
+  residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
   // rho_plast's partials (residual_jacobian's r_ptr, r_K, r_rho and d rho / dp)
   const double rho_p = hardens ? -rho_new / K : 0.0;
+  if constexpr (!with_inputs) {
+    const double H_p = H.h_p + H.h_r * rho_p;
+    const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
+    for (int i = 0; i < 3; ++i) s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
+    const double R1s = s.R[1];
+    s.R[1] = h * R1s;
+    for (int j = 0; j < 3; ++j) s.J[1][j] *= h;
+    s.J[1][0] += R1s * H_p;
+    s.h = h;
+    return;
+  }
   const double r_y[6] = {hardens ? rho_new / K : 0.0, 0.0, hardens ? -rho_new * ep / K : 0.0, 0.0,
                          hardens ? ep : 0.0, 0.0};
   const double H_p = H.h_p + H.h_r * rho_p;

@@ -381,19 +381,25 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   };
   detail::LocalEval with_inputs;  // as residual_jacobian<true> gives it (rows not rescaled)
   EvalKey with_inputs_at;
-  const bool eval_inputs_possible = D != nullptr && !h_of_p;
+  const bool eval_inputs_possible = D != nullptr;
   detail::ReverseEval reverse_eval;  // the last evaluation where h follows p
   EvalKey reverse_eval_at;
   auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;
     if (h_of_p) {
       // h follows p (local_jacobian_reverse.hpp), with the unscaled tau_tr, 2G and tau_n; its R1
-      // is in the units of R0 already. It always has the input partials: the tangent takes the
-      // evaluation at the solution from here.
-      detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
-                                        rs.c, reverse_eval);
-      reverse_eval_at.set(xv, c.direction);
-      return reverse_eval.e;
+      // is in the units of R0 already. With the input partials where the tangent may take the
+      // evaluation (near convergence, as below), else R and J alone.
+      if (inputs) {
+        detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
+                                          rs.c, reverse_eval);
+        reverse_eval_at.set(xv, c.direction);
+        return reverse_eval.e;
+      }
+      detail::ReverseEval plain;
+      detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new,
+                                               tau_old, rs.c, plain);
+      return plain.e;
     }
     if (inputs) {
       detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);

@@ -186,6 +186,14 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
       if (!(std::isfinite(d.R[0].v) && std::isfinite(d.R[1].v) && std::isfinite(d.R[2].v) && d.h.v > 0)) continue;
       detail::ReverseEval a;
       detail::residual_jacobian_reverse(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, a);
+      // the Newton's evaluation without the input partials: the same R and J to the last bits
+      detail::ReverseEval plain;
+      detail::residual_jacobian_reverse<false>(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, plain);
+      for (int i = 0; i < 3; ++i) {
+        CHECK(plain.e.R[i] == Approx(a.e.R[i]).epsilon(1e-14).margin(1e-300));
+        for (int j = 0; j < 3; ++j) CHECK(plain.e.J[i][j] == Approx(a.e.J[i][j]).epsilon(1e-13).margin(1e-14 * (1.0 + std::fabs(a.e.J[i][j]))));
+      }
+      CHECK(plain.e.h == a.e.h);
       ++total;
       if (d.h.v == 1.0) ++unit_h;
       if (std::fabs(d.h.d[0]) == 0.0 && d.h.v != 1.0) ++clamped;
