@@ -561,9 +561,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // omega held at that direction (one smooth root, no clamp of omega switching between iterates),
   // from the old stress, then the implicit Newton from its root. Where the implicit return has
   // several roots (soft states near the cone's upper edge, "Robustness" in docs/material.md) this
-  // takes the one the path continues on, whatever the increment: the calibrated model's
-  // unloaded density on 0:-0.1 is 0.62356 / 0.62355 / 0.62337 at d_eps_zz = 0.001 / 0.0005 /
-  // 0.00025 (the Newton from the trial, before session 14: 0.6271 / 0.6249 / 0.6234), and the
+  // takes the one the path continues on, whatever the increment: the calibrated model of then
+  // (reverse ratio 0.188) unloaded 0:-0.1 to 0.62356 / 0.62355 / 0.62337 at d_eps_zz = 0.001 /
+  // 0.0005 / 0.00025 (the Newton from the trial, before session 15: 0.6271 / 0.6249 / 0.6234), and the
   // point driver's Newton iterations on the sheared processes fell 2-8x. Where the held return
   // does not converge from the old stress (large increments), it starts from the trial; where
   // the implicit Newton fails from its root, the trial start below is tried as before.

@@ -296,6 +296,33 @@ TEST_CASE("the die path 0:0 at strain steps 0.02 ... 0.0025 succeeds and converg
   check_first_order(step_study(soft, "0:0", false));
 }
 
+TEST_CASE("sheared paths of a calibrated model: the implicit rule's unloaded density does not jump with the step",
+          "[robustness]") {
+  // The calibrated model of session 12 (reverse ratio 0.188), where the implicit return has
+  // several roots at the start of 0:-0.1 and 0:-0.3. A Newton from the elastic trial picked
+  // between them by the increment: unloaded 0:-0.1 0.6271 / 0.6249 / 0.6234 and 0:-0.3
+  // 0.6289 / 0.6256 / 0.6240 at d_eps = 0.001 / 0.0005 / 0.00025 (ranges 3.7e-3 and 4.9e-3).
+  // Continued from the last step's direction: 0.62356 / 0.62355 / 0.62337 and 0.6249 / 0.6240 /
+  // 0.6240, within the first-order error 1;1 shows (8e-4 from 0.001 to 0.0005).
+  const NanopowderMaterial mat(fixture("model_calibrated_ratio0188.json"));
+  for (const auto& [process, allowed_range] : {std::pair<const char*, double>{"0:-0.1", 4e-4}, {"0:-0.3", 1.2e-3}}) {
+    std::vector<double> unloaded;
+    for (double h : {0.001, 0.0005, 0.00025}) {
+      PointSettings s;
+      s.process = PointProcess::parse(process);
+      s.strain_step = h;
+      const std::vector<PointRow> rows = run_point(mat, s);
+      REQUIRE(rows.back().phase == 1);
+      unloaded.push_back(rows.back().density);
+    }
+    INFO(process << ": unloaded density at 0.001 / 0.0005 / 0.00025: " << unloaded[0] << " " << unloaded[1] << " "
+                 << unloaded[2]);
+    CHECK(*std::max_element(unloaded.begin(), unloaded.end()) - *std::min_element(unloaded.begin(), unloaded.end()) <
+          allowed_range);
+    CHECK(unloaded[2] == Approx(unloaded[0]).margin(allowed_range));
+  }
+}
+
 TEST_CASE("random small increments from soft low-density states: no failure, exact tangent", "[robustness]") {
   const NanopowderMaterial mat(fixture("model_soft_low_density.json"));
   std::mt19937_64 rng(5);
