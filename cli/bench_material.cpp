@@ -53,11 +53,11 @@ void add_bench_material_command(CLI::App& bench) {
                 "fuzz_max_abs_f: %.3g\nfuzz_negative_lambda: %ld\nfuzz_compressive_increments: %ld\n"
                 "fuzz_rho_plast_decrease_in_compression: %ld\nfuzz_mean_iterations: %.2f\nfuzz_max_iterations: %d\n"
                 "fuzz_max_substeps: %d\nfuzz_lagged_direction_fallback: %ld\nfuzz_started_returns: %ld\n"
-                "fuzz_started_failed: %ld\nfuzz_started_violations: %ld\nfuzz_ok: %s\n",
+                "fuzz_started_failed: %ld\nfuzz_started_violations: %ld\nfuzz_started_elsewhere: %ld\nfuzz_ok: %s\n",
                 f.increments, f.elastic, f.plastic, f.tension, f.substepped, f.failed, f.non_finite, f.yield_violations,
                 f.max_abs_f, f.negative_lambda, f.compressive_increments, f.rho_plast_decrease_in_compression,
                 f.mean_iterations, f.max_iterations, f.max_substeps, f.lagged_direction, f.started, f.started_failed,
-                f.started_violations, f.ok() ? "yes" : "NO");
+                f.started_violations, f.started_elsewhere, f.ok() ? "yes" : "NO");
     for (const std::string& r : f.failure_reasons) std::printf("fuzz_failure: %s\n", r.c_str());
     const TangentCheck t = check_tangent(mat, o->tangent_samples, o->seed);
     std::printf("tangent_samples: %ld\ntangent_checked: %ld\ntangent_skipped_branch_change: %ld\n"

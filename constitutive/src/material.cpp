@@ -554,8 +554,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     converged = from_start;
   }
   if (secant_rule) {
+    // The secant return has one root, so a nearby update's root (ReturnStart: the FE Newton's
+    // previous iterate at this point) only saves iterations; where its Newton fails (at most 15
+    // iterations) the old stress is the start as without one.
+    if (start && !t.isotropic) converged = newton(start->root, std::min(15, options_.max_iterations));
     const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
-    converged = newton(x_old, std::min(15, options_.max_iterations));
+    if (!converged) converged = newton(x_old, std::min(15, options_.max_iterations));
   }
   // The implicit rule by continuation from the last step's direction: first the return with t and
   // omega held at that direction (one smooth root, no clamp of omega switching between iterates),
@@ -810,7 +814,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   res.omega = o.omega;
   res.yield_value = o.R[2];
   res.extrapolated = res.extrapolated || !surface_.in_valid_range(rp);
-  if (!secant_rule && !t.isotropic && !res.lagged_direction) {  // where a ReturnStart is used
+  if (!t.isotropic && !res.lagged_direction) {  // where a ReturnStart is used
     res.has_root = true;
     res.root[0] = x[0];
     res.root[1] = x[1];

@@ -119,7 +119,6 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
       ++r.yield_violations;
     r.min_lambda = std::min(r.min_lambda, res.lambda);
     if (res.lambda < 0.0) ++r.negative_lambda;
-    // (only the implicit rule has roots to start from: has_root is false for the secant rule)
     if (res.plastic && res.has_root && res.substeps == 1) {
       ReturnStart start;
       for (int c = 0; c < 3; ++c) start.root[c] = res.root[c] * (1.0 + 0.1 * (2.0 * u(start_rng) - 1.0));
@@ -131,6 +130,9 @@ FuzzReport run_fuzz(const NanopowderMaterial& mat, const FuzzSettings& fs) {
       else if ((again.plastic && again.substeps == 1 && std::fabs(mat.yield_function(m, s)) > fs.f_tolerance) ||
                mat.yield_function(m) > fs.f_tolerance || again.lambda < 0.0)
         ++r.started_violations;
+      else if (mat.options().flow_direction == FlowDirection::secant &&
+               (to_mandel(m.stress) - to_mandel(n.stress)).norm() > 1e-8 * std::max(1.0, to_mandel(n.stress).norm()))
+        ++r.started_elsewhere;
     }
     if (compressive) {
       ++r.compressive_increments;

@@ -101,11 +101,12 @@ inline FuzzReport check_fuzz_clean(const NanopowderMaterial& mat, long increment
   CHECK(r.negative_lambda == 0);
   CHECK(r.rho_plast_decrease_in_compression == 0);
   // the same returns started near their own roots (ReturnStart, as a finite-element iterate)
-  INFO("started " << r.started << ", failed " << r.started_failed << ", violations " << r.started_violations);
-  if (mat.options().flow_direction == FlowDirection::implicit) CHECK(r.started > 0);
-  else CHECK(r.started == 0);
+  INFO("started " << r.started << ", failed " << r.started_failed << ", violations " << r.started_violations
+                  << ", elsewhere " << r.started_elsewhere);
+  CHECK(r.started > 0);
   CHECK(r.started_failed == 0);
   CHECK(r.started_violations == 0);
+  CHECK(r.started_elsewhere == 0);  // counted for the secant rule, whose root is unique
   return r;
 }
 

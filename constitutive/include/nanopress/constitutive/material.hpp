@@ -53,9 +53,9 @@ struct UpdateResult {
   double omega = 0.0;               ///< flow weight of the (last) plastic return, Eq. (18)
   double yield_value = 0.0;         ///< f at the end of a plastic return (should be ~0)
   const char* reason = "";          ///< why it failed (static string)
-  /// The return's unknowns (p, tau in the return's scale, lambda) where the implicit rule's
-  /// return ended on a root in one step (not substepped, not the lagged fallback, not an
-  /// isotropic trial, not a failure): a ReturnStart for another update of the same increment.
+  /// The return's unknowns (p, tau in the return's scale, lambda) where the return ended on a
+  /// root in one step (not substepped, not the implicit rule's lagged fallback, not an isotropic
+  /// trial, not a failure): a ReturnStart for another update of the same increment.
   bool has_root = false;
   double root[3] = {0.0, 0.0, 0.0};
 };
@@ -66,7 +66,7 @@ struct UpdateResult {
 /// the trial finds can change between neighbouring increments, and a finite-element Newton then
 /// sees a response that jumps by more than its tolerance under corrections of 1e-7 (the die
 /// scene cut 640 times). Started from the root it found before, the return stays on that
-/// root while it exists. The secant rule has one root and ignores it.
+/// root while it exists. The secant rule has one root: there the start only saves iterations.
 struct ReturnStart {
   double root[3] = {0.0, 0.0, 0.0};
 };

@@ -24,18 +24,20 @@ struct FuzzReport {
   long non_finite = 0, yield_violations = 0, negative_lambda = 0, rho_plast_decrease_in_compression = 0;
   long compressive_increments = 0;
   long lagged_direction = 0;  ///< plastic returns that needed the lagged-direction fallback
-  /// implicit rule: each single-step plastic return with a root is repeated, with the tangent,
-  /// from a start near it (the root scaled by 1 + 0.1 u, u uniform in [-1, 1] per unknown: a
-  /// finite-element iterate's ReturnStart): how many, how many failed (or a non-finite stress
-  /// or tangent), ended off the surface or with lambda < 0
-  long started = 0, started_failed = 0, started_violations = 0;
+  /// each single-step plastic return with a root is repeated, with the tangent, from a start
+  /// near it (the root scaled by 1 + 0.1 u, u uniform in [-1, 1] per unknown: a finite-element
+  /// iterate's ReturnStart): how many, how many failed (or a non-finite stress or tangent),
+  /// ended off the surface or with lambda < 0, and (secant rule, whose root is unique) ended
+  /// elsewhere than the return without a start (relative stress difference above 1e-8)
+  long started = 0, started_failed = 0, started_violations = 0, started_elsewhere = 0;
   double max_abs_f = 0.0, min_lambda = 0.0;
   double mean_iterations = 0.0;
   int max_iterations = 0, max_substeps = 1;
   std::vector<std::string> failure_reasons;  ///< first few
   bool ok() const {
     return failed == 0 && non_finite == 0 && yield_violations == 0 && negative_lambda == 0 &&
-           rho_plast_decrease_in_compression == 0 && started_failed == 0 && started_violations == 0;
+           rho_plast_decrease_in_compression == 0 && started_failed == 0 && started_violations == 0 &&
+           started_elsewhere == 0;
   }
 };
 
