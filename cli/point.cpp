@@ -163,6 +163,11 @@ void add_point_command(CLI::App& app) {
   cmd->add_flag("!--overshoot-ends", s.land_on_ends,
                 "strain control: end each branch at the first full step past p_max / 0 instead of shortening the last "
                 "step to pass them by a little");
+  cmd->add_option("--softening-substeps", s.softening_substeps,
+                  "strain control with elastic.unloading: material increments per step that starts inside the "
+                  "surface (the softening factor is taken at the start of each; one row per step; 1: off)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
   cmd->add_option("--max-steps", s.max_steps, "safety stop on the number of steps")->capture_default_str();
   cmd->add_option("--csv", o->csv, "write the curve as CSV (DEM column names + density_plast, plastic, omega, iterations)");
   cmd->add_option("--compare", o->compare, "DEM curve CSV: run its process, p_max and rho0 and print the errors");

@@ -234,6 +234,29 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   return r;
 }
 
+double NanopowderMaterial::unloading_level(const MaterialState& s, const YieldPoint& y) const {
+  // On the surface s = 1, the probe moduli. Measured against the forward surface (h = 1) also in
+  // reverse loading: the softening is how far the compact has been unloaded from where it was
+  // pressed, and a state on the reverse surface near p = 0 is as unloaded as the DEM's "0;0" end
+  // (docs/material.md).
+  const Vector6 sigma = to_mandel(s.stress);
+  const double p = pressure(sigma), tau = tau_norm(sigma);
+  if (YieldSurface::f(p, tau, y) >= -options_.tolerance) return 1.0;
+  // `forward`: only the part of the deviator along the fabric (the direction the compact was
+  // pressed in) counts, so a reversed deviator left at the end of a sheared unloading does not
+  // hold the level up; on the forward surface the deviator lies along the fabric and s = 1
+  double tau_level = tau;
+  const double fabric_norm = s.fabric.norm();
+  if (params_.elastic.unload_level == ElasticParameters::UnloadLevel::forward && fabric_norm > 0.0)
+    tau_level = std::clamp(deviator(sigma).dot(s.fabric) / fabric_norm, 0.0, tau);
+  return YieldSurface::level_ratio(p, tau_level, y);
+}
+
+double NanopowderMaterial::unloading_factor(const MaterialState& s) const {
+  if (!params_.elastic.unload_softening()) return 1.0;
+  return constitutive::unloading_factor(params_.elastic, unloading_level(s, surface_.at(s.density_plast)));
+}
+
 UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vector6& de, MaterialState& out,
                                              Matrix6* D, const ReturnStart* start) const {
   UpdateResult res;
@@ -244,25 +267,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   const Vector6 s_old = to_mandel(old.stress);
   const double rp_n = old.density_plast;
   const YieldPoint y0 = surface_.at(rp_n);  // one p_a lookup for every use below
-  double level = 1.0;
-  if (params_.elastic.unload_softening()) {
-    // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
-    // form (first order in the step, as the return itself). On the surface s = 1, the probe moduli.
-    // Measured against the forward surface (h = 1) also in reverse loading: the softening is
-    // how far the compact has been unloaded from where it was pressed, and a state on the
-    // reverse surface near p = 0 is as unloaded as the DEM's "0;0" end (docs/material.md).
-    const double p_old = pressure(s_old), tau_old = tau_norm(s_old);
-    // `forward`: only the part of the deviator along the fabric (the direction the compact was
-    // pressed in) counts, so a reversed deviator left at the end of a sheared unloading does not
-    // hold the level up; on the forward surface the deviator lies along the fabric and s = 1
-    if (YieldSurface::f(p_old, tau_old, y0) < -options_.tolerance) {
-      double tau_level = tau_old;
-      const double fabric_norm = old.fabric.norm();
-      if (params_.elastic.unload_level == ElasticParameters::UnloadLevel::forward && fabric_norm > 0.0)
-        tau_level = std::clamp(deviator(s_old).dot(old.fabric) / fabric_norm, 0.0, tau_old);
-      level = YieldSurface::level_ratio(p_old, tau_level, y0);
-    }
-  }
+  // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
+  // form (first order in the step, as the return itself)
+  const double level = params_.elastic.unload_softening() ? unloading_level(old, y0) : 1.0;
   t.mod = increment_moduli(params_.elastic, old.density, t.rho_new, level);
   t.stress = s_old + (t.mod.K_GPa * t.tr) * I1() + t.mod.G2_GPa * t.dev_de;
   t.p = pressure(t.stress);

@@ -91,6 +91,7 @@ void strain_branch(const NanopowderMaterial& mat, const PointSettings& st, int p
                    Eigen::Vector3d& eps, std::vector<PointRow>& rows, long& step) {
   const Eigen::Vector3d dir(st.process.kappa_x, st.process.kappa_y, 1.0);
   const double sign = phase == 0 ? -1.0 : 1.0;
+  const bool softening = st.softening_substeps > 1 && mat.parameters().elastic.unload_softening();
   MaterialState next;
   while (step < st.max_steps) {
     if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
@@ -104,9 +105,23 @@ void strain_branch(const NanopowderMaterial& mat, const PointSettings& st, int p
     const Eigen::Vector3d de = dir * (sign * h);
     Vector6 v = Vector6::Zero();
     v.head<3>() = de;
-    const UpdateResult r = mat.update(s, v, next, nullptr);
     ++step;
-    if (!r.success) throw_point_failure(step, s, r);
+    const int n = softening && mat.unloading_factor(s) < 1.0 ? st.softening_substeps : 1;
+    UpdateResult r;
+    if (n == 1) {
+      r = mat.update(s, v, next, nullptr);
+      if (!r.success) throw_point_failure(step, s, r);
+    } else {
+      MaterialState sub = s;
+      for (int k = 0; k < n; ++k) {
+        const UpdateResult rk = mat.update(sub, Vector6(v / double(n)), next, nullptr);
+        if (!rk.success) throw_point_failure(step, sub, rk);
+        r.iterations += rk.iterations;
+        r.plastic = r.plastic || rk.plastic;
+        if (rk.plastic) r.omega = rk.omega;
+        sub = next;
+      }
+    }
     s = next;
     eps += de;
     rows.push_back(make_row(step, phase, eps, s, r));
@@ -133,6 +148,8 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   if (!(st.density0 > 0 && st.density0 < 1)) throw std::invalid_argument("density0 must lie in (0, 1)");
   if (st.stress_steps < 1) throw std::invalid_argument("stress-steps must be >= 1");
   if (st.max_steps < 1) throw std::invalid_argument("max-steps must be >= 1");
+  if (st.softening_substeps < 1 || st.softening_substeps > 4096)
+    throw std::invalid_argument("softening-substeps must lie in [1, 4096]");
   std::vector<PointRow> rows;
   MaterialState s = mat.initial_state(st.density0), next;
   Eigen::Vector3d eps = Eigen::Vector3d::Zero();

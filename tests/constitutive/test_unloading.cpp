@@ -102,6 +102,31 @@ TEST_CASE("point driver: the unloading lands on p_z = 0, so the unloaded density
   CHECK(std::abs(a - b) / std::abs(b - c) == Approx(2.0).margin(0.6));
 }
 
+TEST_CASE("point driver: softened steps in substeps take the unloaded density to its limit in the substeps",
+          "[unloading][point]") {
+  // The material takes g at the start of an increment; near the end of an unloading g falls to g0
+  // with slope m s^(m-1), so one increment per step leaves "1;1" too stiff: with the calibrated
+  // model 0.6133 with 1 increment per step, 0.6121 with 16, 0.6120 with 64 (d_eps = 0.0005).
+  const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/model_calibrated_ratio0188.json"));
+  auto unloaded = [&](int substeps) {
+    PointSettings s;
+    s.process = PointProcess::parse("1:1");
+    s.softening_substeps = substeps;
+    const std::vector<PointRow> rows = run_point(mat, s);
+    REQUIRE(rows.back().phase == 1);
+    return rows.back().density;
+  };
+  const double one = unloaded(1), sixteen = unloaded(16), many = unloaded(64);
+  INFO("unloaded density with 1 / 16 / 64 increments per softened step: " << one << " " << sixteen << " " << many);
+  CHECK(one - many > 8e-4);  // the first-order error of one increment per step, too dense
+  CHECK(std::fabs(sixteen - many) < 1.5e-4);
+  CHECK(std::fabs(sixteen - many) < 0.2 * (one - many));
+  PointSettings bad;
+  bad.process = PointProcess::parse("1:1");
+  bad.softening_substeps = 0;
+  CHECK_THROWS_WITH(run_point(mat, bad), Catch::Contains("softening-substeps"));
+}
+
 TEST_CASE("elastic.unloading out of range is refused, read from a file or built in code", "[unloading][model]") {
   ModelParameters m = softened_model();
   REQUIRE_NOTHROW(m.validate());

@@ -121,11 +121,17 @@ class NanopowderMaterial {
   /// `yield.reverse.reference = loading` ratio x tau_load / tau_f(p) clamped to [0.02, 1].
   double reverse_ratio(double p, double rho_plast, double tau_load) const;
 
+  /// The factor g(s) of `elastic.unloading` by which the moduli of an increment from `s` are
+  /// scaled (1 on the surface and without the softening).
+  double unloading_factor(const MaterialState& s) const;
+
   const ModelParameters& parameters() const { return params_; }
   const UpdateOptions& options() const { return options_; }
   const YieldSurface& surface() const { return surface_; }
 
  private:
+  /// the level ratio s of the softening at state `s` (YieldPoint of its rho_plast)
+  double unloading_level(const MaterialState& s, const YieldPoint& y) const;
   UpdateResult single_step(const MaterialState& old, const Vector6& de, MaterialState& out, Matrix6* D,
                            const ReturnStart* start = nullptr) const;
 
