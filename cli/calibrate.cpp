@@ -152,6 +152,10 @@ void add_calibrate_command(CLI::App& app) {
                   "what the reversed strength of reverse loading is a fraction of (yield.reverse.reference): loading, "
                   "the largest deviator of a forward plastic step; surface, the forward surface at the current pressure")
       ->check(CLI::IsMember({"surface", "loading"}))->capture_default_str();
+  cmd->add_option("--reverse-end-weight", o->settings.reverse_end_weight,
+                  "weight of the unloaded densities in the reverse-loading fit's misfit, the rest on the unloading "
+                  "rows (docs/calibration.md)")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
                 "fit Eq. (14) as the paper writes it (1 - x at the apex) instead of the cap phi(x; k), k(rho_plast) "
                 "fitted with tau1, tau2 (yield.apex_steepness, docs/material.md)");

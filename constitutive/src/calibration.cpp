@@ -655,7 +655,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       ModelParameters m = r.model();
       m.validate();
       m.reverse.reference = s.reverse_reference;
-      r.reverse = fit_reverse(curves_in, m, s.reverse_strain_step);
+      r.reverse = fit_reverse(curves_in, m, s.reverse_strain_step, s.reverse_end_weight);
       if (!r.reverse.fitted)
         r.warnings.push_back("no sheared process with an unloading branch, or reverse loading fits no better than "
                              "without: no yield.reverse");

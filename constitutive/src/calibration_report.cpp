@@ -267,7 +267,8 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
                 : "The reversed strength is ratio × the forward surface at the current pressure (`reference = surface`). ")
         << "Fitted with the point driver (step "
         << num(v.strain_step) << ") to the " << v.points << " averaged unloading rows of the " << v.processes.size()
-        << " sheared processes, least squares in ρ at the DEM's p_z: ratio = " << num(v.ratio)
+        << " sheared processes, least squares in ρ at the DEM's p_z with weight " << num(v.end_weight)
+        << " on the unloaded densities and " << num(1.0 - v.end_weight) << " on the rows: ratio = " << num(v.ratio)
         << ", memory strain = " << num(v.memory_strain) << " (grid); RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
         << "). No bootstrap interval: the replicates leave this fit out (0.7 s each, on top of 1.1 s for the rest of a replicate).\n\n"

@@ -36,9 +36,12 @@ std::vector<std::pair<double, double>> rho_of_pz(const std::vector<PointRow>& ro
 
 }  // namespace
 
-ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step) {
+ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
+                       double end_weight) {
+  if (!(end_weight >= 0.0 && end_weight <= 1.0)) throw std::invalid_argument("reverse end weight must lie in [0, 1]");
   ReverseFit fit;
   fit.strain_step = strain_step;
+  fit.end_weight = end_weight;
   std::vector<Target> targets;
   for (const ProcessCurve& c : curves) {
     if (c.uniform()) continue;
@@ -64,9 +67,9 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
 
   auto misfit = [&](const ModelParameters& m, const std::vector<Loaded>& loaded, std::vector<double>* unloaded) {
     const NanopowderMaterial mat(m);
-    // half the weight on the branch (its rows are equally spaced in p_z, so they sample the
-    // low-pressure end, where most of the springback happens, sparsely), half on the unloaded
-    // density, the number a pressing user reads
+    // part of the weight on the branch (its rows are equally spaced in p_z, so they sample the
+    // low-pressure end, where most of the springback happens, sparsely), end_weight on the
+    // unloaded density, the number a pressing user reads
     double ss = 0, ss_end = 0;
     long n = 0;
     for (std::size_t k = 0; k < targets.size(); ++k) {
@@ -81,7 +84,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
       ss_end += d_end * d_end;
       if (unloaded) unloaded->push_back(rows.back().density);
     }
-    return std::sqrt(0.5 * ss / double(n) + 0.5 * ss_end / double(targets.size()));
+    return std::sqrt((1.0 - end_weight) * ss / double(n) + end_weight * ss_end / double(targets.size()));
   };
   auto load_all = [&](const ModelParameters& m) {
     const NanopowderMaterial mat(m);

@@ -169,6 +169,46 @@ TEST_CASE("reverse loading with a small ratio and the calibrated model: fuzz cle
   }
 }
 
+TEST_CASE("reverse loading: the end weight trades the branch for the unloaded densities", "[reverse][calibration]") {
+  // curves of one material fitted with another softening, so that no ratio matches both the
+  // branches and their ends: the fit with all the weight on the ends must end nearer the data's
+  // unloaded densities than the fit with none, and the other way round on the whole misfit
+  const NanopowderMaterial truth(testing::paper_model_with(0.05, 0.3, 0.15, 0.1));
+  std::vector<calibration::ProcessCurve> curves;
+  for (auto [kx, ky] : {std::pair{0.0, 0.0}, std::pair{0.0, 1.0}, std::pair{0.5, 1.0}}) {
+    PointSettings st;
+    st.process.kappa_x = kx, st.process.kappa_y = ky;
+    st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
+    calibration::ProcessCurve c;
+    c.kx = kx, c.ky = ky;
+    c.name = st.process.name();
+    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
+    for (const PointRow& r : run_point(truth, st)) {
+      c.avg.columns["phase"].push_back(r.phase);
+      c.avg.columns["p_z"].push_back(r.p_z);
+      c.avg.columns["density"].push_back(r.density);
+    }
+    curves.push_back(c);
+  }
+  ModelParameters start = testing::paper_model_with(0.2, 0.5);
+  start.reverse = ReverseParameters{};
+  auto end_rms = [](const calibration::ReverseFit& f) {
+    double ss = 0;
+    for (const auto& q : f.processes) ss += (q.rho_unloaded_model - q.rho_unloaded_dem) * (q.rho_unloaded_model - q.rho_unloaded_dem);
+    return std::sqrt(ss / double(f.processes.size()));
+  };
+  const calibration::ReverseFit rows_only = calibration::fit_reverse(curves, start, 0.001, 0.0);
+  const calibration::ReverseFit ends_only = calibration::fit_reverse(curves, start, 0.001, 1.0);
+  REQUIRE(rows_only.fitted);
+  REQUIRE(ends_only.fitted);
+  INFO("ratio " << rows_only.ratio << " / " << ends_only.ratio << ", unloaded RMS " << end_rms(rows_only) << " / "
+                << end_rms(ends_only));
+  CHECK(end_rms(ends_only) < end_rms(rows_only));
+  CHECK(ends_only.ratio != Approx(rows_only.ratio).epsilon(0.01));
+  CHECK(ends_only.end_weight == 1.0);
+  CHECK_THROWS_WITH(calibration::fit_reverse(curves, start, 0.001, 1.5), Catch::Contains("end weight"));
+}
+
 TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of a material", "[reverse][calibration]") {
   const ModelParameters truth = testing::paper_model_with(0.05, 0.3, 0.15, 0.1);
   const NanopowderMaterial mat(truth);

@@ -37,10 +37,16 @@ struct Settings {
   /// yield.reverse.reference of that fit. On data/dem `loading` (the default since session 12)
   /// ends the 14 processes' unloadings (point driver, implicit rule, d eps 0.0005) at RMS 0.0018
   /// from the DEM's densities, largest miss 0.0041, 5 within 2 SEM; `surface` at RMS 0.0027,
-  /// largest 0.0056, 3 within 2 SEM (docs/material.md, "Against the DEM").
+  /// largest 0.0056, 3 within 2 SEM (session 12; docs/material.md, "Against the DEM").
   ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::loading;
   bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
   double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
+  /// weight of the unloaded densities in that fit's misfit (the rest on the unloading rows):
+  /// RMS = sqrt((1 - w) mean over rows + w mean over processes of the squared rho errors).
+  /// On data/dem (session 16): 0.5 ends the 14 processes at RMS 0.0018, 5 within 2 SEM, the
+  /// sheared branches at 0.207 GPa RMS in p_z; 0.75 at 0.0011, 9 within, 0.219 GPa; 1.0 at
+  /// 0.0010, 8 within, 0.227 GPa (docs/material.md, "Against the DEM").
+  double reverse_end_weight = 0.75;
 };
 
 /// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
@@ -64,6 +70,7 @@ struct ReverseFit {
   double ratio = 1.0, memory_strain = 0.05;
   ReverseParameters::Reference reference = ReverseParameters::Reference::surface;
   double strain_step = 0.001;  ///< of the point runs
+  double end_weight = 0.5;     ///< of the unloaded densities in the misfit (CalibrationSettings)
   double rms_rho = 0;          ///< of the fit, over all unloading rows of the sheared processes
   double rms_rho_off = 0;      ///< the same without reverse loading (the paper's model)
   struct Process {
@@ -158,7 +165,8 @@ struct Result {
 
 struct ProcessCurve;
 /// See ReverseFit. `model` is the calibrated model without reverse loading.
-ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step);
+ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
+                       double end_weight = 0.5);
 
 /// Runs sections 4-6 on averaged curves. Throws std::invalid_argument naming what is missing
 /// ("1:1" absent, a level "1:1" never reaches, too few points for a fit, ...).
