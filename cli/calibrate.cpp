@@ -152,6 +152,9 @@ void add_calibrate_command(CLI::App& app) {
                   "what the reversed strength of reverse loading is a fraction of (yield.reverse.reference): loading, "
                   "the largest deviator of a forward plastic step; surface, the forward surface at the current pressure")
       ->check(CLI::IsMember({"surface", "loading"}))->capture_default_str();
+  cmd->add_option("--reverse-strain-step", o->settings.reverse_strain_step,
+                  "|d eps_zz| of the reverse-loading fit's point runs")
+      ->check(CLI::Range(1e-5, 0.01))->capture_default_str();
   cmd->add_option("--reverse-end-weight", o->settings.reverse_end_weight,
                   "weight of the unloaded densities in the reverse-loading fit's misfit, the rest on the unloading "
                   "rows (docs/calibration.md)")

@@ -40,7 +40,10 @@ struct Settings {
   /// largest 0.0056, 3 within 2 SEM (session 12; docs/material.md, "Against the DEM").
   ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::loading;
   bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
-  double reverse_strain_step = 0.001;  ///< |d eps_zz| of the point runs of that fit
+  /// |d eps_zz| of the point runs of that fit. 0.0005 (the point driver's default) fits ratio
+  /// 0.228 instead of 0.227 on data/dem and the same 9 of 14 unloaded densities within 2 SEM,
+  /// in 6.3 instead of 3.8 s (session 16, `calibrate --bootstrap 0`)
+  double reverse_strain_step = 0.001;
   /// weight of the unloaded densities in that fit's misfit (the rest on the unloading rows):
   /// RMS = sqrt((1 - w) mean over rows + w mean over processes of the squared rho errors).
   /// On data/dem (session 16): 0.5 ends the 14 processes at RMS 0.0018, 5 within 2 SEM, the
