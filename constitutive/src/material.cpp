@@ -439,6 +439,21 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     xs[1] = t.isotropic ? 0.0 : tau_s;
     xs[2] = 0.0;
   };
+  // the Newton correction at an evaluation (non-finite where the Jacobian is singular)
+  auto newton_step = [&](const detail::LocalEval& r) -> Eigen::Vector3d {
+    Eigen::Matrix3d J;
+    Eigen::Vector3d R;
+    for (int i = 0; i < 3; ++i) {
+      R[i] = r.R[i];
+      for (int j = 0; j < 3; ++j) J(i, j) = r.J[i][j];
+    }
+    if (t.isotropic) {  // tau is not an unknown: R1 reads tau = 0
+      J.row(1).setZero();
+      J(1, 1) = 1.0;
+      R[1] = 0.0;
+    }
+    return solve3(J, R);
+  };
   // Newton with a backtracking line search from xs; on success x and o hold the solution.
   auto newton = [&](const double* xs, int max_iterations) {
     std::copy(xs, xs + 3, x);
@@ -447,18 +462,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     for (int it = 0; it < max_iterations; ++it) {
       if (std::fabs(o.R[0]) < tol && std::fabs(o.R[1]) < tol && std::fabs(o.R[2]) < tol) return x[2] >= -1e-14;
       ++res.iterations;
-      Eigen::Matrix3d J;
-      Eigen::Vector3d R;
-      for (int i = 0; i < 3; ++i) {
-        R[i] = o.R[i];
-        for (int j = 0; j < 3; ++j) J(i, j) = o.J[i][j];
-      }
-      if (t.isotropic) {  // tau is not an unknown: R1 reads tau = 0
-        J.row(1).setZero();
-        J(1, 1) = 1.0;
-        R[1] = 0.0;
-      }
-      const Eigen::Vector3d dx = solve3(J, R);
+      const Eigen::Vector3d dx = newton_step(o);
       if (!dx.allFinite()) return false;
       double alpha = 1.0;
       bool accepted = false;
@@ -506,13 +510,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       const detail::LocalEval r = eval3(xi);
       if (!admissible(r)) return false;
       ++res.iterations;
-      Eigen::Matrix3d J;
-      Eigen::Vector3d R;
-      for (int i = 0; i < 3; ++i) {
-        R[i] = r.R[i];
-        for (int j = 0; j < 3; ++j) J(i, j) = r.J[i][j];
-      }
-      const Eigen::Vector3d dx = solve3(J, R);
+      const Eigen::Vector3d dx = newton_step(r);
       if (!dx.allFinite()) return false;
       for (int i = 0; i < 3; ++i) xi[i] += dx[i];
       const double step = std::hypot(dx[0], dx[1]);

@@ -18,6 +18,29 @@ using namespace nanopress::constitutive;
 
 namespace {
 
+/// the point driver's curves of `mat` (from rho0 = 0.34 to 2 GPa and back, d eps 0.001) along
+/// the processes (kx, ky), as the averaged DEM curves a reverse-loading fit reads
+std::vector<calibration::ProcessCurve> point_curves(const NanopowderMaterial& mat,
+                                                    std::initializer_list<std::pair<double, double>> processes) {
+  std::vector<calibration::ProcessCurve> curves;
+  for (auto [kx, ky] : processes) {
+    PointSettings st;
+    st.process.kappa_x = kx, st.process.kappa_y = ky;
+    st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
+    calibration::ProcessCurve c;
+    c.kx = kx, c.ky = ky;
+    c.name = st.process.name();
+    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
+    for (const PointRow& r : run_point(mat, st)) {
+      c.avg.columns["phase"].push_back(r.phase);
+      c.avg.columns["p_z"].push_back(r.p_z);
+      c.avg.columns["density"].push_back(r.density);
+    }
+    curves.push_back(c);
+  }
+  return curves;
+}
+
 ModelParameters reverse_model(double ratio = 0.2, double memory = 0.05) {
   return testing::paper_model_with(1.0, 1.0, ratio, memory);
 }
@@ -172,24 +195,9 @@ TEST_CASE("reverse loading with a small ratio and the calibrated model: fuzz cle
 TEST_CASE("reverse loading: the end weight trades the branch for the unloaded densities", "[reverse][calibration]") {
   // curves of one material fitted with another softening, so that no ratio matches both the
   // branches and their ends: the fit with all the weight on the ends must end nearer the data's
-  // unloaded densities than the fit with none, and the other way round on the whole misfit
+  // unloaded densities than the fit with none, at another ratio
   const NanopowderMaterial truth(testing::paper_model_with(0.05, 0.3, 0.15, 0.1));
-  std::vector<calibration::ProcessCurve> curves;
-  for (auto [kx, ky] : {std::pair{0.0, 0.0}, std::pair{0.0, 1.0}, std::pair{0.5, 1.0}}) {
-    PointSettings st;
-    st.process.kappa_x = kx, st.process.kappa_y = ky;
-    st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
-    calibration::ProcessCurve c;
-    c.kx = kx, c.ky = ky;
-    c.name = st.process.name();
-    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
-    for (const PointRow& r : run_point(truth, st)) {
-      c.avg.columns["phase"].push_back(r.phase);
-      c.avg.columns["p_z"].push_back(r.p_z);
-      c.avg.columns["density"].push_back(r.density);
-    }
-    curves.push_back(c);
-  }
+  const std::vector<calibration::ProcessCurve> curves = point_curves(truth, {{0.0, 0.0}, {0.0, 1.0}, {0.5, 1.0}});
   ModelParameters start = testing::paper_model_with(0.2, 0.5);
   start.reverse = ReverseParameters{};
   auto end_rms = [](const calibration::ReverseFit& f) {
@@ -212,22 +220,7 @@ TEST_CASE("reverse loading: the end weight trades the branch for the unloaded de
 TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of a material", "[reverse][calibration]") {
   const ModelParameters truth = testing::paper_model_with(0.05, 0.3, 0.15, 0.1);
   const NanopowderMaterial mat(truth);
-  std::vector<calibration::ProcessCurve> curves;
-  for (auto [kx, ky] : {std::pair{0.0, 0.0}, std::pair{0.0, 1.0}, std::pair{1.0, 1.0}}) {
-    PointSettings st;
-    st.process.kappa_x = kx, st.process.kappa_y = ky;
-    st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
-    calibration::ProcessCurve c;
-    c.kx = kx, c.ky = ky;
-    c.name = st.process.name();
-    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
-    for (const PointRow& r : run_point(mat, st)) {
-      c.avg.columns["phase"].push_back(r.phase);
-      c.avg.columns["p_z"].push_back(r.p_z);
-      c.avg.columns["density"].push_back(r.density);
-    }
-    curves.push_back(c);
-  }
+  const std::vector<calibration::ProcessCurve> curves = point_curves(mat, {{0.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}});
   ModelParameters start = truth;
   start.reverse = ReverseParameters{};
   const calibration::ReverseFit f = calibration::fit_reverse(curves, start, 0.001);
