@@ -60,6 +60,7 @@ class NanopowderAdapter final : public Material {
   NanopowderAdapter(const std::string& file, cm::UpdateOptions options)
       : law_(cm::read_model_file(file), options) {}
   std::string name() const override { return "nanopowder"; }
+  double unloading_factor(const MaterialState& s) const override { return law_.unloading_factor(to_material(s)); }
   MaterialState initial_state(double density) const override {
     const cm::MaterialState m = law_.initial_state(density, 0.0);
     MaterialState s;

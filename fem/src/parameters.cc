@@ -93,6 +93,11 @@ void declare_parameters(ParameterHandler& prm) {
                     "Relative tolerance on hitting the load target (the last increment is resized).");
   prm.declare_entry("Unload", "true", P::Bool(), "Unload after the load phase.");
   prm.declare_entry("Unload increments", "5", P::Integer(1), "Increments of the unloading.");
+  prm.declare_entry("Softening tolerance", "0.05", P::Double(0),
+                    "isostatic unloading: an increment over which the material's softening factor g "
+                    "(elastic.unloading of the nanopowder law, taken at the start of an increment) "
+                    "changes by more than this, |ln g_new/g_old| at any point, is redone in a shorter "
+                    "one (down to 1/64 of Unload increments' share); 0: off.");
   prm.declare_entry("Eject", "true", P::Bool(),
                     "die: after unloading, release the top punch and open the die wall until the "
                     "part is free (quasi-static ejection; the springback follows).");
@@ -208,6 +213,7 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.target_tolerance = prm.get_double("Target tolerance");
   s.unload = prm.get_bool("Unload");
   s.unload_increments = prm.get_integer("Unload increments");
+  s.softening_tolerance = prm.get_double("Softening tolerance");
   s.eject = prm.get_bool("Eject");
   s.eject_increment = prm.get_double("Eject increment");
   s.process = prm.get("Process");

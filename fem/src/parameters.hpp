@@ -38,6 +38,7 @@ struct SceneParameters {
   double target_tolerance = 0.002;     // relative: how close the load phase ends to its target
   bool unload = true;
   int unload_increments = 5;
+  double softening_tolerance = 0.05;  ///< isostatic unloading: largest |ln g_new / g_old| of an increment
   bool eject = true;
   double eject_increment = 0.002;      // die wall opening per increment / radius
   std::string process = "0;0";

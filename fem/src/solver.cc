@@ -196,6 +196,9 @@ class PressSolver {
   void die_lift(const IncrementLoad& load, Vec& out) const;
   void solve_linear(Vec& x, const Vec& b);
   void accept_increment();
+  /// the largest |ln g_new / g_old| over the points of the increment just solved (g: the
+  /// material's unloading_factor), over all ranks
+  double softening_change() const;
   IncrementRecord measure(const std::string& phase, double load_value, const AssemblyInfo& info,
                           const IncrementLoad& load, int iterations, int cuts);
   std::vector<FieldSample> sample_field();
@@ -820,6 +823,19 @@ bool PressSolver<dim>::newton(const IncrementLoad& load, bool predict, int& iter
 }
 
 template <int dim>
+double PressSolver<dim>::softening_change() const {
+  double change = 0.0;
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    for (const auto& d : history.get_data(cell)) {
+      const double g_old = material.unloading_factor(d->old_state), g_new = material.unloading_factor(d->new_state);
+      if (g_old < 1.0 || g_new < 1.0) change = std::max(change, std::fabs(std::log(g_new / g_old)));
+    }
+  }
+  return Utilities::MPI::max(change, comm);
+}
+
+template <int dim>
 void PressSolver<dim>::accept_increment() {
   TimerOutput::Scope scope(timer, "accept (stress rotation, mesh motion)");
   // stress rotation (Hughes-Winget) with the spin of the increment, then old <- new
@@ -1332,6 +1348,12 @@ void PressSolver<dim>::run_isostatic() {
     if (loaded()) next_phase();
     increment_done();
   }
+  // The softened moduli are taken at the start of an increment (first order), and near p = 0 the
+  // factor falls steeply (g0 + (1 - g0) s^m): increments over which it changes by more than the
+  // tolerance are redone shorter, and the share grows back (x2 at most) where it changes little.
+  // Measured (examples/isostatic_cylinder.prm, calibrated model, 4 unload increments): final
+  // mean density 0.5554 without, against 0.5533 with 256 equal increments (docs/fem.md).
+  const double nominal = 1.0 / prm.unload_increments, shortest = nominal / 64.0;
   while (s.phase == IsostaticProgram::kUnload) {
     const double dpu = std::min(s.p_acc, s.frac * s.p_max);
     s.load.pressure = s.p_acc - dpu;
@@ -1341,6 +1363,14 @@ void PressSolver<dim>::run_isostatic() {
       s.frac *= 0.5;
       count_cut(s.cuts, "isostatic unload");
       continue;
+    }
+    if (prm.softening_tolerance > 0.0) {
+      const double change = softening_change();
+      if (change > prm.softening_tolerance && s.frac > shortest) {
+        s.frac = std::max(shortest, s.frac * std::max(0.1, 0.9 * prm.softening_tolerance / change));
+        continue;  // redone from the same start: nothing was accepted
+      }
+      s.frac = std::min(nominal, s.frac * (change > 0.0 ? std::clamp(0.9 * prm.softening_tolerance / change, 0.5, 2.0) : 2.0));
     }
     accept_increment();
     s.p_acc = s.load.pressure;

@@ -276,6 +276,34 @@ TEST_CASE("isostatic pressing of a homogeneous block follows the point driver's 
   CHECK(r.curve.back().mean_density < r.curve[r.curve.size() - 2].mean_density);  // springback
 }
 
+TEST_CASE("isostatic unloading of a softening material: short increments where the softening falls", "[fem][isostatic]") {
+  // The calibrated model softens its moduli inside the surface, taken at the start of each
+  // increment; 4 equal unloading increments from 0.5 GPa end 0.002 too dense (the cylinder of
+  // examples/isostatic_cylinder.prm: 0.5554 against 0.5533 with 1024), the softening tolerance
+  // shortens the increments where the factor falls
+  if (!nanopowder_material_available()) return;
+  auto unloaded = [](const std::string& tolerance, const std::string& increments) {
+    const SceneResult r = run_scene_text(prm(quiet() + KV{
+        {"Material/Model", "nanopowder"},
+        {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"},
+        {"Scene/Type", "isostatic"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+        {"Loading/Target pressure", "0.5"}, {"Loading/Strain increment", "0.02"}, {"Loading/Unload", "true"},
+        {"Loading/Unload increments", increments}, {"Loading/Softening tolerance", tolerance},
+        {"Mesh/Cells radial", "1"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}}));
+    REQUIRE(r.success);
+    CHECK(std::abs(r.curve.back().applied_pressure) < 1e-12);
+    return std::make_pair(r.curve.back().mean_density, r.curve.size());
+  };
+  const auto [fixed, n_fixed] = unloaded("0", "4");
+  const auto [adaptive, n_adaptive] = unloaded("0.05", "4");
+  const auto [reference, n_reference] = unloaded("0", "1024");
+  INFO("unloaded density: 4 equal increments " << fixed << ", adaptive " << adaptive << " (" << n_adaptive
+       << " records), 1024 equal " << reference);
+  CHECK(fixed - reference > 1e-3);
+  CHECK(std::abs(adaptive - reference) < 0.25 * (fixed - reference));
+  CHECK(n_adaptive < n_reference / 4);
+}
+
 namespace {
 KV die_friction(const std::string& action, double mu, int refinement, double x, double travel) {
   return quiet() + nanopowder() + KV{

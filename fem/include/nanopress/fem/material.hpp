@@ -50,6 +50,10 @@ class Material {
   virtual LocalResult update(const MaterialState& old, const SymmetricTensor<2, 3>& deps,
                              MaterialState& updated, SymmetricTensor<4, 3>* tangent,
                              const LocalRoot* start = nullptr) const = 0;
+  /// The factor by which the law softens its moduli for an increment from `s` (1: none). The
+  /// nanopowder law takes it at the start of an increment, so an unloading increment over which
+  /// it falls far is inaccurate; the solver shortens such increments (Loading/Softening tolerance).
+  virtual double unloading_factor(const MaterialState& /*s*/) const { return 1.0; }
 };
 
 /// Isotropic linear elasticity, sigma = sigma_old + C : deps; density = rho_old exp(-tr deps).
