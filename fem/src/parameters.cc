@@ -98,6 +98,10 @@ void declare_parameters(ParameterHandler& prm) {
                     "(elastic.unloading of the nanopowder law, taken at the start of an increment) "
                     "changes by more than this, |ln g_new/g_old| at any point, is redone in a shorter "
                     "one (down to 1/64 of Unload increments' share); 0: off.");
+  prm.declare_entry("Softening substeps", "16", P::Integer(1, 4096),
+                    "homogeneous: a step that starts where the material softens (g < 1) is solved in "
+                    "this many equal increments and recorded once, as nanopress point's "
+                    "--softening-substeps does; 1: off.");
   prm.declare_entry("Eject", "true", P::Bool(),
                     "die: after unloading, release the top punch and open the die wall until the "
                     "part is free (quasi-static ejection; the springback follows).");
@@ -214,6 +218,7 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.unload = prm.get_bool("Unload");
   s.unload_increments = prm.get_integer("Unload increments");
   s.softening_tolerance = prm.get_double("Softening tolerance");
+  s.softening_substeps = prm.get_integer("Softening substeps");
   s.eject = prm.get_bool("Eject");
   s.eject_increment = prm.get_double("Eject increment");
   s.process = prm.get("Process");

@@ -39,6 +39,7 @@ struct SceneParameters {
   bool unload = true;
   int unload_increments = 5;
   double softening_tolerance = 0.05;  ///< isostatic unloading: largest |ln g_new / g_old| of an increment
+  int softening_substeps = 16;        ///< homogeneous: increments per step that starts softened
   bool eject = true;
   double eject_increment = 0.002;      // die wall opening per increment / radius
   std::string process = "0;0";

@@ -199,6 +199,8 @@ class PressSolver {
   /// the largest |ln g_new / g_old| over the points of the increment just solved (g: the
   /// material's unloading_factor), over all ranks
   double softening_change() const;
+  /// whether the material softens (unloading_factor < 1) at any point of the converged state
+  bool any_point_softened() const;
   IncrementRecord measure(const std::string& phase, double load_value, const AssemblyInfo& info,
                           const IncrementLoad& load, int iterations, int cuts);
   std::vector<FieldSample> sample_field();
@@ -836,6 +838,17 @@ double PressSolver<dim>::softening_change() const {
 }
 
 template <int dim>
+bool PressSolver<dim>::any_point_softened() const {
+  int softened = 0;
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned() || softened) continue;
+    for (const auto& d : history.get_data(cell))
+      if (material.unloading_factor(d->old_state) < 1.0) softened = 1;
+  }
+  return Utilities::MPI::max(softened, comm) > 0;
+}
+
+template <int dim>
 void PressSolver<dim>::accept_increment() {
   TimerOutput::Scope scope(timer, "accept (stress rotation, mesh motion)");
   // stress rotation (Hughes-Winget) with the spin of the increment, then old <- new
@@ -1425,16 +1438,38 @@ void PressSolver<dim>::run_homogeneous() {
                                   (s.phase == 0 ? prm.target_pressure : 0.0) - b.mean_p_dir[2], 1e-3) /
              x;
     }
-    s.load.strain = (s.phase == 0 ? s.f * land : -s.f * land) * e_load;
+    const Tensor<1, 3> step_strain = (s.phase == 0 ? s.f * land : -s.f * land) * e_load;
     AssemblyInfo info;
     int it = 0;
-    if (!do_increment(s.load, 0, info, it)) {
-      s.f *= 0.5;
-      count_cut(s.cuts, "homogeneous");
-      continue;
+    if (prm.softening_substeps > 1 && any_point_softened()) {
+      // The law takes its softening factor at the start of an increment: a step that starts
+      // softened is solved in equal parts, as the point driver integrates it (one record per
+      // step; a part that fails is halved, the step's strain is consumed in full).
+      double done = 0.0, part = 1.0 / prm.softening_substeps;
+      while (done < 1.0 - 1e-12) {
+        const double take = std::min(part, 1.0 - done);
+        s.load.strain = take * step_strain;
+        int it_part = 0;
+        if (!do_increment(s.load, 0, info, it_part)) {
+          part *= 0.5;
+          count_cut(s.cuts, "homogeneous (softened part)");
+          continue;
+        }
+        accept_increment();
+        s.eps_cum += s.load.strain;
+        done += take;
+        it += it_part;
+      }
+    } else {
+      s.load.strain = step_strain;
+      if (!do_increment(s.load, 0, info, it)) {
+        s.f *= 0.5;
+        count_cut(s.cuts, "homogeneous");
+        continue;
+      }
+      accept_increment();
+      s.eps_cum += s.load.strain;
     }
-    accept_increment();
-    s.eps_cum += s.load.strain;
     record(s.phase == 0 ? "load" : "unload", info, it);
     s.cuts = 0;
     s.f = 1.0;

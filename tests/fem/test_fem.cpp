@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "nanopress/common/branch_landing.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/fem/material.hpp"
 #include "nanopress/fem/press.hpp"
 
@@ -274,6 +275,38 @@ TEST_CASE("isostatic pressing of a homogeneous block follows the point driver's 
   CHECK(worst < 1e-6);
   CHECK(std::abs(r.curve.back().applied_pressure) < 1e-12);
   CHECK(r.curve.back().mean_density < r.curve[r.curve.size() - 2].mean_density);  // springback
+}
+
+TEST_CASE("homogeneous block of a softening material: softened steps in parts, as the point driver", "[fem][homogeneous]") {
+  // the calibrated model (softening inside the surface) along "1;1" at d_eps 0.0025: one FE
+  // increment per step unloaded to 0.6153 (the point driver with one material increment per step
+  // too), against 0.6111 for both with 16 parts per softened step
+  if (!nanopowder_material_available()) return;
+  const std::string model = std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json";
+  auto fe = [&](const std::string& parts) {
+    const SceneResult r = run_scene_text(prm(quiet() + KV{
+        {"Material/Model", "nanopowder"}, {"Material/Model file", model}, {"Material/Flow direction", "implicit"},
+        {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"}, {"Geometry/Shape", "block"},
+        {"Loading/Process", "1;1"}, {"Loading/Strain increment", "0.0025"}, {"Loading/Target pressure", "5"},
+        {"Loading/Unload", "true"}, {"Loading/Softening substeps", parts}, {"Mesh/Cells radial", "1"},
+        {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}, {"Solver/Newton tolerance", "1e-11"}}));
+    REQUIRE(r.success);
+    return r.curve.back().mean_density;
+  };
+  namespace cm = nanopress::constitutive;
+  const cm::NanopowderMaterial law(cm::read_model_file(model));
+  auto point = [&](int parts) {
+    cm::PointSettings s;
+    s.process = cm::PointProcess::parse("1:1");
+    s.strain_step = 0.0025;
+    s.softening_substeps = parts;
+    return cm::run_point(law, s).back().density;
+  };
+  const double fe16 = fe("16"), fe1 = fe("1"), pt16 = point(16), pt1 = point(1);
+  INFO("unloaded density FE / point driver: 16 parts " << fe16 << " / " << pt16 << ", one " << fe1 << " / " << pt1);
+  CHECK(std::abs(fe16 - pt16) < 2e-5);
+  CHECK(std::abs(fe1 - pt1) < 2e-5);
+  CHECK(fe1 - fe16 > 2e-3);
 }
 
 TEST_CASE("isostatic unloading of a softening material: short increments where the softening falls", "[fem][isostatic]") {
