@@ -8,8 +8,9 @@ usage: scripts/point_vs_dem_table.py [--nanopress build/cli/nanopress] [--model 
 Runs `nanopress point --compare data/dem/<process>.csv` for every averaged curve and prints the
 markdown table of docs/material.md, "Against the DEM": the unloaded density against the DEM's
 (last row, +- 2 SEM), how many error bars apart, the unloading p_z RMS at equal density, and the
-loading density error at p_z = 0.1, 1 and 5 GPa. Then the summary line (RMS, largest miss, how many
-within 2 SEM). Only the standard library; nothing is written but stdout.
+loading density error at p_z = 0.1, 1 and 5 GPa. Then the summary lines: the unloaded densities
+(RMS, largest miss, how many within 2 SEM), the sheared unloading branches (RMS of their p_z RMS)
+and the loading (RMS at 0.1 GPa, largest at 1 and 5 GPa). Only the standard library; nothing is written but stdout.
 """
 import argparse
 import csv
@@ -80,6 +81,15 @@ def main():
     worst = max(misses, key=abs)
     print(f"\nunloaded density: RMS {rms:.4f}, largest miss {worst:+.4f}, {inside} of {len(rows)} within 2 SEM "
           f"({a.model}, strain step {a.strain_step}, {a.flow_direction} flow direction)")
+    # the numbers docs/material.md compares models and fit settings by
+    sheared = [r[4] for r in rows if r[0] != "1:1" and math.isfinite(r[4])]
+    branch = math.sqrt(sum(x * x for x in sheared) / len(sheared)) if sheared else math.nan
+    at01 = [r[5].get(0.1, math.nan) for r in rows]
+    load01 = math.sqrt(sum(x * x for x in at01) / len(at01))
+    worst1 = max(abs(r[5].get(1.0, math.nan)) for r in rows)
+    worst5 = max(abs(r[5].get(5.0, math.nan)) for r in rows)
+    print(f"unloading branches: p_z RMS at equal density over the {len(sheared)} sheared processes {branch:.3f} GPa; "
+          f"loading density error: RMS {load01:.4f} at p_z = 0.1 GPa, largest {worst1:.4f} at 1 GPa, {worst5:.4f} at 5 GPa")
 
 
 if __name__ == "__main__":

@@ -89,49 +89,42 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
   // rho_plast's partials (residual_jacobian's r_ptr, r_K, r_rho and d rho / dp)
   const double rho_p = hardens ? -rho_new / K : 0.0;
-  if constexpr (!with_inputs) {
-    const double H_p = H.h_p + H.h_r * rho_p;
-    const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
-    for (int i = 0; i < 3; ++i) s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
-    const double R1s = s.R[1];
-    s.R[1] = h * R1s;
-    for (int j = 0; j < 3; ++j) s.J[1][j] *= h;
-    s.J[1][0] += R1s * H_p;
-    s.h = h;
-    return;
-  }
-  const double r_y[6] = {hardens ? rho_new / K : 0.0, 0.0, hardens ? -rho_new * ep / K : 0.0, 0.0,
-                         hardens ? ep : 0.0, 0.0};
   const double H_p = H.h_p + H.h_r * rho_p;
-  for (int j = 0; j < 6; ++j) out.h_y[j] = H.h_r * r_y[j];
-  out.h_y[5] = H.h_c;
-  out.h_p = H_p;
-  // d(T, G, N) along p and along each input
+  // d(T, G, N) along p
   const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
-  double T_y[6], G_y[6], N_y[6];
-  for (int j = 0; j < 6; ++j) {
-    T_y[j] = -T * out.h_y[j] * inv_h;
-    G_y[j] = -2.0 * G * out.h_y[j] * inv_h;
-    N_y[j] = -N * out.h_y[j] * inv_h;
-  }
-  T_y[1] += inv_h;
-  G_y[3] += inv_h * inv_h;
   const double R1s = s.R[1];
   double B[3][6];
-  for (int i = 0; i < 3; ++i) {
-    s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
+  if constexpr (with_inputs) {
+    // ... and along each input (from s.B before the rows are rescaled below)
+    const double r_y[6] = {hardens ? rho_new / K : 0.0, 0.0, hardens ? -rho_new * ep / K : 0.0, 0.0,
+                           hardens ? ep : 0.0, 0.0};
+    for (int j = 0; j < 6; ++j) out.h_y[j] = H.h_r * r_y[j];
+    out.h_y[5] = H.h_c;
+    out.h_p = H_p;
+    double T_y[6], G_y[6], N_y[6];
     for (int j = 0; j < 6; ++j) {
-      const double direct = (j == 0 || j == 2 || j == 4) ? s.B[i][j] : 0.0;
-      B[i][j] = direct + s.B[i][1] * T_y[j] + s.B[i][3] * G_y[j] + s.B[i][5] * N_y[j];
+      T_y[j] = -T * out.h_y[j] * inv_h;
+      G_y[j] = -2.0 * G * out.h_y[j] * inv_h;
+      N_y[j] = -N * out.h_y[j] * inv_h;
     }
+    T_y[1] += inv_h;
+    G_y[3] += inv_h * inv_h;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 6; ++j) {
+        const double direct = (j == 0 || j == 2 || j == 4) ? s.B[i][j] : 0.0;
+        B[i][j] = direct + s.B[i][1] * T_y[j] + s.B[i][3] * G_y[j] + s.B[i][5] * N_y[j];
+      }
   }
+  for (int i = 0; i < 3; ++i) s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
   // R1 = h R1s: in the units of R0
   s.R[1] = h * R1s;
   for (int j = 0; j < 3; ++j) s.J[1][j] *= h;
   s.J[1][0] += R1s * H_p;
-  for (int j = 0; j < 6; ++j) B[1][j] = h * B[1][j] + R1s * out.h_y[j];
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 6; ++j) s.B[i][j] = B[i][j];
+  if constexpr (with_inputs) {
+    for (int j = 0; j < 6; ++j) B[1][j] = h * B[1][j] + R1s * out.h_y[j];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 6; ++j) s.B[i][j] = B[i][j];
+  }
   s.h = h;
 }
 

@@ -223,7 +223,7 @@ TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of 
   const std::vector<calibration::ProcessCurve> curves = point_curves(mat, {{0.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}});
   ModelParameters start = truth;
   start.reverse = ReverseParameters{};
-  const calibration::ReverseFit f = calibration::fit_reverse(curves, start, 0.001);
+  const calibration::ReverseFit f = calibration::fit_reverse(curves, start, 0.001, 0.5);
   INFO("ratio " << f.ratio << " memory " << f.memory_strain << " rms " << f.rms_rho << " (off " << f.rms_rho_off << ")");
   REQUIRE(f.fitted);
   CHECK(f.processes.size() == 2);  // 1:1 is not a reverse-loading process

@@ -73,7 +73,7 @@ struct ReverseFit {
   double ratio = 1.0, memory_strain = 0.05;
   ReverseParameters::Reference reference = ReverseParameters::Reference::surface;
   double strain_step = 0.001;  ///< of the point runs
-  double end_weight = 0.5;     ///< of the unloaded densities in the misfit (CalibrationSettings)
+  double end_weight = 0.75;    ///< of the unloaded densities in the misfit (Settings::reverse_end_weight)
   double rms_rho = 0;          ///< of the fit, over all unloading rows of the sheared processes
   double rms_rho_off = 0;      ///< the same without reverse loading (the paper's model)
   struct Process {
@@ -168,8 +168,9 @@ struct Result {
 
 struct ProcessCurve;
 /// See ReverseFit. `model` is the calibrated model without reverse loading.
+/// `strain_step` and `end_weight` as Settings::reverse_strain_step and reverse_end_weight.
 ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
-                       double end_weight = 0.5);
+                       double end_weight);
 
 /// Runs sections 4-6 on averaged curves. Throws std::invalid_argument naming what is missing
 /// ("1:1" absent, a level "1:1" never reaches, too few points for a fit, ...).

@@ -42,8 +42,8 @@ struct PointSettings {
   /// factor g < 1) is integrated in this many equal material increments, each with the g of its
   /// own start; the rows stay one per step. The material takes g at the start of an increment
   /// (first order), and near the end of an unloading, where g falls to g0 with slope m s^(m-1),
-  /// that error dominates: the calibrated model's "1;1" ends 0.0008 too dense at the default step
-  /// with 1 (docs/material.md, "Against the DEM"). A fixed count, not one chosen from the change
+  /// that error dominates: the calibrated model's "1;1" ends 0.0012 denser at the default step
+  /// with 1 (0.6133 against 0.6121; docs/material.md, "Against the DEM"). A fixed count, not one chosen from the change
   /// of g, so that the result stays smooth in the model's parameters (the calibration's
   /// golden-section searches run on it; an adaptive count made the misfit jagged at 1e-5).
   int softening_substeps = 16;

@@ -52,7 +52,8 @@ class Material {
                              const LocalRoot* start = nullptr) const = 0;
   /// The factor by which the law softens its moduli for an increment from `s` (1: none). The
   /// nanopowder law takes it at the start of an increment, so an unloading increment over which
-  /// it falls far is inaccurate; the solver shortens such increments (Loading/Softening tolerance).
+  /// it falls far is inaccurate; the solver shortens or splits such increments (Loading/Softening
+  /// tolerance, Loading/Softening substeps).
   virtual double unloading_factor(const MaterialState& /*s*/) const { return 1.0; }
 };
 
