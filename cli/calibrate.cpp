@@ -26,6 +26,7 @@ struct CalibrateOptions {
   bool quiet = false;
   bool no_unloading_softening = false;
   bool no_reverse_loading = false;
+  bool no_shear_hardening = false;
   bool no_apex_steepness = false;
   std::string unloading_level = "forward";
   std::string reverse_reference = "loading";
@@ -61,6 +62,7 @@ void run(CalibrateOptions& o, const std::string& command) {
   const cal::CampaignData data = cal::read_campaign(o.data);
   o.settings.unloading_softening = !o.no_unloading_softening;
   o.settings.reverse_loading = !o.no_reverse_loading;
+  o.settings.shear_hardening = !o.no_shear_hardening;
   o.settings.apex_steepness = !o.no_apex_steepness;
   o.settings.reverse_reference = o.reverse_reference == "loading"
                                      ? nanopress::constitutive::ReverseParameters::Reference::loading
@@ -165,6 +167,12 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_flag("--no-reverse-loading", o->no_reverse_loading,
                 "do not fit yield.reverse (reverse loading, docs/material.md) to the unloading branches of the sheared "
                 "processes: the surface is the same in every deviator direction, as in the paper");
+  cmd->add_flag("--no-shear-hardening", o->no_shear_hardening,
+                "do not fit yield.shear_hardening (hardening by plastic shear, docs/material.md) to the loading of the "
+                "sheared processes: the surface hardens by compaction alone, as in the paper");
+  cmd->add_option("--shear-fit-pmax", o->settings.shear_fit_pz_max_GPa,
+                  "the DEM's loading rows up to this p_z [GPa] enter the shear-hardening fit")
+      ->check(CLI::Range(0.01, 100.0))->capture_default_str();
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();

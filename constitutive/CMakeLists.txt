@@ -12,6 +12,7 @@ add_library(nanopress_constitutive
   src/calibration_formulas.cpp
   src/calibration.cpp
   src/calibration_reverse.cpp
+  src/calibration_shear.cpp
   src/calibration_bootstrap.cpp
   src/calibration_output.cpp
   src/calibration_report.cpp

@@ -650,6 +650,18 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   } catch (const std::invalid_argument& e) {
     r.warnings.push_back(e.what());
   }
+  if (s.shear_hardening) {
+    try {
+      ModelParameters m = r.model();
+      m.validate();
+      r.shear = fit_shear(curves_in, m, s);
+      if (!r.shear.fitted)
+        r.warnings.push_back("no sheared process with loading rows, or shear hardening fits no better than "
+                             "without: no yield.shear_hardening");
+    } catch (const std::exception& e) {
+      r.warnings.push_back(std::string("shear-hardening fit skipped: ") + e.what());
+    }
+  }
   if (s.reverse_loading) {
     try {
       ModelParameters m = r.model();
@@ -770,6 +782,7 @@ ModelParameters Result::model() const {
   m.yield.rho_plast_max = hi;
   m.flow.omega1 = omega_law.c0;
   m.flow.omega2 = -omega_law.c1;
+  if (shear.fitted) m.shear = shear.shear;
   if (reverse.fitted) {
     m.reverse.ratio = reverse.ratio;
     m.reverse.memory_strain = reverse.memory_strain;

@@ -34,7 +34,8 @@ enum LocalBranch : unsigned {
   well_posed_cap = 1u << 8,
   beyond_apex = 1u << 9,
   rho_outside = 1u << 10,
-  no_hardening = 1u << 11,  ///< e^p <= 0: rho_plast held
+  no_hardening = 1u << 11,  ///< e^p <= 0: rho_c held
+  sheared = 1u << 12,       ///< shear hardening on (an offset to recover or to grow)
 };
 
 struct LocalEval {
@@ -43,6 +44,7 @@ struct LocalEval {
   /// B[i][j] = dR_i / dy_j, y = (p_tr, tau_tr, K, 2G, rho_new, tau_n); only with `inputs`
   double B[3][6];
   double rho_plast, omega, p_a;
+  double rho_c = 0, shear_delta = 0;  ///< compaction's rho_plast and the shear offset at the end
   unsigned branches;  ///< LocalBranch bits
   double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
   /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
@@ -144,15 +146,32 @@ template <bool inputs = false, bool rho_inputs = inputs>
 inline void residual_jacobian(const Context& c, const History& h, double p, double tau, double lam, double p_tr,
                               double tau_tr, double K, double G2, double rho_new, double tau_n, LocalEval& o,
                               const LocalEval* prior = nullptr) {
-  // rho_plast (p only): compaction hardens, dilatant plastic volume change does not soften
+  // rho_c (p only): compaction hardens, dilatant plastic volume change does not soften;
+  // rho_plast = rho_c + the shear offset, which also follows tau (local_problem.hpp)
   const double ep = (p_tr - p) / K;
-  double rho = h.rho_plast_n, rho_p = 0.0;
+  double rho_c = h.rho_c_n(), rc_p = 0.0;
   unsigned br = 0;
   if (!(ep > 0)) br |= no_hardening;
   if (ep > 0) {
-    rho = h.rho_plast_n + rho_new * ep;
-    rho_p = -rho_new / K;
+    rho_c += rho_new * ep;
+    rc_p = -rho_new / K;
   }
+  double rho = rho_c, rho_rc = 1.0, rho_g = 0.0, gamma = 0.0;  // d rho_plast / d rho_c, / d gamma
+  o.shear_delta = 0.0;
+  o.rho_c = rho_c;
+  if (shear_hardening_on(c, h)) {
+    br |= sheared;
+    gamma = (tau_tr - tau) / G2;
+    const ShearOffset so = shear_offset(c.shear, h, rho_c, gamma > 0 ? gamma : 0.0);
+    rho = so.rho;
+    rho_rc = so.d_rho_c;
+    if (gamma > 0) rho_g = so.d_gamma;
+    o.shear_delta = so.delta;
+  }
+  const double rho_p = rho_rc * rc_p, rho_t = -rho_g / G2;
+  // the partials in rho_plast at fixed (p, tau) are needed for the inputs and, where rho_plast
+  // follows tau, for the tau column itself
+  const bool with_r = rho_inputs || rho_g != 0.0;
   o.rho_plast = rho;
   const SurfaceStage ss = surface_stage(c, rho, p, prior, o);
   if (ss.outside) br |= rho_outside;
@@ -168,7 +187,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   const double phi_p = phi_x * x_p + phi_k * k_p, dphi_p = dphi_x * x_p + dphi_k * k_p;
   // partials in rho_plast at fixed p, tau (inputs only)
   double x_r = 0, g_r = 0, q_r = 0, phi_r = 0, dphi_r = 0;
-  if constexpr (rho_inputs) {
+  if (with_r) {
     x_r = -x * pa_r * inv_pa;
     g_r = t1_r + t2_r * x + t2 * x_r;
     q_r = -q * pa_r * inv_pa;
@@ -189,7 +208,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   const double np_p = (gp_p - np * sp) * inv_gn, nt_p = (gt_p - nt * sp) * inv_gn;
   const double np_t = -np * st * inv_gn, nt_t = (gt_t - nt * st) * inv_gn;
   double f_r = 0, np_r = 0, nt_r = 0;
-  if constexpr (rho_inputs) {
+  if (with_r) {
     f_r = 2.0 * q * q_r - 2.0 * g * g_r * phi - g * g * phi_r;
     const double gp_r = -g_r * w - g * (2.0 * t2_r * phi + 2.0 * t2 * phi_r + g_r * dphi + g * dphi_r);
     const double gt_r = 2.0 * q_r, sr = np * gp_r + nt * gt_r;
@@ -262,7 +281,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   } else if (np < c.dilatant_blend) {
     br |= dilatant_blend;
     const double b = 1.0 / c.dilatant_blend;
-    if constexpr (rho_inputs) om_r = om.v * np_r * b;
+    if (with_r) om_r = om.v * np_r * b;
     if constexpr (inputs) om_n = om_n * np * b;
     om = {om.v * np * b, (om.p * np + om.v * np_p) * b, (om.t * np + om.v * np_t) * b};
   }
@@ -277,7 +296,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
       const double b_t = K * (np_t * tp.v + np * tp.t) + G2 * (nt_t * tt.v + nt * tt.t);
       const double r = (1.0 - c.well_posed_beta) / ((a - b) * (a - b));
       om = {cap, r * (a * b_p - b * a_p), r * (a * b_t - b * a_t)};
-      if constexpr (rho_inputs) {
+      if (with_r) {
         const double a_r = 2.0 * (K * np * np_r + G2 * nt * nt_r), b_r = K * np_r * tp.v + G2 * nt_r * tt.v;
         om_r = r * (a * b_r - b * a_r);
       }
@@ -309,16 +328,23 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   o.J[2][0] = f_p;
   o.J[2][1] = f_t;
   o.J[2][2] = 0.0;
-  if constexpr (inputs) {
+  double R_r[3] = {0.0, 0.0, 0.0};  // dR / d rho_plast at fixed (p, tau)
+  if (with_r) {
     const double mp_r = om_r * (tp.v - np) + (1.0 - om.v) * np_r, mt_r = om_r * (tt.v - nt) + (1.0 - om.v) * nt_r;
+    R_r[0] = -K * lam * mp_r * is;
+    R_r[1] = -G2 * lam * mt_r * is;
+    R_r[2] = f_r;
+  }
+  if (rho_t != 0.0)
+    for (int i = 0; i < 3; ++i) o.J[i][1] += R_r[i] * rho_t;
+  if constexpr (inputs) {
     const double mp_n = om_n * (tp.v - np) + om.v * tp_n, mt_n = om_n * (tt.v - nt) + om.v * tt_n;
     const double mp_k = om_k * (tp.v - np), mt_k = om_k * (tt.v - nt);
     const double mp_g = om_g * (tp.v - np), mt_g = om_g * (tt.v - nt);
-    const double R_r[3] = {-K * lam * mp_r * is, -G2 * lam * mt_r * is, f_r};
-    // rho_plast = rho_plast_n + rho_new (p_tr - p) / K where e^p > 0
+    // rho_c = rho_c_n + rho_new (p_tr - p) / K where e^p > 0
     const bool hardens = ep > 0;
-    const double r_ptr = hardens ? rho_new / K : 0.0, r_K = hardens ? -rho_new * ep / K : 0.0;
-    const double r_rho = hardens ? ep : 0.0;
+    const double r_ptr = hardens ? rho_new / K * rho_rc : 0.0, r_K = hardens ? -rho_new * ep / K * rho_rc : 0.0;
+    const double r_rho = hardens ? ep * rho_rc : 0.0;
     for (int i = 0; i < 3; ++i) {
       o.B[i][0] = R_r[i] * r_ptr;
       o.B[i][2] = R_r[i] * r_K;
@@ -336,6 +362,15 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     o.B[0][5] = -K * lam * mp_n * is;
     o.B[1][5] = -G2 * lam * mt_n * is;
     o.B[2][5] = 0.0;
+  }
+  if (inputs || rho_g != 0.0) {
+    // gamma = (tau_tr - tau) / 2G: the shear offset's paths from tau_tr and 2G (exact with
+    // rho_inputs = false too: the reverse-loading composition needs these two columns)
+    const double r_T = rho_g / G2, r_G = -rho_g * gamma / G2;
+    for (int i = 0; i < 3; ++i) {
+      o.B[i][1] += R_r[i] * r_T;
+      o.B[i][3] += R_r[i] * r_G;
+    }
   }
 }
 

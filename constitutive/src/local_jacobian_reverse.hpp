@@ -23,6 +23,7 @@ namespace nanopress::constitutive::detail {
 struct ReverseEval {
   LocalEval e;
   double h_p = 0;         ///< dh/dp along the return (through rho_plast(p) too)
+  double h_t = 0;         ///< dh/dtau (scaled tau): with shear hardening, through rho_plast (material.cpp)
   double h_y[6] = {0, 0, 0, 0, 0, 0};  ///< dh/dy
 };
 

@@ -32,9 +32,21 @@ Dual<N> lift(const Dual<N>& x, double fx, double dfx) {
   return chain(x, fx, dfx);
 }
 
+inline double lift2(double, double, double fx, double, double) { return fx; }
+template <int N>
+Dual<N> lift2(const Dual<N>& a, const Dual<N>& b, double fx, double dfa, double dfb) {
+  Dual<N> r(fx);
+  for (int k = 0; k < N; ++k) r.d[k] = dfa * a.d[k] + dfb * b.d[k];
+  return r;
+}
+
 struct History {
   double p_n = 0, tau_n = 0, rho_plast_n = 0;
   double dir_p = 1, dir_tau = 0;  ///< unit stress-path direction of the last plastic step
+  /// shear hardening (model_parameters.hpp, ShearHardening): the offset delta of the old state
+  /// and the part of it in rho_plast_n; the compaction's own rho_c_n = rho_plast_n - shear_applied
+  double shear_delta = 0, shear_applied = 0;
+  double rho_c_n() const { return rho_plast_n - shear_applied; }
 };
 
 struct Context {
@@ -43,6 +55,7 @@ struct Context {
   bool has_apex_steepness = false;
   LinearLaw ln_apex_steepness;  ///< ln k(rho_plast), apex_shape.hpp
   double rho_min = 0, rho_max = 1;
+  ShearHardening shear;
   FlowParameters flow;
   double scale = 1;  ///< residual scale [GPa]
   /// Reverse loading with `yield.reverse.reference = loading` (model_parameters.hpp): h depends
@@ -90,9 +103,46 @@ inline Context make_context(const ModelParameters& m, const YieldSurface& surfac
   c.ln_apex_steepness = m.yield.ln_apex_steepness;
   c.rho_min = m.yield.rho_plast_min;
   c.rho_max = m.yield.rho_plast_max;
+  c.shear = m.shear;
   c.set_flow(m.flow);
   return c;
 }
+
+/// rho_plast of a return that compacts to rho_c and shears plastically by gamma (>= 0), with its
+/// partials, and the offset delta at its end (model_parameters.hpp, ShearHardening): the old
+/// offset recovers by the compaction rho_c - rho_c_n, then grows toward the saturation C by
+/// gamma, delta = C - (C - delta_n s) exp(-eta gamma / C), and is applied faded.
+struct ShearOffset {
+  double rho = 0, d_rho_c = 1, d_gamma = 0, delta = 0;
+};
+inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, double rho_c, double gamma) {
+  ShearOffset r;
+  double s = 1.0, ds = 0.0;
+  const double gained = rho_c - h.rho_c_n();
+  if (gained > 0.0) {
+    s = 1.0 - gained / sh.recovery_density;
+    ds = -1.0 / sh.recovery_density;
+    if (s <= 0.0) s = 0.0, ds = 0.0;
+  }
+  const double d0 = h.shear_delta * s;
+  double delta = d0, d_d0 = 1.0, d_g = 0.0;
+  if (sh.active() && gamma > 0.0) {
+    const double C = sh.saturation(), E = std::exp(-sh.eta * gamma / C);
+    delta = C - (C - d0) * E;
+    d_d0 = E;
+    d_g = (C - d0) * (sh.eta / C) * E;
+  }
+  double F, dF;
+  sh.fade(rho_c, F, dF);
+  r.delta = delta;
+  r.rho = rho_c + delta * F;
+  r.d_rho_c = 1.0 + d_d0 * h.shear_delta * ds * F + delta * dF;
+  r.d_gamma = d_g * F;
+  return r;
+}
+
+/// Whether the return carries shear hardening (an offset to recover, or one that may grow).
+inline bool shear_hardening_on(const Context& c, const History& h) { return c.shear.active() || h.shear_delta > 0.0; }
 
 /// omega and unit t from the stress-path increment (dp, dtau) of the step.
 /// For dp > 0: omega = omega1 - omega2 tau_p clamped (Eq. 22, tau_p = dtau/dp) and
@@ -143,8 +193,69 @@ struct LocalOut {
   T R[3];
   T rho_plast, omega;
   T h = T(1.0);  ///< the reverse-loading scale (Context::h_of_p), else 1
+  double shear_delta = 0;  ///< the shear-hardening offset at the end of the return
+  double rho_c = 0;        ///< the compaction's own rho_plast (ShearHardening)
   double p_a = 0;  ///< p_a(rho_plast) [GPa], for the tension test after the return
 };
+
+/// p_a, tau1, tau2 and the apex steepness k at rho_plast (held at the range's ends outside it).
+template <class T>
+struct SurfaceAt {
+  T pa, t1, t2, k;
+};
+template <class T>
+SurfaceAt<T> surface_at(const Context& c, const T& rho) {
+  SurfaceAt<T> s;
+  const double rp = value_of(rho);
+  double ln_pa, dln_pa;
+  c.apex->evaluate(rp, ln_pa, dln_pa);
+  s.pa = exp(lift(rho, ln_pa, dln_pa));
+  s.k = T(0.0);
+  if (rp >= c.rho_min && rp <= c.rho_max) {
+    s.t1 = c.tau1.c0 + c.tau1.c1 * rho;
+    s.t2 = c.tau2.c0 + c.tau2.c1 * rho;
+    if (c.has_apex_steepness) s.k = exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * rho);
+  } else {
+    const double r = rp < c.rho_min ? c.rho_min : c.rho_max;
+    s.t1 = T(c.tau1.at(r));
+    s.t2 = T(c.tau2.at(r));
+    if (c.has_apex_steepness) s.k = T(std::exp(c.ln_apex_steepness.at(r)));
+  }
+  return s;
+}
+
+/// The reverse-loading scale h at (p, rho_plast) for the trial direction's c (Context::h_of_p):
+/// ratio = limit / sqrt(tau_f^2 + limit^2), limit / tau_f far from the apex, 1 at it, and smooth
+/// in p through tau_f^2 = p_a^2 g^2 phi (tau_f itself has an infinite slope at the apex, where
+/// the Newton then failed: 19 of 2e5 fuzz increments, states loaded next to p_a).
+template <class U>
+U reverse_h_at(const Context& c, const U& rho, const U& p, const U& rev_c) {
+  const SurfaceAt<U> sc = surface_at(c, rho);
+  const U xc = p / sc.pa, gc = sc.t1 + sc.t2 * xc;
+  U dphic;
+  const U phic = apex_phi(xc, sc.k, dphic);
+  U ratio(1.0);
+  if (value_of(phic) > 0 && value_of(gc) > 0) {
+    ratio = c.rev_limit / sqrt(sc.pa * sc.pa * gc * gc * phic + c.rev_limit * c.rev_limit);
+    if (value_of(ratio) < 0.02) ratio = U(0.02);
+  }
+  const U a = 0.5 * (1.0 - ratio), b = 1.0 - a * std::sqrt(c.rev_m2);
+  const U inner = b * b - a * a * (c.rev_m2 - rev_c * rev_c);
+  return a * rev_c + (value_of(inner) > 0 ? sqrt(inner) : U(0.0));
+}
+
+/// rho_plast = rho_c + the shear offset of the return's plastic shear (tau_tr - tau) / 2G in its
+/// own variables (scaled where h != 1): flow that raises tau does not harden. `delta`: the
+/// offset at the end.
+template <class U>
+U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& tau_tr, const U& G2, const U& tau,
+                  double& delta) {
+  const U gamma = (tau_tr - tau) / G2;
+  const double gv = value_of(gamma) > 0 ? value_of(gamma) : 0.0;
+  const ShearOffset so = shear_offset(c.shear, h, value_of(rho_c), gv);
+  delta = so.delta;
+  return lift2(rho_c, gamma, so.rho, so.d_rho_c, gv > 0 ? so.d_gamma : 0.0);
+}
 
 /// tau_n is History::tau_n as an input: in reverse loading it is the start-of-step tau scaled by
 /// this step's h, which depends on the strain increment (material.cpp).
@@ -156,49 +267,69 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
                      const Y& rev_c = Y(0.0)) {
   LocalOut<T> o;
   // Only compaction hardens: dilatant plastic volume change (possible on the dilatant side
-  // p < p_peak, where n_p < 0) leaves rho_plast as it is. Letting it soften the surface made
+  // p < p_peak, where n_p < 0) leaves rho_c as it is. Letting it soften the surface made
   // the local problem lose its root there (snap-back, docs/material.md).
   const T ep = (p_tr - p) / K;
-  if (value_of(ep) > 0) o.rho_plast = h.rho_plast_n + rho_new * ep;
-  else o.rho_plast = T(h.rho_plast_n);
-  const double rp = value_of(o.rho_plast);
-  double ln_pa, dln_pa;
-  c.apex->evaluate(rp, ln_pa, dln_pa);
-  const T pa = exp(lift(o.rho_plast, ln_pa, dln_pa));
-  o.p_a = value_of(pa);
-  T t1, t2, k(0.0);
-  if (rp >= c.rho_min && rp <= c.rho_max) {
-    t1 = c.tau1.c0 + c.tau1.c1 * o.rho_plast;
-    t2 = c.tau2.c0 + c.tau2.c1 * o.rho_plast;
-    if (c.has_apex_steepness) k = exp(c.ln_apex_steepness.c0 + c.ln_apex_steepness.c1 * o.rho_plast);
-  } else {
-    const double r = rp < c.rho_min ? c.rho_min : c.rho_max;
-    t1 = c.tau1.at(r);
-    t2 = c.tau2.at(r);
-    if (c.has_apex_steepness) k = T(std::exp(c.ln_apex_steepness.at(r)));
-  }
-  const T x = p / pa, g = t1 + t2 * x, q = tau / pa;
-  T dphi;
-  const T phi = apex_phi(x, k, dphi);
-  const T f = q * q - g * g * phi;
+  const T rho_c = value_of(ep) > 0 ? T(h.rho_c_n() + rho_new * ep) : T(h.rho_c_n());
   // reverse loading with h(p): the scaled inputs of the return (Context::h_of_p)
+  const bool sheared = shear_hardening_on(c, h);
   T tau_tr(tau_tr_in), G2(G2_in), tau_n(tau_n_in);
-  if (c.h_of_p) {
-    // ratio = limit / sqrt(tau_f^2 + limit^2): limit / tau_f far from the apex, 1 at it, and
-    // smooth in p through tau_f^2 = p_a^2 g^2 phi (tau_f itself has an infinite slope at the apex,
-    // where the Newton then failed: 19 of 2e5 fuzz increments, states loaded next to p_a)
-    T ratio(1.0);
-    if (value_of(phi) > 0 && value_of(g) > 0) {
-      ratio = c.rev_limit / sqrt(pa * pa * g * g * phi + c.rev_limit * c.rev_limit);
-      if (value_of(ratio) < 0.02) ratio = T(0.02);
+  o.rho_c = value_of(rho_c);
+  o.rho_plast = rho_c;
+  if (!c.h_of_p) {
+    if (sheared) o.rho_plast = rho_with_offset(c, h, rho_c, tau_tr, G2, tau, o.shear_delta);
+  } else if (!sheared) {
+    o.h = reverse_h_at(c, rho_c, p, T(rev_c));
+  } else {
+    // h follows the surface of the return's own rho_plast, which follows the scaled tau through
+    // the shear offset: h = G(h) = H(p, rho_plast(tau_tr / h, 2G / h^2)). Solved in values by
+    // the secant method (the plain iteration contracts by only -0.4 where h ~ 0.3, fuzz), then
+    // one Newton step on the duals from the root, which carries the implicit derivatives
+    // dh = dG / (1 - G'(h)) and leaves the value as it is.
+    const double pv = value_of(p), tv = value_of(tau), rcv = value_of(rho_c), ttr = value_of(tau_tr_in),
+                 g2 = value_of(G2_in), cv = value_of(rev_c);
+    double unused;
+    auto G_of = [&](double hh) {
+      return reverse_h_at(c, rho_with_offset(c, h, rcv, ttr / hh, g2 / (hh * hh), tv, unused), pv, cv);
+    };
+    double h0 = reverse_h_at(c, rcv, pv, cv), h1 = G_of(h0), F0 = h0 - G_of(h0), F1 = h1 - G_of(h1);
+    for (int k = 0; k < 40 && F1 != 0.0 && F1 != F0; ++k) {
+      const double h2 = h1 - F1 * (h1 - h0) / (F1 - F0);
+      if (!(h2 > 0.0 && h2 <= 1.0)) break;
+      h0 = h1, F0 = F1, h1 = h2, F1 = h2 - G_of(h2);
+      if (std::fabs(h1 - h0) <= 1e-15 * std::fabs(h1)) break;
     }
-    const T a = 0.5 * (1.0 - ratio), b = 1.0 - a * std::sqrt(c.rev_m2);
-    const T inner = b * b - a * a * (c.rev_m2 - rev_c * rev_c);
-    o.h = a * rev_c + (value_of(inner) > 0 ? sqrt(inner) : T(0.0));
+    if (!(h1 > 0.0 && h1 <= 1.0 && std::fabs(F1) <= 1e-13)) {
+      // the secant left (0, 1] or stalled: bisection on F(h) = h - G(h), G in (0, 1]
+      double lo = 1e-6, hi = 1.0;
+      for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (mid - G_of(mid) > 0.0 ? hi : lo) = mid;
+      }
+      h1 = 0.5 * (lo + hi);
+    }
+    using D1 = Dual<1>;
+    const D1 hd = D1::variable(h1, 0);
+    const D1 Gd = reverse_h_at(c, rho_with_offset(c, h, D1(rcv), D1(ttr) / hd, D1(g2) / (hd * hd), D1(tv), unused),
+                               D1(pv), D1(cv));
+    const double slope = Gd.d[0];
+    const T Gt = reverse_h_at(c, rho_with_offset(c, h, rho_c, T(tau_tr_in) / h1, T(G2_in) / (h1 * h1), tau, unused), p,
+                              T(rev_c));
+    o.h = h1 + (Gt - h1) / (1.0 - slope);
+  }
+  if (c.h_of_p) {
     tau_tr = tau_tr / o.h;
     G2 = G2 / (o.h * o.h);
     tau_n = tau_n / o.h;
+    if (sheared) o.rho_plast = rho_with_offset(c, h, rho_c, tau_tr, G2, tau, o.shear_delta);
   }
+  const SurfaceAt<T> sf = surface_at(c, o.rho_plast);
+  const T pa = sf.pa;
+  o.p_a = value_of(pa);
+  const T x = p / pa, g = sf.t1 + sf.t2 * x, q = tau / pa, t2 = sf.t2;
+  T dphi;
+  const T phi = apex_phi(x, sf.k, dphi);
+  const T f = q * q - g * g * phi;
   // gp = df/dx, gt = df/dq: the normal in (p, tau) up to the common factor 1/p_a
   const T gp = yield_df_dx(g, t2, phi, dphi), gt = 2.0 * q;
   const T gn = sqrt(gp * gp + gt * gt);

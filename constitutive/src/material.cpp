@@ -266,6 +266,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.dev_de = deviator(de);
   const Vector6 s_old = to_mandel(old.stress);
   const double rp_n = old.density_plast;
+  const double rc_n = rp_n - old.shear_applied;  // the compaction's own (ShearHardening)
   const YieldPoint y0 = surface_.at(rp_n);  // one p_a lookup for every use below
   // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
   // form (first order in the step, as the return itself)
@@ -326,6 +327,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     out.path_dtau = old.path_dtau;
     out.fabric = old.fabric;
     out.tau_load = old.tau_load;
+    out.shear_offset = old.shear_offset;
+    out.shear_applied = old.shear_applied;
   };
 
   // Tension cut-off: p held at p_cut of the current rho_plast (perfectly plastic, purely
@@ -364,6 +367,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   const double tau_old = t.isotropic ? 0.0 : tau_norm(s_old);
   History h{pressure(s_old), tau_old / hs, rp_n, old.path_dp, old.path_dtau};
+  h.shear_delta = old.shear_offset;
+  h.shear_applied = old.shear_applied;
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along
   const double K = t.mod.K_GPa, G2 = t.mod.G2_GPa / (hs * hs), rho_new = t.rho_new;
 
@@ -391,6 +396,64 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   const bool eval_inputs_possible = D != nullptr;
   detail::ReverseEval reverse_eval;  // the last evaluation where h follows p
   EvalKey reverse_eval_at;
+  // With shear hardening where h follows p, h and rho_plast depend on each other (the offset
+  // follows the scaled tau): the template residual solves that fixed point on dual numbers
+  // (local_problem.hpp), for the Newton on Dual<3> and for the tangent on Dual<9>; the
+  // hand-composed evaluation of local_jacobian_reverse.hpp does not know it.
+  const bool dual_reverse = h_of_p && detail::shear_hardening_on(c, h);
+  auto reverse_full = [&](const double* xv, detail::ReverseEval& e) {
+    if (!dual_reverse) {
+      detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
+                                        rs.c, e);
+      return;
+    }
+    using D9 = Dual<9>;
+    const detail::LocalOut<D9> d = detail::residual<D9>(
+        c, h, D9::variable(xv[0], 0), D9::variable(xv[1], 1), D9::variable(xv[2], 2), D9::variable(t.p, 3),
+        D9::variable(t.tau, 4), D9::variable(K, 5), D9::variable(t.mod.G2_GPa, 6), D9::variable(rho_new, 7),
+        D9(tau_old), D9::variable(rs.c, 8));
+    detail::LocalEval& r = e.e;
+    for (int i = 0; i < 3; ++i) {
+      r.R[i] = d.R[i].v;
+      for (int j = 0; j < 3; ++j) r.J[i][j] = d.R[i].d[j];
+      for (int j = 0; j < 6; ++j) r.B[i][j] = d.R[i].d[3 + j];
+    }
+    r.rho_plast = d.rho_plast.v;
+    r.omega = d.omega.v;
+    r.p_a = d.p_a;
+    r.h = d.h.v;
+    r.rho_c = d.rho_c;
+    r.shear_delta = d.shear_delta;
+    r.branches = 0;
+    e.h_p = d.h.d[0];
+    e.h_t = d.h.d[1];
+    for (int j = 0; j < 6; ++j) e.h_y[j] = d.h.d[3 + j];
+  };
+  auto reverse_plain = [&](const double* xv) {
+    if (!dual_reverse) {
+      detail::ReverseEval plain;
+      detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new,
+                                               tau_old, rs.c, plain);
+      return plain.e;
+    }
+    using D3 = Dual<3>;
+    const detail::LocalOut<D3> d = detail::residual<D3, double>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
+                                                                D3::variable(xv[2], 2), t.p, t.tau, K, t.mod.G2_GPa,
+                                                                rho_new, tau_old, rs.c);
+    detail::LocalEval r;
+    for (int i = 0; i < 3; ++i) {
+      r.R[i] = d.R[i].v;
+      for (int j = 0; j < 3; ++j) r.J[i][j] = d.R[i].d[j];
+    }
+    r.rho_plast = d.rho_plast.v;
+    r.omega = d.omega.v;
+    r.p_a = d.p_a;
+    r.h = d.h.v;
+    r.rho_c = d.rho_c;
+    r.shear_delta = d.shear_delta;
+    r.branches = 0;
+    return r;
+  };
   auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;
     if (h_of_p) {
@@ -398,15 +461,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       // is in the units of R0 already. With the input partials where the tangent may take the
       // evaluation (near convergence, as below), else R and J alone.
       if (inputs) {
-        detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
-                                          rs.c, reverse_eval);
+        reverse_full(xv, reverse_eval);
         reverse_eval_at.set(xv, c.direction);
         return reverse_eval.e;
       }
-      detail::ReverseEval plain;
-      detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new,
-                                               tau_old, rs.c, plain);
-      return plain.e;
+      return reverse_plain(xv);
     }
     if (inputs) {
       detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
@@ -832,11 +891,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   if (rs.c >= 0.0) out.tau_load = std::max(old.tau_load, tau);
   if (params_.reverse.active() && !t.isotropic) {
     // the fabric is made by compaction: it follows the deviator direction over a plastic
-    // compaction ln(rho_plast) of memory_strain, and stays as it is where the compact only shears
+    // compaction ln(rho_c) of memory_strain, and stays as it is where the compact only shears
     // (the reverse yielding of an unloading must not erase what made it yield early)
-    const double w = std::min(1.0, std::log(rp / rp_n) / params_.reverse.memory_strain);
+    const double w = std::min(1.0, std::log(o.rho_c / rc_n) / params_.reverse.memory_strain);
     out.fabric = (1.0 - w) * old.fabric + w * t.s_hat;
   }
+  // the shear offset the return ended on (inside rp already, local_problem.hpp)
+  out.shear_offset = o.shear_delta;
+  out.shear_applied = rp - o.rho_c;
   {
     // in the scaled variables of the return, like the path of this step
     const double dp = p - h.p_n, dtau = (tau - tau_old) / h_end, len = std::hypot(dp, dtau);
@@ -860,8 +922,10 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     detail::LocalEval e;
     if (h_of_p) {
       if (!(reusable && reverse_eval_at.is(p, x[1], lam, c.direction)))
-        detail::residual_jacobian_reverse(c, h, p, x[1], lam, t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
-                                          reverse_eval);
+      {
+        const double xe[3] = {p, x[1], lam};
+        reverse_full(xe, reverse_eval);
+      }
       e = reverse_eval.e;
     } else if (reusable && with_inputs_at.is(p, x[1], lam, c.direction)) {
       e = with_inputs;
@@ -923,7 +987,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       dtau_s = dtau_s + Y[k] * dxdy(1, k);
       if (h_of_p) dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
     }
-    const Row dtau = h_of_p ? dtau_s * h_end + (dp * reverse_eval.h_p + dh_y) * x[1] : dtau_s * hs + dh * x[1];
+    const Row dtau = h_of_p ? dtau_s * h_end + (dp * reverse_eval.h_p + dtau_s * reverse_eval.h_t + dh_y) * x[1]
+                            : dtau_s * hs + dh * x[1];
     // D = -1 dp + s dtau + (tau / tau_tr) (P_dev - s s^T) A
     const double r = t.isotropic ? 0.0 : tau / t.tau;
     double G2_dir = r * G2a;  // coefficient of (P_dev - s s^T)

@@ -112,6 +112,11 @@ void ModelParameters::validate() const {
   if (!(reverse.ratio >= 0.02 && reverse.ratio <= 1.0)) r.fail("yield.reverse.ratio", "must lie in [0.02, 1]");
   if (!(reverse.memory_strain >= 1e-4 && reverse.memory_strain <= 10.0))
     r.fail("yield.reverse.memory_strain", "must lie in [1e-4, 10]");
+  if (!(shear.eta >= 0.0 && shear.eta <= 100.0)) r.fail("yield.shear_hardening.eta", "must lie in [0, 100]");
+  if (!(shear.recovery_density >= 1e-3 && shear.recovery_density <= 1.0))
+    r.fail("yield.shear_hardening.recovery_density", "must lie in [0.001, 1]");
+  if (!(shear.fade_start > 0.0 && shear.fade_start < shear.fade_end && shear.fade_end < 1.0))
+    r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a < b < 1");
 }
 
 ModelParameters parse_model_json(const std::string& text, const std::string& name) {
@@ -166,7 +171,8 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
 
   const json& y = r.need(j, "", "yield");
-  r.only_keys(y, "yield", {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation", "reverse", "apex_steepness"});
+  r.only_keys(y, "yield",
+              {"p_a_table", "tau1", "tau2", "rho_plast_range", "interpolation", "reverse", "apex_steepness", "shear_hardening"});
   if (y.contains("interpolation") && y.at("interpolation") != "pchip_log_p_a")
     r.fail("yield.interpolation", "must be \"pchip_log_p_a\" (the only one implemented)");
   const json& tab = r.need(y, "yield", "p_a_table");
@@ -196,6 +202,19 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
     }
     m.reverse.ratio = r.number(rv, "yield.reverse", "ratio", 0.02, 1.0);
     m.reverse.memory_strain = r.number(rv, "yield.reverse", "memory_strain", 1e-4, 10.0);
+  }
+  if (y.contains("shear_hardening")) {
+    const json& sh = y.at("shear_hardening");
+    r.only_keys(sh, "yield.shear_hardening", {"eta", "recovery_density", "fade_rho_plast"});
+    m.shear.eta = r.number(sh, "yield.shear_hardening", "eta", 0.0, 100.0);
+    m.shear.recovery_density = r.number(sh, "yield.shear_hardening", "recovery_density", 1e-3, 1.0);
+    if (sh.contains("fade_rho_plast")) {
+      const std::vector<double> fade = r.numbers(sh, "yield.shear_hardening", "fade_rho_plast");
+      if (fade.size() != 2 || !(fade[0] > 0.0 && fade[0] < fade[1] && fade[1] < 1.0))
+        r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a < b < 1");
+      m.shear.fade_start = fade[0];
+      m.shear.fade_end = fade[1];
+    }
   }
 
   const json& f = r.need(j, "", "flow");

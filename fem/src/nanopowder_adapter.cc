@@ -42,6 +42,8 @@ cm::MaterialState to_material(const MaterialState& s) {
   m.path_dtau = s.internal[1];  // (sets omega of the next one)
   for (int k = 0; k < 6; ++k) m.fabric[k] = s.internal[2 + k];  // reverse-loading fabric (Mandel)
   m.tau_load = s.internal[8];  // the largest deviator of a forward plastic step
+  m.shear_offset = s.internal[9];  // shear hardening: the offset and its applied part
+  m.shear_applied = s.internal[10];
   return m;
 }
 
@@ -53,6 +55,8 @@ void from_material(const cm::MaterialState& m, MaterialState& s) {
   s.internal[1] = m.path_dtau;
   for (int k = 0; k < 6; ++k) s.internal[2 + k] = m.fabric[k];
   s.internal[8] = m.tau_load;
+  s.internal[9] = m.shear_offset;
+  s.internal[10] = m.shear_applied;
 }
 
 class NanopowderAdapter final : public Material {

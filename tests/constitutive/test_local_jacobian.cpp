@@ -23,6 +23,17 @@ struct Checked {
   double max_residual_error = 0, max_jacobian_error = 0, max_input_error = 0;
 };
 
+// With shear hardening, an old offset from 0 to its saturation (a quarter of the draws none),
+// applied at the old rho_c = the drawn rho_plast_n as the return leaves it.
+void draw_shear_history(const ModelParameters& m, double v, History& h) {
+  if (!m.shear.active() || v < 0.25) return;
+  h.shear_delta = m.shear.saturation() * (v - 0.25) / 0.75;
+  double F, dF;
+  m.shear.fade(h.rho_plast_n, F, dF);
+  h.shear_applied = h.shear_delta * F;
+  h.rho_plast_n += h.shear_applied;
+}
+
 // Random points (p, tau, lambda) with random inputs and histories, in units of p_a(rho_plast_n):
 // p from tension through beyond the apex, stress paths of every angle (and receding ones), e^p
 // of both signs, rho_plast_n inside and outside the calibrated range.
@@ -38,6 +49,7 @@ Checked compare_on(const ModelParameters& m, std::uint64_t seed, long samples) {
     c.direction = dir == 0 ? Context::Direction::step : dir == 1 ? Context::Direction::held : Context::Direction::state;
     History h;
     h.rho_plast_n = 0.4 + 0.34 * u(rng);
+    draw_shear_history(m, u(rng), h);
     // moduli 20 ... 2000 p_a (a compact is stiff against its apex pressure), so that rho_plast
     // moves by at most a few hundredths
     const double pa0 = surface.apex().p_a_GPa(h.rho_plast_n), K = 20 * pa0 * std::pow(100.0, u(rng));
@@ -124,7 +136,8 @@ TEST_CASE("return residual: the hand-derived Jacobian and input derivatives equa
   long total = 0;
   for (const std::string& file : {src + "/tests/data/paper_model_fixture.json", src + "/data/models/calibrated.json",
                                   src + "/tests/data/model_steep_cap_small.json",
-                                  src + "/tests/data/model_odd_calibrated.json"}) {
+                                  src + "/tests/data/model_odd_calibrated.json",
+                                  src + "/tests/data/model_shear_hardening.json"}) {
     const Checked c = compare_on(read_model_file(file), 7, 20000);
     INFO(file << ": " << c.samples << " samples, largest residual error " << c.max_residual_error
               << ", Jacobian error " << c.max_jacobian_error << ", input-derivative error " << c.max_input_error);
@@ -133,7 +146,7 @@ TEST_CASE("return residual: the hand-derived Jacobian and input derivatives equa
     total += c.samples;
   }
   // every branch of the residual visited at least once
-  for (unsigned bit = 0; bit < 12; ++bit) {
+  for (unsigned bit = 0; bit < 13; ++bit) {
     INFO("branch bit " << bit << " never visited in " << total << " samples");
     CHECK((all & (1u << bit)) != 0);
   }
@@ -163,6 +176,7 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
       c.h_of_p = true;
       History h;
       h.rho_plast_n = 0.4 + 0.34 * u(rng);
+      draw_shear_history(m, u(rng), h);
       const double pa0 = surface.apex().p_a_GPa(h.rho_plast_n), K = 20 * pa0 * std::pow(100.0, u(rng));
       const double G2 = K * (0.1 + 1.9 * u(rng)), rho_new = 0.3 + 0.5 * u(rng);
       const double p = pa0 * (-0.3 + 1.7 * u(rng)), tau = pa0 * 1.2 * u(rng), lam = 0.3 * pa0 / K * u(rng);

@@ -50,6 +50,16 @@ struct Settings {
   /// sheared branches at 0.207 GPa RMS in p_z; 0.75 at 0.0011, 9 within, 0.219 GPa; 1.0 at
   /// 0.0010, 8 within, 0.227 GPa (docs/material.md, "Against the DEM").
   double reverse_end_weight = 0.75;
+  /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
+  bool shear_hardening = true;
+  /// its recovery density and fade, held (ModelParameters::ShearHardening): on data/dem, with
+  /// eta fitted for each, recovery 0.06 / fade [0.46, 0.54] left the loading at 0.1 GPa at RMS
+  /// 0.0054 in rho, 0.12 / [0.44, 0.60] at 0.0043, 0.15 / [0.42, 0.62] at 0.0036 but 0.0016
+  /// at 1 GPa (0.0010) (session 17, docs/material.md, "Sheared loading")
+  double shear_recovery_density = 0.12;
+  double shear_fade_start = 0.44, shear_fade_end = 0.60;
+  double shear_fit_pz_max_GPa = 1.0;  ///< the DEM's loading rows up to this p_z enter the fit
+  double shear_strain_step = 0.001;   ///< |d eps_zz| of its point runs
 };
 
 /// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
@@ -79,6 +89,24 @@ struct ReverseFit {
   struct Process {
     std::string name;
     double rho_unloaded_dem = 0, rho_unloaded_model = 0, rho_unloaded_off = 0;
+  };
+  std::vector<Process> processes;
+  int points = 0;
+};
+
+/// Shear hardening (ModelParameters::ShearHardening) fitted to the loading of every process but
+/// "1:1" with the point driver: least squares in rho at the DEM's loading p_z up to
+/// Settings::shear_fit_pz_max_GPa, eta by golden section in ln(eta), recovery and fade held.
+struct ShearFit {
+  bool fitted = false;
+  ShearHardening shear;       ///< the fitted law (eta = 0 where not fitted)
+  double strain_step = 0.001;
+  double pz_max_GPa = 1.0;
+  double rms_rho = 0;         ///< of the fit, over the loading rows used
+  double rms_rho_off = 0;     ///< the same without shear hardening
+  struct Process {
+    std::string name;
+    double rms_rho = 0, rms_rho_off = 0;
   };
   std::vector<Process> processes;
   int points = 0;
@@ -141,6 +169,7 @@ struct Result {
   UnloadingFit unloading;
   ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::stress;  ///< Settings::unload_level
   ReverseFit reverse;
+  ShearFit shear;
   std::vector<std::string> K_processes, K_excluded;
   std::vector<ProcessAnalysis> processes;  ///< sorted by name
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"
@@ -171,6 +200,9 @@ struct ProcessCurve;
 /// `strain_step` and `end_weight` as Settings::reverse_strain_step and reverse_end_weight.
 ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
                        double end_weight);
+
+/// See ShearFit. `model` is the calibrated model (its reverse loading does not act on loading).
+ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameters& model, const Settings& s);
 
 /// Runs sections 4-6 on averaged curves. Throws std::invalid_argument naming what is missing
 /// ("1:1" absent, a level "1:1" never reaches, too few points for a fit, ...).

@@ -37,6 +37,9 @@ struct MaterialState {
   /// The largest tau = |dev sigma| of a forward plastic step (deviator not against the fabric)
   /// [GPa]: the reference of reverse loading with `yield.reverse.reference = loading`.
   double tau_load = 0.0;
+  /// Shear hardening (ModelParameters::shear): the offset delta, and the part delta F(rho_c) of
+  /// it that density_plast includes (rho_c = density_plast - shear_applied, compaction's own).
+  double shear_offset = 0.0, shear_applied = 0.0;
 };
 
 struct UpdateResult {

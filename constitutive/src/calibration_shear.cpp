@@ -1,0 +1,112 @@
+// Shear hardening (ModelParameters::ShearHardening) fitted to the loading of the sheared
+// processes: least squares in rho at the DEM's loading p_z up to Settings::shear_fit_pz_max_GPa
+// (docs/material.md, "Sheared loading"). At equal density the DEM's sheared processes below
+// rho ~ 0.48 sit at 1.1-1.7 x the pressure of "1:1"; the fit raises their surface by an offset
+// of rho_plast that grows with plastic shear. Only eta is fitted: the recovery density and the
+// fade are held (Settings), since with eta fitted for each they trade against each other and
+// against the loading at 1 GPa.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/curve_compare.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
+
+namespace nanopress::constitutive::calibration {
+
+namespace {
+
+struct LoadingTarget {
+  const ProcessCurve* curve = nullptr;
+  PointSettings settings;
+  std::vector<double> p_z, rho;  ///< the DEM's loading rows used
+};
+
+}  // namespace
+
+ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameters& model, const Settings& s) {
+  ShearFit fit;
+  fit.strain_step = s.shear_strain_step;
+  fit.pz_max_GPa = s.shear_fit_pz_max_GPa;
+  fit.shear.recovery_density = s.shear_recovery_density;
+  fit.shear.fade_start = s.shear_fade_start;
+  fit.shear.fade_end = s.shear_fade_end;
+  std::vector<LoadingTarget> targets;
+  for (const ProcessCurve& c : curves) {
+    if (c.uniform()) continue;
+    const Table& t = c.avg;
+    const auto &ph = t.at("phase"), &pz = t.at("p_z"), &rho = t.at("density");
+    LoadingTarget tg;
+    tg.curve = &c;
+    double top = 0;
+    for (std::size_t i = 0; i < ph.size(); ++i)
+      if (ph[i] == 0.0 && pz[i] > 0.0 && pz[i] <= s.shear_fit_pz_max_GPa) {
+        tg.p_z.push_back(pz[i]), tg.rho.push_back(rho[i]);
+        top = std::max(top, pz[i]);
+      }
+    if (tg.p_z.size() < 4 || rho.empty()) continue;
+    tg.settings.process.kappa_x = c.kx;
+    tg.settings.process.kappa_y = c.ky;
+    tg.settings.p_max = top;
+    tg.settings.density0 = rho.front();
+    tg.settings.strain_step = s.shear_strain_step;
+    tg.settings.unload = false;
+    targets.push_back(std::move(tg));
+  }
+  if (targets.empty()) return fit;
+
+  // per process: the sum of squared rho errors and the row count
+  auto misfit = [&](const ModelParameters& m, std::vector<double>* per_process) {
+    const NanopowderMaterial mat(m);
+    double ss = 0;
+    long n = 0;
+    for (const LoadingTarget& tg : targets) {
+      const std::vector<PointRow> rows = run_point(mat, tg.settings);
+      std::vector<std::pair<double, double>> xy;
+      for (const PointRow& r : rows) xy.emplace_back(r.p_z, r.density);
+      std::sort(xy.begin(), xy.end());
+      double sp = 0;
+      for (std::size_t i = 0; i < tg.p_z.size(); ++i) {
+        const double d = interp(xy, std::clamp(tg.p_z[i], xy.front().first, xy.back().first)) - tg.rho[i];
+        sp += d * d;
+      }
+      ss += sp, n += long(tg.p_z.size());
+      if (per_process) per_process->push_back(std::sqrt(sp / double(tg.p_z.size())));
+    }
+    return std::sqrt(ss / double(n));
+  };
+
+  ModelParameters off = model;
+  off.shear = ShearHardening{};
+  std::vector<double> per_off;
+  fit.rms_rho_off = misfit(off, &per_off);
+
+  ModelParameters m = model;
+  m.shear = fit.shear;
+  auto at = [&](double ln_eta) {
+    m.shear.eta = std::exp(ln_eta);
+    return misfit(m, nullptr);
+  };
+  // eta from 0.002 to 2 per unit plastic shear strain (on data/dem 0.05 ... 0.1)
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double a = std::log(0.002), b = std::log(2.0), x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = at(x1), f2 = at(x2);
+  for (int it = 0; it < 20; ++it) {
+    if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = at(x1);
+    else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = at(x2);
+  }
+  const double best = std::min(f1, f2);
+  if (!(best < fit.rms_rho_off)) return fit;
+  fit.fitted = true;
+  fit.shear.eta = std::exp(f1 < f2 ? x1 : x2);
+  m.shear = fit.shear;
+  std::vector<double> per;
+  fit.rms_rho = misfit(m, &per);
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    fit.processes.push_back({targets[k].curve->name, per[k], per_off[k]});
+    fit.points += int(targets[k].p_z.size());
+  }
+  return fit;
+}
+
+}  // namespace nanopress::constitutive::calibration
