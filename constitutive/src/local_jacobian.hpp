@@ -45,6 +45,9 @@ struct LocalEval {
   double B[3][6];
   double rho_plast, omega, p_a;
   double rho_c = 0, shear_delta = 0;  ///< compaction's rho_plast and the shear offset at the end
+  /// d rho_plast / dx (p, tau) and, with `inputs`, / dy (y as B; local_jacobian_reverse.hpp composes
+  /// h(rho_plast) with them)
+  double rho_x[2] = {0, 0}, rho_y[6] = {0, 0, 0, 0, 0, 0};
   unsigned branches;  ///< LocalBranch bits
   double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
   /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
@@ -169,6 +172,17 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     o.shear_delta = so.delta;
   }
   const double rho_p = rho_rc * rc_p, rho_t = -rho_g / G2;
+  o.rho_x[0] = rho_p;
+  o.rho_x[1] = rho_t;
+  if constexpr (inputs) {
+    const bool hardening = ep > 0;
+    o.rho_y[0] = hardening ? rho_new / K * rho_rc : 0.0;
+    o.rho_y[1] = rho_g / G2;
+    o.rho_y[2] = hardening ? -rho_new * ep / K * rho_rc : 0.0;
+    o.rho_y[3] = -rho_g * gamma / G2;
+    o.rho_y[4] = hardening ? ep * rho_rc : 0.0;
+    o.rho_y[5] = 0.0;
+  }
   // the partials in rho_plast at fixed (p, tau) are needed for the inputs and, where rho_plast
   // follows tau, for the tau column itself
   const bool with_r = rho_inputs || rho_g != 0.0;

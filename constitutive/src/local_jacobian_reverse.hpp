@@ -71,6 +71,41 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
   return out;
 }
 
+/// h = H(p, rho_plast(p, tau; tau_tr / h, 2G / h^2)) with shear hardening (local_problem.hpp's
+/// solve_reverse_h, by Newton with the hand-derived slope 1 - H_r d rho / dh here: 3-4
+/// evaluations of H where the secant method took 6-8, and those were 65 % of a plastic update).
+/// tau_tr and 2G unscaled; bisection where the Newton leaves (0, 1] or does not settle.
+inline double solve_reverse_h_newton(const Context& c, const History& hist, double p, double tau, double rho_c,
+                                     double tau_tr, double G2, double rev_c) {
+  LocalEval scratch;
+  auto F = [&](double hh, double* slope) {
+    const double gamma = hh * (tau_tr - hh * tau) / G2;  // (tau_tr / h - tau) / (2G / h^2)
+    const ShearOffset so = shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0);
+    const ReverseH H = reverse_h(c, p, so.rho, rev_c, scratch);
+    if (slope) *slope = 1.0 - H.h_r * (gamma > 0 ? so.d_gamma : 0.0) * (tau_tr - 2.0 * hh * tau) / G2;
+    return hh - H.h;
+  };
+  double h = hist.h_start > 0.0 ? hist.h_start : reverse_h(c, p, rho_c, rev_c, scratch).h;
+  for (int k = 0; k < 30; ++k) {
+    double slope;
+    const double f = F(h, &slope);
+    // h <= 1 (1 along the fabric, where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1)
+    const double next = std::min(h - f / slope, 1.0);
+    if (!(next > 0.0)) break;
+    // quadratic: a step below 1e-13 leaves the root to rounding (and the instantiations with
+    // and without the inputs may round the last bits differently)
+    const bool settled = std::fabs(next - h) <= 1e-13 * h;
+    h = next;
+    if (settled) return hist.h_start = h;
+  }
+  double lo = 1e-6, hi = 1.0;
+  for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (F(mid, nullptr) > 0.0 ? hi : lo) = mid;
+  }
+  return hist.h_start = 0.5 * (lo + hi);
+}
+
 /// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),
 /// tau the scaled tau (the actual deviator norm is h tau); tau_tr, G2 and tau_n unscaled.
 /// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B, h_p and h_y are left as
@@ -81,27 +116,43 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
                                       double rev_c, ReverseEval& out) {
   const double ep = (p_tr - p) / K;
   const bool hardens = ep > 0;
-  const double rho = hardens ? hist.rho_plast_n + rho_new * ep : hist.rho_plast_n;
+  const double rho_c = hardens ? hist.rho_c_n() + rho_new * ep : hist.rho_c_n();
+  // Without shear hardening rho_plast = rho_c(p) and h = H(p, rho_c) directly. With it the offset
+  // follows the scaled tau, so h = H(p, rho_plast(p, tau, T(h), G(h))): h is solved first
+  // (solve_reverse_h_newton) and its gradient below is the implicit one.
+  const bool sheared = shear_hardening_on(c, hist);
   LocalEval cache;
-  const ReverseH H = reverse_h(c, p, rho, rev_c, cache);
-  const double h = H.h, inv_h = 1.0 / h;
+  ReverseH H;
+  double h;
+  if (!sheared) {
+    H = reverse_h(c, p, rho_c, rev_c, cache);
+    h = H.h;
+  } else {
+    h = solve_reverse_h_newton(c, hist, p, tau, rho_c, tau_tr, G2, rev_c);
+  }
+  const double inv_h = 1.0 / h;
   const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
   LocalEval& s = out.e;
-  residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
-  // rho_plast's partials (residual_jacobian's r_ptr, r_K, r_rho and d rho / dp)
-  const double rho_p = hardens ? -rho_new / K : 0.0;
-  const double H_p = H.h_p + H.h_r * rho_p;
-  // d(T, G, N) along p
+  residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, sheared ? nullptr : &cache);
+  if (sheared) H = reverse_h(c, p, s.rho_plast, rev_c, cache);
+  // h = H(p, rho), rho = rho(p, tau, T, G; y), T = tau_tr / h, G = 2G / h^2: dh (1 - H_r rho_h) =
+  // (H_p + H_r rho_p) dp + H_r rho_tau dtau + ..., rho_h = d rho / dh through T and G (0 without
+  // shear hardening)
+  const double rho_h = s.rho_y[1] * (-T * inv_h) + s.rho_y[3] * (-2.0 * G * inv_h);
+  const double inv_D = 1.0 / (1.0 - H.h_r * rho_h);
+  const double H_p = (H.h_p + H.h_r * s.rho_x[0]) * inv_D, H_t = H.h_r * s.rho_x[1] * inv_D;
+  // d(T, G, N) along p and tau
   const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
+  const double T_t = -T * H_t * inv_h, G_t = -2.0 * G * H_t * inv_h, N_t = -N * H_t * inv_h;
   const double R1s = s.R[1];
   double B[3][6];
   if constexpr (with_inputs) {
     // ... and along each input (from s.B before the rows are rescaled below)
-    const double r_y[6] = {hardens ? rho_new / K : 0.0, 0.0, hardens ? -rho_new * ep / K : 0.0, 0.0,
-                           hardens ? ep : 0.0, 0.0};
-    for (int j = 0; j < 6; ++j) out.h_y[j] = H.h_r * r_y[j];
-    out.h_y[5] = H.h_c;
+    const double r_y[6] = {s.rho_y[0], s.rho_y[1] * inv_h, s.rho_y[2], s.rho_y[3] * inv_h * inv_h, s.rho_y[4], 0.0};
+    for (int j = 0; j < 6; ++j) out.h_y[j] = H.h_r * r_y[j] * inv_D;
+    out.h_y[5] = H.h_c * inv_D;
     out.h_p = H_p;
+    out.h_t = H_t;
     double T_y[6], G_y[6], N_y[6];
     for (int j = 0; j < 6; ++j) {
       T_y[j] = -T * out.h_y[j] * inv_h;
@@ -116,11 +167,15 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
         B[i][j] = direct + s.B[i][1] * T_y[j] + s.B[i][3] * G_y[j] + s.B[i][5] * N_y[j];
       }
   }
-  for (int i = 0; i < 3; ++i) s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
+  for (int i = 0; i < 3; ++i) {
+    s.J[i][0] += s.B[i][1] * T_p + s.B[i][3] * G_p + s.B[i][5] * N_p;
+    s.J[i][1] += s.B[i][1] * T_t + s.B[i][3] * G_t + s.B[i][5] * N_t;
+  }
   // R1 = h R1s: in the units of R0
   s.R[1] = h * R1s;
   for (int j = 0; j < 3; ++j) s.J[1][j] *= h;
   s.J[1][0] += R1s * H_p;
+  s.J[1][1] += R1s * H_t;
   if constexpr (with_inputs) {
     for (int j = 0; j < 6; ++j) B[1][j] = h * B[1][j] + R1s * out.h_y[j];
     for (int i = 0; i < 3; ++i)

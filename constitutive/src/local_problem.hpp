@@ -47,6 +47,9 @@ struct History {
   /// and the part of it in rho_plast_n; the compaction's own rho_c_n = rho_plast_n - shear_applied
   double shear_delta = 0, shear_applied = 0;
   double rho_c_n() const { return rho_plast_n - shear_applied; }
+  /// the last h solved for this return (local_jacobian_reverse.hpp, solve_reverse_h_newton):
+  /// the next solve starts there (the Newton's iterates are close; 0: none yet)
+  mutable double h_start = 0;
 };
 
 struct Context {
@@ -141,8 +144,12 @@ inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, doub
   return r;
 }
 
-/// Whether the return carries shear hardening (an offset to recover, or one that may grow).
-inline bool shear_hardening_on(const Context& c, const History& h) { return c.shear.active() || h.shear_delta > 0.0; }
+/// Whether the return carries shear hardening: an offset to recover or one that may grow, at a
+/// rho_c below the end of the fade (rho_c only grows, so beyond it the offset is 0 for good, and
+/// the return is the plain one, with its hand-composed reverse-loading evaluation).
+inline bool shear_hardening_on(const Context& c, const History& h) {
+  return (c.shear.active() || h.shear_delta > 0.0) && h.rho_c_n() < c.shear.fade_end;
+}
 
 /// omega and unit t from the stress-path increment (dp, dtau) of the step.
 /// For dp > 0: omega = omega1 - omega2 tau_p clamped (Eq. 22, tau_p = dtau/dp) and
@@ -257,6 +264,35 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
   return lift2(rho_c, gamma, so.rho, so.d_rho_c, gv > 0 ? so.d_gamma : 0.0);
 }
 
+/// h = H(p, rho_plast(tau_tr / h, 2G / h^2)) where h follows p and the shear offset follows the
+/// scaled tau (residual() below; the hand-composed evaluation has its own Newton,
+/// local_jacobian_reverse.hpp, the same root to 1e-13): the secant method from h at rho_c
+/// (the plain iteration contracts by only -0.4 where h ~ 0.3, fuzz), bisection on h - G(h) over
+/// (0, 1] where it leaves that range or stalls. tau_tr and 2G unscaled.
+inline double solve_reverse_h(const Context& c, const History& hist, double p, double tau, double rho_c, double tau_tr,
+                              double G2, double rev_c) {
+  double unused;
+  auto G_of = [&](double hh) {
+    return reverse_h_at(c, rho_with_offset(c, hist, rho_c, tau_tr / hh, G2 / (hh * hh), tau, unused), p, rev_c);
+  };
+  double h0 = reverse_h_at(c, rho_c, p, rev_c), h1 = G_of(h0), F0 = h0 - h1, F1 = h1 - G_of(h1);
+  for (int k = 0; k < 40 && F1 != 0.0 && F1 != F0; ++k) {
+    const double h2 = h1 - F1 * (h1 - h0) / (F1 - F0);
+    if (!(h2 > 0.0 && h2 <= 1.0)) break;
+    h0 = h1, F0 = F1, h1 = h2, F1 = h2 - G_of(h2);
+    if (std::fabs(h1 - h0) <= 1e-15 * std::fabs(h1)) break;
+  }
+  if (!(h1 > 0.0 && h1 <= 1.0 && std::fabs(F1) <= 1e-13)) {
+    double lo = 1e-6, hi = 1.0;
+    for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (mid - G_of(mid) > 0.0 ? hi : lo) = mid;
+    }
+    h1 = 0.5 * (lo + hi);
+  }
+  return h1;
+}
+
 /// tau_n is History::tau_n as an input: in reverse loading it is the start-of-step tau scaled by
 /// this step's h, which depends on the strain increment (material.cpp).
 /// Y is the type of the inputs y: double inside the Newton (only x carries derivatives, and
@@ -282,32 +318,13 @@ LocalOut<T> residual(const Context& c, const History& h, const T& p, const T& ta
     o.h = reverse_h_at(c, rho_c, p, T(rev_c));
   } else {
     // h follows the surface of the return's own rho_plast, which follows the scaled tau through
-    // the shear offset: h = G(h) = H(p, rho_plast(tau_tr / h, 2G / h^2)). Solved in values by
-    // the secant method (the plain iteration contracts by only -0.4 where h ~ 0.3, fuzz), then
-    // one Newton step on the duals from the root, which carries the implicit derivatives
-    // dh = dG / (1 - G'(h)) and leaves the value as it is.
+    // the shear offset: h = G(h) = H(p, rho_plast(tau_tr / h, 2G / h^2)), solved in values
+    // (solve_reverse_h), then one Newton step on the duals from the root, which carries the
+    // implicit derivatives dh = dG / (1 - G'(h)) and leaves the value as it is.
     const double pv = value_of(p), tv = value_of(tau), rcv = value_of(rho_c), ttr = value_of(tau_tr_in),
                  g2 = value_of(G2_in), cv = value_of(rev_c);
     double unused;
-    auto G_of = [&](double hh) {
-      return reverse_h_at(c, rho_with_offset(c, h, rcv, ttr / hh, g2 / (hh * hh), tv, unused), pv, cv);
-    };
-    double h0 = reverse_h_at(c, rcv, pv, cv), h1 = G_of(h0), F0 = h0 - G_of(h0), F1 = h1 - G_of(h1);
-    for (int k = 0; k < 40 && F1 != 0.0 && F1 != F0; ++k) {
-      const double h2 = h1 - F1 * (h1 - h0) / (F1 - F0);
-      if (!(h2 > 0.0 && h2 <= 1.0)) break;
-      h0 = h1, F0 = F1, h1 = h2, F1 = h2 - G_of(h2);
-      if (std::fabs(h1 - h0) <= 1e-15 * std::fabs(h1)) break;
-    }
-    if (!(h1 > 0.0 && h1 <= 1.0 && std::fabs(F1) <= 1e-13)) {
-      // the secant left (0, 1] or stalled: bisection on F(h) = h - G(h), G in (0, 1]
-      double lo = 1e-6, hi = 1.0;
-      for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
-        const double mid = 0.5 * (lo + hi);
-        (mid - G_of(mid) > 0.0 ? hi : lo) = mid;
-      }
-      h1 = 0.5 * (lo + hi);
-    }
+    const double h1 = solve_reverse_h(c, h, pv, tv, rcv, ttr, g2, cv);
     using D1 = Dual<1>;
     const D1 hd = D1::variable(h1, 0);
     const D1 Gd = reverse_h_at(c, rho_with_offset(c, h, D1(rcv), D1(ttr) / hd, D1(g2) / (hd * hd), D1(tv), unused),

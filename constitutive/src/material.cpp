@@ -396,63 +396,15 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   const bool eval_inputs_possible = D != nullptr;
   detail::ReverseEval reverse_eval;  // the last evaluation where h follows p
   EvalKey reverse_eval_at;
-  // With shear hardening where h follows p, h and rho_plast depend on each other (the offset
-  // follows the scaled tau): the template residual solves that fixed point on dual numbers
-  // (local_problem.hpp), for the Newton on Dual<3> and for the tangent on Dual<9>; the
-  // hand-composed evaluation of local_jacobian_reverse.hpp does not know it.
-  const bool dual_reverse = h_of_p && detail::shear_hardening_on(c, h);
   auto reverse_full = [&](const double* xv, detail::ReverseEval& e) {
-    if (!dual_reverse) {
-      detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
-                                        rs.c, e);
-      return;
-    }
-    using D9 = Dual<9>;
-    const detail::LocalOut<D9> d = detail::residual<D9>(
-        c, h, D9::variable(xv[0], 0), D9::variable(xv[1], 1), D9::variable(xv[2], 2), D9::variable(t.p, 3),
-        D9::variable(t.tau, 4), D9::variable(K, 5), D9::variable(t.mod.G2_GPa, 6), D9::variable(rho_new, 7),
-        D9(tau_old), D9::variable(rs.c, 8));
-    detail::LocalEval& r = e.e;
-    for (int i = 0; i < 3; ++i) {
-      r.R[i] = d.R[i].v;
-      for (int j = 0; j < 3; ++j) r.J[i][j] = d.R[i].d[j];
-      for (int j = 0; j < 6; ++j) r.B[i][j] = d.R[i].d[3 + j];
-    }
-    r.rho_plast = d.rho_plast.v;
-    r.omega = d.omega.v;
-    r.p_a = d.p_a;
-    r.h = d.h.v;
-    r.rho_c = d.rho_c;
-    r.shear_delta = d.shear_delta;
-    r.branches = 0;
-    e.h_p = d.h.d[0];
-    e.h_t = d.h.d[1];
-    for (int j = 0; j < 6; ++j) e.h_y[j] = d.h.d[3 + j];
+    detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
+                                      e);
   };
   auto reverse_plain = [&](const double* xv) {
-    if (!dual_reverse) {
-      detail::ReverseEval plain;
-      detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new,
-                                               tau_old, rs.c, plain);
-      return plain.e;
-    }
-    using D3 = Dual<3>;
-    const detail::LocalOut<D3> d = detail::residual<D3, double>(c, h, D3::variable(xv[0], 0), D3::variable(xv[1], 1),
-                                                                D3::variable(xv[2], 2), t.p, t.tau, K, t.mod.G2_GPa,
-                                                                rho_new, tau_old, rs.c);
-    detail::LocalEval r;
-    for (int i = 0; i < 3; ++i) {
-      r.R[i] = d.R[i].v;
-      for (int j = 0; j < 3; ++j) r.J[i][j] = d.R[i].d[j];
-    }
-    r.rho_plast = d.rho_plast.v;
-    r.omega = d.omega.v;
-    r.p_a = d.p_a;
-    r.h = d.h.v;
-    r.rho_c = d.rho_c;
-    r.shear_delta = d.shear_delta;
-    r.branches = 0;
-    return r;
+    detail::ReverseEval plain;
+    detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
+                                             rs.c, plain);
+    return plain.e;
   };
   auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;

@@ -164,7 +164,8 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
   long total = 0, clamped = 0, unit_h = 0;
   double max_error = 0;
   for (const std::string& file : {src + "/data/models/calibrated.json", src + "/tests/data/model_steep_cap_small.json",
-                                  src + "/tests/data/paper_model_fixture.json"}) {
+                                  src + "/tests/data/paper_model_fixture.json",
+                                  src + "/tests/data/model_shear_hardening.json"}) {
     const ModelParameters m = read_model_file(file);
     const YieldSurface surface(m);
     std::mt19937_64 rng(11);
@@ -201,22 +202,26 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
       detail::ReverseEval a;
       detail::residual_jacobian_reverse(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, a);
       // the Newton's evaluation without the input partials: the same R and J to the last bits
+      // (with shear hardening to the tolerance of h's own solve, 1e-13, which starts from the
+      // last h solved: History::h_start)
       detail::ReverseEval plain;
       detail::residual_jacobian_reverse<false>(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, plain);
+      const double same = m.shear.active() ? 1e-10 : 1e-14;
       for (int i = 0; i < 3; ++i) {
-        CHECK(plain.e.R[i] == Approx(a.e.R[i]).epsilon(1e-14).margin(1e-300));
-        for (int j = 0; j < 3; ++j) CHECK(plain.e.J[i][j] == Approx(a.e.J[i][j]).epsilon(1e-13).margin(1e-14 * (1.0 + std::fabs(a.e.J[i][j]))));
+        CHECK(plain.e.R[i] == Approx(a.e.R[i]).epsilon(same).margin(m.shear.active() ? 1e-11 : 1e-300));
+        for (int j = 0; j < 3; ++j)
+          CHECK(plain.e.J[i][j] == Approx(a.e.J[i][j]).epsilon(10 * same).margin(same * (1.0 + std::fabs(a.e.J[i][j]))));
       }
-      CHECK(plain.e.h == a.e.h);
+      CHECK(plain.e.h == Approx(a.e.h).epsilon(1e-13));  // h solved to 1e-13 with shear hardening
       ++total;
       if (d.h.v == 1.0) ++unit_h;
       if (std::fabs(d.h.d[0]) == 0.0 && d.h.v != 1.0) ++clamped;
-      CHECK(a.e.h == Approx(d.h.v).epsilon(1e-13));
+      CHECK(a.e.h == Approx(d.h.v).epsilon(1e-12));  // with shear hardening h is solved to 1e-13 (solve_reverse_h)
       CHECK(a.e.rho_plast == Approx(d.rho_plast.v).epsilon(1e-14));
       CHECK(a.e.omega == Approx(d.omega.v).epsilon(1e-11).margin(1e-12));
       // h's gradient: x = (p, tau, lambda) then the six inputs, in units of each variable
       const double unit[9] = {pa0, pa0, pa0 / K, pa0, pa0, K, G2, rho_new, 1.0};
-      const double hg[9] = {a.h_p, 0, 0, a.h_y[0], a.h_y[1], a.h_y[2], a.h_y[3], a.h_y[4], a.h_y[5]};
+      const double hg[9] = {a.h_p, a.h_t, 0, a.h_y[0], a.h_y[1], a.h_y[2], a.h_y[3], a.h_y[4], a.h_y[5]};
       for (int j = 0; j < 9; ++j) {
         const double e = std::fabs(hg[j] - d.h.d[j]) * unit[j];
         max_error = std::max(max_error, e);
