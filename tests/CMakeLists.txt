@@ -78,6 +78,7 @@ add_executable(test_constitutive
   constitutive/test_unloading.cpp
   constitutive/test_reverse.cpp
   constitutive/test_apex.cpp
+  constitutive/test_shear_hardening.cpp
   constitutive/test_local_jacobian.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)

@@ -86,7 +86,10 @@ Checked compare_on(const ModelParameters& m, std::uint64_t seed, long samples) {
         D9::variable(h.tau_n, 8));
     for (int i = 0; i < 3; ++i) {
       CHECK(ai.R[i] == a.R[i]);
-      for (int j = 0; j < 3; ++j) CHECK(ai.J[i][j] == a.J[i][j]);
+      // the same to the last bit, but where the shear offset's tau column is added to both
+      // (instantiations may contract its products differently)
+      for (int j = 0; j < 3; ++j)
+        CHECK(ai.J[i][j] == Approx(a.J[i][j]).epsilon(m.shear.active() ? 1e-13 : 0.0).margin(0.0));
       // each column in units of its input: dR / d ln y for the moduli and rho_new, dR / (p_a dy)
       // for the stresses, so that columns of very different size are judged alike
       const double unit[6] = {pa0, pa0, K, G2, rho_new, pa0};
