@@ -133,8 +133,13 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   const double inv_h = 1.0 / h;
   const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
   LocalEval& s = out.e;
-  residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, sheared ? nullptr : &cache);
-  if (sheared) H = reverse_h(c, p, s.rho_plast, rev_c, cache);
+  if (sheared) {
+    // H's partials at the final rho_plast, formed exactly as residual_jacobian() forms it, so that
+    // the plain evaluation reuses the surface's transcendental values
+    const double gamma = (T - tau) / G;
+    H = reverse_h(c, p, shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0).rho, rev_c, cache);
+  }
+  residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
   // h = H(p, rho), rho = rho(p, tau, T, G; y), T = tau_tr / h, G = 2G / h^2: dh (1 - H_r rho_h) =
   // (H_p + H_r rho_p) dp + H_r rho_tau dtau + ..., rho_h = d rho / dh through T and G (0 without
   // shear hardening)

@@ -110,8 +110,8 @@ struct ReverseParameters {
 /// could, fuzz states ended outside their own surface; docs/material.md).
 struct ShearHardening {
   double eta = 0.0;                 ///< offset per unit plastic shear strain at delta = 0 (0: off)
-  double recovery_density = 0.06;   ///< plastic compaction (in rho_c) over which delta recovers
-  double fade_start = 0.46, fade_end = 0.54;  ///< rho_c where the applied offset fades out
+  double recovery_density = 0.12;   ///< plastic compaction (in rho_c) over which delta recovers
+  double fade_start = 0.44, fade_end = 0.60;  ///< rho_c where the applied offset fades out (calibrate's)
   bool active() const { return eta > 0.0; }
   /// the saturation C of delta (above)
   double saturation() const { return 0.5 / (1.0 / recovery_density + 1.5 / (fade_end - fade_start)); }
