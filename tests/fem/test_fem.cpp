@@ -601,6 +601,40 @@ TEST_CASE("nanopowder adapter: the reverse-loading fabric survives the history r
   CHECK(s.density < rho_loaded - 0.05);  // 0.060 with the fabric (session 8: 0.0596); held by the full surface it springs back far less
 }
 
+TEST_CASE("nanopowder adapter: the shear-hardening offset survives the history round trip", "[fem][adapter]") {
+  // data/models/calibrated.json has yield.shear_hardening: the die path from a loose fill shears
+  // plastically, the offset (MaterialState::internal[9], its applied part [10]) grows and must come
+  // back from the quadrature-point history; the adapter's states then follow the constitutive
+  // material's own to rounding
+  if (!nanopowder_material_available()) return;
+  namespace cm = nanopress::constitutive;
+  const std::string model = std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json";
+  const auto m = make_nanopowder_material(model, "secant");
+  cm::UpdateOptions o;
+  o.flow_direction = cm::FlowDirection::secant;
+  const cm::NanopowderMaterial law(cm::read_model_file(model), o);
+  REQUIRE(law.parameters().shear.active());
+  MaterialState s = m->initial_state(0.30), n;
+  cm::MaterialState c = law.initial_state(0.30, 0.0), cn;
+  dealii::SymmetricTensor<2, 3> d;
+  d[2][2] = -0.002;
+  cm::Vector6 de = cm::Vector6::Zero();
+  de[2] = -0.002;
+  for (int k = 0; k < 5000 && -s.stress[2][2] < 0.05; ++k) {
+    REQUIRE(m->update(s, d, n, nullptr).ok);
+    REQUIRE(law.update(c, de, cn, nullptr).success);
+    s = n;
+    c = cn;
+  }
+  INFO("at p_z " << -s.stress[2][2] << ": offset " << s.internal[9] << ", applied " << s.internal[10] << ", rho "
+                 << s.density << " (material " << c.density << ")");
+  CHECK(s.internal[9] > 0.005);
+  CHECK(s.internal[10] == Approx(s.internal[9]).epsilon(1e-12));  // below the fade: all of it
+  CHECK(s.internal[9] == Approx(c.shear_offset).epsilon(1e-10));
+  CHECK(s.density_plast == Approx(c.density_plast).epsilon(1e-12));
+  CHECK(-s.stress[2][2] == Approx(-c.stress(2, 2)).epsilon(1e-10));
+}
+
 TEST_CASE("FE with the calibrated model: unloaded densities of the DEM point-test paths", "[fem][dem]") {
   // data/models/calibrated.json (softening inside the surface, reverse loading) along "1;1",
   // "0;0.5" and "0;0", homogeneous block, load to 5 GPa and unload: the FE end density against
