@@ -73,6 +73,7 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
         {"ln_k", {{"c0", m.yield.ln_apex_steepness.c0}, {"c1", m.yield.ln_apex_steepness.c1}}}};
   if (m.shear.active())
     j["yield"]["shear_hardening"] = {{"eta", m.shear.eta},
+                                     {"threshold", m.shear.threshold},
                                      {"recovery_density", m.shear.recovery_density},
                                      {"fade_rho_plast", {m.shear.fade_start, m.shear.fade_end}}};
   if (m.reverse.active())

@@ -289,14 +289,15 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     } else {
       o << "At equal density the DEM's sheared processes below ρ ≈ 0.48 sit at 1.1–1.7 × the pressure of \"1:1\", "
            "which no surface with its apex at p_a(ρ_plast) holds. The model adds to ρ_plast an offset δ F(ρ_c) that "
-           "grows with the plastic shear strain of each return toward a saturation C, dδ = η (1 − δ/C) dγ^p, recovers "
-           "linearly over a plastic compaction of "
+           "grows with the plastic shear strain of each return beyond a threshold per unit compaction, toward a "
+           "saturation C, dδ = η (1 − δ/C) (dγ^p − threshold dρ_c)+, recovers exponentially over a plastic compaction of "
         << num(v.shear.recovery_density) << " in ρ_c and fades out between ρ_c = " << num(v.shear.fade_start) << " and "
         << num(v.shear.fade_end) << " (held; C = " << num(v.shear.saturation())
         << " keeps dρ_plast/dρ_c ≥ 1/2, docs/material.md). η fitted with the point driver (step " << num(v.strain_step)
         << ") to the " << v.points << " averaged loading rows up to p_z = " << num(v.pz_max_GPa) << " GPa of the "
-        << v.processes.size() << " sheared processes, least squares in ρ at the DEM's p_z, golden section in ln η: η = "
-        << num(v.shear.eta) << "; RMS in ρ " << num(v.rms_rho) << " (without: " << num(v.rms_rho_off)
+        << v.processes.size() << " sheared processes, least squares in ρ at the DEM's p_z, golden section in ln η for "
+           "each threshold of a grid: η = "
+        << num(v.shear.eta) << ", threshold = " << num(v.shear.threshold) << "; RMS in ρ " << num(v.rms_rho) << " (without: " << num(v.rms_rho_off)
         << "). No bootstrap interval: the replicates leave this fit out.\n\n"
            "| process | loading ρ RMS | without shear hardening |\n|---|---|---|\n";
       for (const ShearFit::Process& q : v.processes)

@@ -2,9 +2,9 @@
 // processes: least squares in rho at the DEM's loading p_z up to Settings::shear_fit_pz_max_GPa
 // (docs/material.md, "Sheared loading"). At equal density the DEM's sheared processes below
 // rho ~ 0.48 sit at 1.1-1.7 x the pressure of "1:1"; the fit raises their surface by an offset
-// of rho_plast that grows with plastic shear. Only eta is fitted: the recovery density and the
-// fade are held (Settings), since with eta fitted for each they trade against each other and
-// against the loading at 1 GPa.
+// of rho_plast that grows with plastic shear beyond a threshold per unit compaction. eta and the
+// threshold are fitted; the recovery density and the fade are held (Settings), since with eta
+// fitted for each they trade against each other and against the loading at 1 GPa.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -56,13 +56,18 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
   }
   if (targets.empty()) return fit;
 
-  // per process: the sum of squared rho errors and the row count
+  // RMS over all rows (per process too, if asked); a material that fails on a path scores +inf
   auto misfit = [&](const ModelParameters& m, std::vector<double>* per_process) {
     const NanopowderMaterial mat(m);
     double ss = 0;
     long n = 0;
     for (const LoadingTarget& tg : targets) {
-      const std::vector<PointRow> rows = run_point(mat, tg.settings);
+      std::vector<PointRow> rows;
+      try {
+        rows = run_point(mat, tg.settings);
+      } catch (const std::runtime_error&) {
+        return std::numeric_limits<double>::infinity();
+      }
       std::vector<std::pair<double, double>> xy;
       for (const PointRow& r : rows) xy.emplace_back(r.p_z, r.density);
       std::sort(xy.begin(), xy.end());
@@ -84,21 +89,30 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
 
   ModelParameters m = model;
   m.shear = fit.shear;
-  auto at = [&](double ln_eta) {
-    m.shear.eta = std::exp(ln_eta);
-    return misfit(m, nullptr);
-  };
-  // eta from 0.002 to 2 per unit plastic shear strain (on data/dem 0.05 ... 0.1)
+  // the threshold on a grid (Settings::shear_thresholds), eta by golden section in ln(eta) for
+  // each, from 0.002 to 2 per unit plastic shear strain or to the saturation bound eta threshold
+  // <= 0.4
   const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double a = std::log(0.002), b = std::log(2.0), x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = at(x1), f2 = at(x2);
-  for (int it = 0; it < 20; ++it) {
-    if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = at(x1);
-    else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = at(x2);
+  double best = std::numeric_limits<double>::infinity(), best_eta = 0.0, best_threshold = 0.0;
+  for (double threshold : s.shear_thresholds) {
+    m.shear.threshold = threshold;
+    auto at = [&](double ln_eta) {
+      m.shear.eta = std::exp(ln_eta);
+      return misfit(m, nullptr);
+    };
+    const double top = threshold > 0.0 ? std::min(2.0, 0.4 / threshold) : 2.0;
+    double a = std::log(0.002), b = std::log(top), x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = at(x1), f2 = at(x2);
+    for (int it = 0; it < 20; ++it) {
+      if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = at(x1);
+      else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = at(x2);
+    }
+    const double v = std::min(f1, f2);
+    if (v < best) best = v, best_eta = std::exp(f1 < f2 ? x1 : x2), best_threshold = threshold;
   }
-  const double best = std::min(f1, f2);
   if (!(best < fit.rms_rho_off)) return fit;
   fit.fitted = true;
-  fit.shear.eta = std::exp(f1 < f2 ? x1 : x2);
+  fit.shear.eta = best_eta;
+  fit.shear.threshold = best_threshold;
   m.shear = fit.shear;
   std::vector<double> per;
   fit.rms_rho = misfit(m, &per);

@@ -377,7 +377,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     o.B[1][5] = -G2 * lam * mt_n * is;
     o.B[2][5] = 0.0;
   }
-  if (inputs || rho_g != 0.0) {
+  if (inputs && rho_g != 0.0) {
     // gamma = (tau_tr - tau) / 2G: the shear offset's paths from tau_tr and 2G (exact with
     // rho_inputs = false too: the reverse-loading composition needs these two columns)
     const double r_T = rho_g / G2, r_G = -rho_g * gamma / G2;

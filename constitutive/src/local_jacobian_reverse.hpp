@@ -96,7 +96,8 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
     // and without the inputs may round the last bits differently)
     const bool settled = std::fabs(next - h) <= 1e-13 * h;
     h = next;
-    if (settled) return hist.h_start = h;
+    // (a step clamped at 1 settles there whether or not 1 is the root: verified)
+    if (settled && std::fabs(F(h, nullptr)) <= 1e-12) return hist.h_start = h;
   }
   double lo = 1e-6, hi = 1.0;
   for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {

@@ -113,33 +113,38 @@ inline Context make_context(const ModelParameters& m, const YieldSurface& surfac
 
 /// rho_plast of a return that compacts to rho_c and shears plastically by gamma (>= 0), with its
 /// partials, and the offset delta at its end (model_parameters.hpp, ShearHardening): the old
-/// offset recovers by the compaction rho_c - rho_c_n, then grows toward the saturation C by
-/// gamma, delta = C - (C - delta_n s) exp(-eta gamma / C), and is applied faded.
+/// offset recovers by the compaction rho_c - rho_c_n, s = exp(-(rho_c - rho_c_n) / recovery),
+/// then grows toward the saturation C by the shear beyond the threshold, delta = C - (C -
+/// delta_n s) exp(-eta (gamma - threshold (rho_c - rho_c_n))+ / C), and is applied faded.
 struct ShearOffset {
   double rho = 0, d_rho_c = 1, d_gamma = 0, delta = 0;
 };
 inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, double rho_c, double gamma) {
   ShearOffset r;
+  // exponential recovery: the same over a compaction however it is cut into returns (a linear
+  // factor per return made it depend on the step)
   double s = 1.0, ds = 0.0;
   const double gained = rho_c - h.rho_c_n();
   if (gained > 0.0) {
-    s = 1.0 - gained / sh.recovery_density;
-    ds = -1.0 / sh.recovery_density;
-    if (s <= 0.0) s = 0.0, ds = 0.0;
+    s = std::exp(-gained / sh.recovery_density);
+    ds = -s / sh.recovery_density;
   }
   const double d0 = h.shear_delta * s;
-  double delta = d0, d_d0 = 1.0, d_g = 0.0;
-  if (sh.active() && gamma > 0.0) {
-    const double C = sh.saturation(), E = std::exp(-sh.eta * gamma / C);
+  // the shear that grows the offset: beyond `threshold` per unit compaction of this return
+  const double g_eff = gamma - (gained > 0.0 ? sh.threshold * gained : 0.0);
+  double delta = d0, d_d0 = 1.0, d_g = 0.0, d_rc_growth = 0.0;
+  if (sh.active() && g_eff > 0.0) {
+    const double C = sh.saturation(), E = std::exp(-sh.eta * g_eff / C);
     delta = C - (C - d0) * E;
     d_d0 = E;
     d_g = (C - d0) * (sh.eta / C) * E;
+    if (gained > 0.0) d_rc_growth = -d_g * sh.threshold;
   }
   double F, dF;
   sh.fade(rho_c, F, dF);
   r.delta = delta;
   r.rho = rho_c + delta * F;
-  r.d_rho_c = 1.0 + d_d0 * h.shear_delta * ds * F + delta * dF;
+  r.d_rho_c = 1.0 + (d_d0 * h.shear_delta * ds + d_rc_growth) * F + delta * dF;
   r.d_gamma = d_g * F;
   return r;
 }
@@ -265,32 +270,38 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
 }
 
 /// h = H(p, rho_plast(tau_tr / h, 2G / h^2)) where h follows p and the shear offset follows the
-/// scaled tau (residual() below; the hand-composed evaluation has its own Newton,
-/// local_jacobian_reverse.hpp, the same root to 1e-13): the secant method from h at rho_c
-/// (the plain iteration contracts by only -0.4 where h ~ 0.3, fuzz), bisection on h - G(h) over
-/// (0, 1] where it leaves that range or stalls. tau_tr and 2G unscaled.
+/// scaled tau (residual() below): Newton from h at rho_c with the slope 1 - G'(h) on a one-slot
+/// dual (the plain iteration contracts by only -0.4 where h ~ 0.3, fuzz), steps clamped to h <= 1
+/// (1 along the fabric), the root verified; bisection on h - G(h) over (0, 1] where it leaves
+/// that range or does not settle. The hand-composed evaluation (local_jacobian_reverse.hpp)
+/// runs the same Newton with hand-derived slopes. tau_tr and 2G unscaled.
 inline double solve_reverse_h(const Context& c, const History& hist, double p, double tau, double rho_c, double tau_tr,
                               double G2, double rev_c) {
+  using D1 = Dual<1>;
   double unused;
-  auto G_of = [&](double hh) {
-    return reverse_h_at(c, rho_with_offset(c, hist, rho_c, tau_tr / hh, G2 / (hh * hh), tau, unused), p, rev_c);
+  auto F = [&](double hh, double* slope) {
+    const D1 hd = D1::variable(hh, 0);
+    const D1 G = reverse_h_at(c, rho_with_offset(c, hist, D1(rho_c), D1(tau_tr) / hd, D1(G2) / (hd * hd), D1(tau), unused),
+                              D1(p), D1(rev_c));
+    if (slope) *slope = 1.0 - G.d[0];
+    return hh - G.v;
   };
-  double h0 = reverse_h_at(c, rho_c, p, rev_c), h1 = G_of(h0), F0 = h0 - h1, F1 = h1 - G_of(h1);
-  for (int k = 0; k < 40 && F1 != 0.0 && F1 != F0; ++k) {
-    const double h2 = h1 - F1 * (h1 - h0) / (F1 - F0);
-    if (!(h2 > 0.0 && h2 <= 1.0)) break;
-    h0 = h1, F0 = F1, h1 = h2, F1 = h2 - G_of(h2);
-    if (std::fabs(h1 - h0) <= 1e-15 * std::fabs(h1)) break;
+  double h = reverse_h_at(c, rho_c, p, rev_c);
+  for (int k = 0; k < 30; ++k) {
+    double slope;
+    const double f = F(h, &slope);
+    const double next = std::min(h - f / slope, 1.0);
+    if (!(next > 0.0)) break;
+    const bool settled = std::fabs(next - h) <= 1e-13 * h;
+    h = next;
+    if (settled && std::fabs(F(h, nullptr)) <= 1e-12) return h;
   }
-  if (!(h1 > 0.0 && h1 <= 1.0 && std::fabs(F1) <= 1e-13)) {
-    double lo = 1e-6, hi = 1.0;
-    for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
-      const double mid = 0.5 * (lo + hi);
-      (mid - G_of(mid) > 0.0 ? hi : lo) = mid;
-    }
-    h1 = 0.5 * (lo + hi);
+  double lo = 1e-6, hi = 1.0;
+  for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (F(mid, nullptr) > 0.0 ? hi : lo) = mid;
   }
-  return h1;
+  return 0.5 * (lo + hi);
 }
 
 /// tau_n is History::tau_n as an input: in reverse loading it is the start-of-step tau scaled by

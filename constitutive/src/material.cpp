@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <type_traits>
 
@@ -148,11 +146,20 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
     return refuse("inadmissible state: non-finite stress, path direction or tau_load");
   if (!(old.density > 0.0 && old.density < 2.0) || !(old.density_plast > 0.0 && old.density_plast < 2.0))
     return refuse("inadmissible state: rho or rho_plast outside (0, 2)");
+  // shear hardening's offset: applied part of it (F <= 1), rho_c = rho_plast - applied > 0, both
+  // zero without it; an offset above the model's saturation would void the bound of
+  // ShearHardening (compaction could shrink the surface)
+  // (applied = rho_plast - rho_c of the return: to rounding of rho_plast)
+  if (!(old.shear_offset >= 0.0 && old.shear_applied >= -1e-12 && old.shear_applied <= old.shear_offset + 1e-12 &&
+        old.shear_applied < old.density_plast &&
+        old.shear_offset <= (params_.shear.active() ? params_.shear.saturation() + 1e-12 : old.shear_offset)))
+    return refuse("inadmissible state: shear-hardening offset negative, above its saturation, or not its applied part");
   // A result that is not finite is a failure, never a success (the caller cuts its increment).
   auto finite_result = [&](const UpdateResult& r) {
     const bool ok = updated.stress.allFinite() && std::isfinite(updated.density) &&
                     std::isfinite(updated.density_plast) && std::isfinite(updated.path_dp) &&
                     std::isfinite(updated.path_dtau) && std::isfinite(updated.tau_load) &&
+                    std::isfinite(updated.shear_offset) && std::isfinite(updated.shear_applied) &&
                     (!tangent || tangent->allFinite());
     if (ok) return r;
     UpdateResult bad = r;

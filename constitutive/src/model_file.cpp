@@ -113,10 +113,14 @@ void ModelParameters::validate() const {
   if (!(reverse.memory_strain >= 1e-4 && reverse.memory_strain <= 10.0))
     r.fail("yield.reverse.memory_strain", "must lie in [1e-4, 10]");
   if (!(shear.eta >= 0.0 && shear.eta <= 100.0)) r.fail("yield.shear_hardening.eta", "must lie in [0, 100]");
+  if (!(shear.threshold >= 0.0 && shear.threshold <= 100.0))
+    r.fail("yield.shear_hardening.threshold", "must lie in [0, 100]");
+  if (!(shear.eta * shear.threshold <= 0.4))
+    r.fail("yield.shear_hardening.threshold", "eta x threshold must be at most 0.4 (the saturation bound)");
   if (!(shear.recovery_density >= 1e-3 && shear.recovery_density <= 1.0))
     r.fail("yield.shear_hardening.recovery_density", "must lie in [0.001, 1]");
-  if (!(shear.fade_start > 0.0 && shear.fade_start < shear.fade_end && shear.fade_end < 1.0))
-    r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a < b < 1");
+  if (!(shear.fade_start > 0.0 && shear.fade_start + 0.01 <= shear.fade_end && shear.fade_end < 1.0))
+    r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a, a + 0.01 <= b < 1");
 }
 
 ModelParameters parse_model_json(const std::string& text, const std::string& name) {
@@ -205,13 +209,15 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
   if (y.contains("shear_hardening")) {
     const json& sh = y.at("shear_hardening");
-    r.only_keys(sh, "yield.shear_hardening", {"eta", "recovery_density", "fade_rho_plast"});
+    r.only_keys(sh, "yield.shear_hardening", {"eta", "threshold", "recovery_density", "fade_rho_plast"});
     m.shear.eta = r.number(sh, "yield.shear_hardening", "eta", 0.0, 100.0);
-    m.shear.recovery_density = r.number(sh, "yield.shear_hardening", "recovery_density", 1e-3, 1.0);
+    if (sh.contains("threshold")) m.shear.threshold = r.number(sh, "yield.shear_hardening", "threshold", 0.0, 100.0);
+    if (sh.contains("recovery_density"))
+      m.shear.recovery_density = r.number(sh, "yield.shear_hardening", "recovery_density", 1e-3, 1.0);
     if (sh.contains("fade_rho_plast")) {
       const std::vector<double> fade = r.numbers(sh, "yield.shear_hardening", "fade_rho_plast");
-      if (fade.size() != 2 || !(fade[0] > 0.0 && fade[0] < fade[1] && fade[1] < 1.0))
-        r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a < b < 1");
+      if (fade.size() != 2 || !(fade[0] > 0.0 && fade[0] + 0.01 <= fade[1] && fade[1] < 1.0))
+        r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a, a + 0.01 <= b < 1");
       m.shear.fade_start = fade[0];
       m.shear.fade_end = fade[1];
     }

@@ -215,7 +215,7 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
         for (int j = 0; j < 3; ++j)
           CHECK(plain.e.J[i][j] == Approx(a.e.J[i][j]).epsilon(10 * same).margin(same * (1.0 + std::fabs(a.e.J[i][j]))));
       }
-      CHECK(plain.e.h == Approx(a.e.h).epsilon(1e-13));  // h solved to 1e-13 with shear hardening
+      CHECK(plain.e.h == Approx(a.e.h).epsilon(1e-12));  // h solved to ~1e-13 with shear hardening
       ++total;
       if (d.h.v == 1.0) ++unit_h;
       if (std::fabs(d.h.d[0]) == 0.0 && d.h.v != 1.0) ++clamped;

@@ -55,19 +55,21 @@ TEST_CASE("shear hardening: 1:1 untouched, a sheared path compacts later, the of
 
 TEST_CASE("shear hardening: compaction never shrinks the surface, the offset stays below its saturation",
           "[shear]") {
-  // d rho_plast / d rho_c >= 1/2 everywhere C (1/recovery + 1.5/fade width) = 1/2 holds: over
-  // old offsets up to C, compactions across the fade and shears of any size, rho_plast(rho_c) is
-  // increasing with slope >= 1/2 and rho_plast(gamma) nondecreasing, delta in [0, C]
-  ShearHardening sh;
-  sh.eta = 0.5;
-  sh.recovery_density = 0.12;
-  sh.fade_start = 0.44, sh.fade_end = 0.60;
-  const double C = sh.saturation();
-  CHECK(C * (1.0 / sh.recovery_density + 1.5 / (sh.fade_end - sh.fade_start)) == Approx(0.5));
+  // d rho_plast / d rho_c >= 1/2 where max(C / recovery, eta threshold) + 1.5 C / fade width =
+  // 1/2 holds: over old offsets up to C, compactions across the fade and shears of any size,
+  // with and without a threshold, rho_plast(rho_c) is increasing with slope >= 1/2 and
+  // rho_plast(gamma) nondecreasing, delta in [0, C]
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   double min_slope = 10;
-  for (int n = 0; n < 20000; ++n) {
+  for (int n = 0; n < 40000; ++n) {
+    ShearHardening sh;
+    sh.eta = n % 2 ? 0.5 : 0.2;
+    sh.threshold = n % 2 ? 0.0 : 2.0;  // eta threshold 0.4, the largest allowed
+    sh.recovery_density = n % 4 < 2 ? 0.12 : 0.03;
+    sh.fade_start = 0.44, sh.fade_end = 0.60;
+    const double C = sh.saturation(), w = sh.fade_end - sh.fade_start;
+    CHECK(std::max(C / sh.recovery_density, sh.eta * sh.threshold) + 1.5 * C / w <= 0.5 + 1e-12);
     detail::History h;
     const double rc_n = 0.3 + 0.35 * u(rng);
     h.shear_delta = C * u(rng);
@@ -86,9 +88,12 @@ TEST_CASE("shear hardening: compaction never shrinks the surface, the offset sta
     CHECK(s0.delta >= 0.0);
     CHECK(s0.delta <= C * (1.0 + 1e-12));
     CHECK(s2.rho >= s0.rho);
-    // the partials are the derivatives
-    CHECK(s0.d_rho_c == Approx((s1.rho - s0.rho) / d).margin(1e-4));
-    CHECK(s0.d_gamma == Approx((s2.rho - s3.rho) / (2.0 * dg)).epsilon(1e-5).margin(1e-7));
+    // the partials are the derivatives (away from the kink where the shear passes the threshold)
+    const double past = gamma - sh.threshold * gain;
+    if (std::fabs(past) > 10.0 * (dg + sh.threshold * d)) {
+      CHECK(s0.d_rho_c == Approx((s1.rho - s0.rho) / d).margin(1e-4));
+      CHECK(s0.d_gamma == Approx((s2.rho - s3.rho) / (2.0 * dg)).epsilon(1e-5).margin(1e-7));
+    }
     // no compaction, no shear: the state's own rho_plast
     CHECK(detail::shear_offset(sh, h, rc_n, 0.0).rho == Approx(h.rho_plast_n).epsilon(1e-15));
   }
@@ -107,7 +112,8 @@ TEST_CASE("shear hardening: tangent exact and fuzz clean for both flow rules, re
 
 TEST_CASE("shear hardening: the fit recovers eta of a material from its own curves", "[shear][calibration]") {
   ModelParameters truth = testing::paper_model_with(1.0, 1.0);
-  truth.shear.eta = 0.1;
+  truth.shear.eta = 0.15;
+  truth.shear.threshold = 1.0;
   truth.shear.recovery_density = 0.12;
   truth.shear.fade_start = 0.44, truth.shear.fade_end = 0.60;
   const NanopowderMaterial mat(truth);
@@ -128,11 +134,14 @@ TEST_CASE("shear hardening: the fit recovers eta of a material from its own curv
     curves.push_back(c);
   }
   calibration::Settings s;
+  s.shear_thresholds = {0.0, 1.0, 2.0};
   const calibration::ShearFit fit = calibration::fit_shear(curves, without_shear(truth), s);
   REQUIRE(fit.fitted);
-  INFO("eta " << fit.shear.eta << ", RMS " << fit.rms_rho << " (without " << fit.rms_rho_off << ")");
+  INFO("eta " << fit.shear.eta << ", threshold " << fit.shear.threshold << ", RMS " << fit.rms_rho << " (without "
+              << fit.rms_rho_off << ")");
   CHECK(fit.processes.size() == 3);  // "1:1" is not sheared
-  CHECK(fit.shear.eta == Approx(0.1).epsilon(0.02));
+  CHECK(fit.shear.threshold == 1.0);
+  CHECK(fit.shear.eta == Approx(0.15).epsilon(0.02));
   CHECK(fit.rms_rho < 1e-4);
   CHECK(fit.rms_rho_off > 10 * fit.rms_rho);
 }
@@ -149,14 +158,22 @@ TEST_CASE("yield.shear_hardening in a model file: read, and out of range refused
     s.replace(s.find("SHEAR"), 5, block);
     return s;
   };
-  const ModelParameters m =
-      parse_model_json(with(R"({"eta": 0.1, "recovery_density": 0.1, "fade_rho_plast": [0.45, 0.55]})"), "sh.json");
+  const ModelParameters m = parse_model_json(
+      with(R"({"eta": 0.1, "threshold": 2, "recovery_density": 0.1, "fade_rho_plast": [0.45, 0.55]})"), "sh.json");
   CHECK(m.shear.eta == 0.1);
+  CHECK(m.shear.threshold == 2.0);
   CHECK(m.shear.recovery_density == 0.1);
   CHECK(m.shear.fade_start == 0.45);
   CHECK(m.shear.fade_end == 0.55);
-  CHECK(m.shear.saturation() == Approx(0.5 / (10.0 + 15.0)));
+  CHECK(m.shear.saturation() == Approx(0.5 / (10.0 + 15.0)));  // 0.02 (the threshold's bound: 0.02 too)
+  // defaults: no threshold, calibrate's recovery and fade
+  const ModelParameters d = parse_model_json(with(R"({"eta": 0.1})"), "sh.json");
+  CHECK(d.shear.threshold == 0.0);
+  CHECK(d.shear.recovery_density == 0.12);
+  CHECK(d.shear.fade_start == 0.44);
   for (auto [block, key] : {std::pair{R"({"eta": -1, "recovery_density": 0.1})", "yield.shear_hardening.eta"},
+                            {R"({"eta": 0.5, "threshold": 1})", "yield.shear_hardening.threshold"},
+                            {R"({"eta": 0.1, "fade_rho_plast": [0.5, 0.505]})", "yield.shear_hardening.fade_rho_plast"},
                             {R"({"eta": 0.1, "recovery_density": 0})", "yield.shear_hardening.recovery_density"},
                             {R"({"eta": 0.1, "recovery_density": 0.1, "fade_rho_plast": [0.6, 0.5]})",
                              "yield.shear_hardening.fade_rho_plast"},

@@ -59,6 +59,8 @@ struct Settings {
   double shear_recovery_density = 0.12;
   double shear_fade_start = 0.44, shear_fade_end = 0.60;
   double shear_fit_pz_max_GPa = 1.0;  ///< the DEM's loading rows up to this p_z enter the fit
+  /// the thresholds tried (ShearHardening::threshold), eta fitted for each
+  std::vector<double> shear_thresholds = {0.0, 0.5, 1.0, 1.5, 2.0, 3.0};
   double shear_strain_step = 0.001;   ///< |d eps_zz| of its point runs
 };
 
@@ -96,7 +98,8 @@ struct ReverseFit {
 
 /// Shear hardening (ModelParameters::ShearHardening) fitted to the loading of every process but
 /// "1:1" with the point driver: least squares in rho at the DEM's loading p_z up to
-/// Settings::shear_fit_pz_max_GPa, eta by golden section in ln(eta), recovery and fade held.
+/// Settings::shear_fit_pz_max_GPa, eta by golden section in ln(eta) for each threshold of a grid,
+/// recovery and fade held.
 struct ShearFit {
   bool fitted = false;
   ShearHardening shear;       ///< the fitted law (eta = 0 where not fitted)

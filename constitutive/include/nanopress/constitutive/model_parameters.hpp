@@ -2,6 +2,7 @@
 // The calibrated material: every coefficient of the continuum model and where it came from.
 // Read from a JSON model file (docs/material.md, "Model file"); validated on reading so that
 // the stress update never meets an inadmissible parameter.
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -94,27 +95,32 @@ struct ReverseParameters {
 
 /// Hardening by plastic shear (`yield.shear_hardening`, optional; not in the paper). At equal
 /// density the DEM's sheared processes below rho ~ 0.48 sit at 1.1-1.7 x the pressure of "1;1"
-/// (docs/material.md, "Sheared loading"), which no surface with its apex at p_a(rho_plast)
+/// (docs/material.md, "Shear hardening"), which no surface with its apex at p_a(rho_plast)
 /// holds: the powder hardens by plastic shear as well as by compaction. The hardening variable
 /// becomes
 ///     rho_plast = rho_c + delta F(rho_c),
 /// rho_c the compaction's own (Eq. 13's rho_new e^p summed), delta an offset that grows with the
-/// plastic shear strain gamma^p = |d tau| / 2G of the return and saturates at C,
-///     d delta = eta (1 - delta / C) d gamma^p,
-/// and recovers linearly with plastic compaction over recovery_density, and F a smoothstep from
-/// 1 below fade[0] to 0 above fade[1]: a sheared compact yields like a denser isotropic one at
-/// low density and like the paper's above the fade. All of it runs inside the return (as a
+/// return's plastic shear gamma^p = max(tau_tr - tau, 0) / 2G (in the scaled variables of
+/// reverse loading) beyond `threshold` per unit compaction, and saturates at C,
+///     d delta = eta (1 - delta / C) (d gamma^p - threshold d rho_c)+,
+/// recovers exponentially with plastic compaction over recovery_density, and F is a smoothstep
+/// from 1 below fade[0] to 0 above fade[1]: a sheared compact yields like a denser isotropic one
+/// at low density and like the paper's above the fade. All of it runs inside the return (as a
 /// function of the return's own p and tau; local_problem.hpp), so the state it puts on its
-/// surface is on the new state's surface. C is not free: C (1/recovery + 1.5/fade width) = 1/2
-/// keeps d rho_plast / d rho_c >= 1/2, so that compaction never shrinks the surface (where it
-/// could, fuzz states ended outside their own surface; docs/material.md).
+/// surface is on the new state's surface. C is not free: max(C / recovery, eta threshold) + 1.5 C
+/// / fade width = 1/2 keeps d rho_plast / d rho_c >= 1/2, so that compaction never shrinks the
+/// surface (where it could, fuzz states ended outside their own surface; docs/material.md).
 struct ShearHardening {
   double eta = 0.0;                 ///< offset per unit plastic shear strain at delta = 0 (0: off)
-  double recovery_density = 0.12;   ///< plastic compaction (in rho_c) over which delta recovers
+  double threshold = 0.0;           ///< plastic shear per unit compaction (in rho_c) that does not harden
+  double recovery_density = 0.12;   ///< plastic compaction (in rho_c) over which delta recovers (1/e)
   double fade_start = 0.44, fade_end = 0.60;  ///< rho_c where the applied offset fades out (calibrate's)
   bool active() const { return eta > 0.0; }
-  /// the saturation C of delta (above)
-  double saturation() const { return 0.5 / (1.0 / recovery_density + 1.5 / (fade_end - fade_start)); }
+  /// the saturation C of delta (above); eta threshold < 1/2 (ModelParameters::validate)
+  double saturation() const {
+    const double w = fade_end - fade_start;
+    return std::min(0.5 / (1.0 / recovery_density + 1.5 / w), (0.5 - eta * threshold) * w / 1.5);
+  }
   /// F and dF/drho_c
   void fade(double rho_c, double& F, double& dF) const {
     const double w = fade_end - fade_start, u = (rho_c - fade_start) / w;
