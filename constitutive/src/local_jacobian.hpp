@@ -3,7 +3,8 @@
 // hand, in plain doubles: what the return's Newton evaluates at every iterate.
 //
 // Why not the Dual<3> residual: every quantity but the two elastic relations depends on
-// (p, tau) only, and most on p only (rho_plast, hence p_a, tau1, tau2, k and x = p / p_a), so
+// (p, tau) only, and most on p only (rho_plast, hence p_a, tau1, tau2, k and x = p / p_a; with
+// shear hardening rho_plast follows tau too, added as dR/d rho_plast x d rho_plast/d tau), so
 // three dual slots carried through every operation did mostly multiplications by zero; the dual
 // residual was 45 % of a calibrated-model update (docs/material.md, "Stress tests and speed").
 // Each branch here mirrors one of residual() and the template stays the reference:
@@ -144,8 +145,9 @@ template <bool inputs = false, bool rho_inputs = inputs>
 /// `prior`: an evaluation whose transcendental values are reused where its rho_plast and x are
 /// the same to the last bit (then they are the same values; nothing else is taken from it).
 /// `rho_inputs = false` (with `inputs`) leaves out the inputs' paths through rho_plast: B's columns
-/// tau_tr, 2G and tau_n are exact, the others lack their rho_plast terms (the reverse-loading
-/// Newton needs only those three, for the chain through h(p); local_jacobian_reverse.hpp).
+/// tau_tr, 2G and tau_n are exact (with shear hardening including their paths through the
+/// offset), the others lack their rho_plast terms (the reverse-loading Newton needs only those
+/// three, for the chain through h(p); local_jacobian_reverse.hpp).
 inline void residual_jacobian(const Context& c, const History& h, double p, double tau, double lam, double p_tr,
                               double tau_tr, double K, double G2, double rho_new, double tau_n, LocalEval& o,
                               const LocalEval* prior = nullptr) {
@@ -199,7 +201,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   const double phi = ss.phi, dphi = ss.dphi, phi_x = ss.phi_x, phi_k = ss.phi_k, dphi_x = ss.dphi_x,
                dphi_k = ss.dphi_k;
   const double phi_p = phi_x * x_p + phi_k * k_p, dphi_p = dphi_x * x_p + dphi_k * k_p;
-  // partials in rho_plast at fixed p, tau (inputs only)
+  // partials in rho_plast at fixed p, tau (for the inputs, and for tau where rho_plast follows it)
   double x_r = 0, g_r = 0, q_r = 0, phi_r = 0, dphi_r = 0;
   if (with_r) {
     x_r = -x * pa_r * inv_pa;

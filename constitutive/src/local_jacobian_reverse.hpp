@@ -109,7 +109,7 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
 
 /// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),
 /// tau the scaled tau (the actual deviator norm is h tau); tau_tr, G2 and tau_n unscaled.
-/// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B, h_p and h_y are left as
+/// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B, h_p, h_t and h_y are left as
 /// they were), a third less work: the plain evaluation skips its inputs' rho_plast paths.
 template <bool with_inputs = true>
 inline void residual_jacobian_reverse(const Context& c, const History& hist, double p, double tau, double lam,

@@ -2,7 +2,7 @@
 // The local (return-mapping) residual, written once for double and dual numbers.
 //
 // Unknowns x = (p, tau, lambda); inputs y = (p_tr, tau_tr, K, 2G, rho_new); history
-// (p_n, tau_n, rho_plast_n). With the deviator direction fixed to the trial one,
+// (p_n, tau_n, rho_plast_n and the shear offset). With the deviator direction fixed to the trial one,
 //   R0 = (p_tr - p - K lambda m_p) / s           (volumetric elastic relation)
 //   R1 = (tau_tr - tau - 2G lambda m_tau) / s     (deviatoric elastic relation)
 //   R2 = f(p, tau; rho_plast)                     (consistency, squared form of Eq. 14, yield_surface.hpp)
@@ -11,8 +11,10 @@
 // step (implicit, as Eq. 21 measures it; material.cpp finds that fixed point by Newton on
 // (p, tau, lambda) and, where the Newton stalls, by a root search on the path angle), or, as
 // the fallback where it has no root (the path turns within the step), from the direction of
-// the previous plastic step kept as history (docs/material.md, "The tau_p hazard"). rho_plast = rho_plast_n + rho_new e^p, e^p =
-// max(p_tr - p, 0)/K: Eq. (13)'s split, the one the p_a table was derived with.
+// the previous plastic step kept as history (docs/material.md, "The tau_p hazard").
+// rho_plast = rho_c + the shear offset (ShearHardening; 0 without it), rho_c = rho_c_n + rho_new
+// e^p, e^p = max(p_tr - p, 0)/K: Eq. (13)'s split, the one the p_a table was derived with; the
+// offset follows the return's tau as well (shear_offset below).
 #include <algorithm>
 #include <cmath>
 
