@@ -73,8 +73,8 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
 
 /// h = H(p, rho_plast(p, tau; tau_tr / h, 2G / h^2)) with shear hardening (local_problem.hpp's
 /// solve_reverse_h, by Newton with the hand-derived slope 1 - H_r d rho / dh here: 3-4
-/// evaluations of H where the secant method took 6-8, and those were 65 % of a plastic update).
-/// tau_tr and 2G unscaled; bisection where the Newton leaves (0, 1] or does not settle.
+/// evaluations of H where the secant method took 6-8, and those were 65 % of a plastic update;
+/// newton_reverse_h, local_problem.hpp). tau_tr and 2G unscaled.
 inline double solve_reverse_h_newton(const Context& c, const History& hist, double p, double tau, double rho_c,
                                      double tau_tr, double G2, double rev_c) {
   LocalEval scratch;
@@ -85,26 +85,7 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
     if (slope) *slope = 1.0 - H.h_r * (gamma > 0 ? so.d_gamma : 0.0) * (tau_tr - 2.0 * hh * tau) / G2;
     return hh - H.h;
   };
-  double h = hist.h_start > 0.0 ? hist.h_start : reverse_h(c, p, rho_c, rev_c, scratch).h;
-  for (int k = 0; k < 30; ++k) {
-    double slope;
-    const double f = F(h, &slope);
-    // h <= 1 (1 along the fabric, where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1)
-    const double next = std::min(h - f / slope, 1.0);
-    if (!(next > 0.0)) break;
-    // quadratic: a step below 1e-13 leaves the root to rounding (and the instantiations with
-    // and without the inputs may round the last bits differently)
-    const bool settled = std::fabs(next - h) <= 1e-13 * h;
-    h = next;
-    // (a step clamped at 1 settles there whether or not 1 is the root: verified)
-    if (settled && std::fabs(F(h, nullptr)) <= 1e-12) return hist.h_start = h;
-  }
-  double lo = 1e-6, hi = 1.0;
-  for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (F(mid, nullptr) > 0.0 ? hi : lo) = mid;
-  }
-  return hist.h_start = 0.5 * (lo + hi);
+  return hist.h_start = newton_reverse_h(F, hist.h_start > 0.0 ? hist.h_start : reverse_h(c, p, rho_c, rev_c, scratch).h);
 }
 
 /// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),

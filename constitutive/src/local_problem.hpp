@@ -271,24 +271,16 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
   return lift2(rho_c, gamma, so.rho, so.d_rho_c, gv > 0 ? so.d_gamma : 0.0);
 }
 
-/// h = H(p, rho_plast(tau_tr / h, 2G / h^2)) where h follows p and the shear offset follows the
-/// scaled tau (residual() below): Newton from h at rho_c with the slope 1 - G'(h) on a one-slot
-/// dual (the plain iteration contracts by only -0.4 where h ~ 0.3, fuzz), steps clamped to h <= 1
-/// (1 along the fabric), the root verified; bisection on h - G(h) over (0, 1] where it leaves
-/// that range or does not settle. The hand-composed evaluation (local_jacobian_reverse.hpp)
-/// runs the same Newton with hand-derived slopes. tau_tr and 2G unscaled.
-inline double solve_reverse_h(const Context& c, const History& hist, double p, double tau, double rho_c, double tau_tr,
-                              double G2, double rev_c) {
-  using D1 = Dual<1>;
-  double unused;
-  auto F = [&](double hh, double* slope) {
-    const D1 hd = D1::variable(hh, 0);
-    const D1 G = reverse_h_at(c, rho_with_offset(c, hist, D1(rho_c), D1(tau_tr) / hd, D1(G2) / (hd * hd), D1(tau), unused),
-                              D1(p), D1(rev_c));
-    if (slope) *slope = 1.0 - G.d[0];
-    return hh - G.v;
-  };
-  double h = reverse_h_at(c, rho_c, p, rev_c);
+/// The root of F(h) = h - G(h) in (0, 1], G the reverse-loading scale at the rho_plast that h
+/// itself gives (with shear hardening; solve_reverse_h below, local_jacobian_reverse.hpp):
+/// Newton from h0, F(h, &slope) giving F and F', steps clamped to h <= 1 (1 along the fabric,
+/// where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1), settled where a step
+/// is below 1e-13 (quadratic: the root to rounding) and then verified (a clamped step settles
+/// at 1 whether or not it is the root); bisection over (0, 1] where it leaves that range or does
+/// not settle. (The plain iteration h = G(h) contracts by only -0.4 where h ~ 0.3, fuzz.)
+template <class Fn>
+double newton_reverse_h(Fn&& F, double h0) {
+  double h = h0;
   for (int k = 0; k < 30; ++k) {
     double slope;
     const double f = F(h, &slope);
@@ -304,6 +296,24 @@ inline double solve_reverse_h(const Context& c, const History& hist, double p, d
     (F(mid, nullptr) > 0.0 ? hi : lo) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+/// h = H(p, rho_plast(tau_tr / h, 2G / h^2)) where h follows p and the shear offset follows the
+/// scaled tau (residual() below), from h at rho_c, the slope 1 - G'(h) on a one-slot dual. The
+/// hand-composed evaluation (local_jacobian_reverse.hpp) runs the same Newton with hand-derived
+/// slopes. tau_tr and 2G unscaled.
+inline double solve_reverse_h(const Context& c, const History& hist, double p, double tau, double rho_c, double tau_tr,
+                              double G2, double rev_c) {
+  using D1 = Dual<1>;
+  double unused;
+  auto F = [&](double hh, double* slope) {
+    const D1 hd = D1::variable(hh, 0);
+    const D1 G = reverse_h_at(c, rho_with_offset(c, hist, D1(rho_c), D1(tau_tr) / hd, D1(G2) / (hd * hd), D1(tau), unused),
+                              D1(p), D1(rev_c));
+    if (slope) *slope = 1.0 - G.d[0];
+    return hh - G.v;
+  };
+  return newton_reverse_h(F, reverse_h_at(c, rho_c, p, rev_c));
 }
 
 /// tau_n is History::tau_n as an input: in reverse loading it is the start-of-step tau scaled by

@@ -12,6 +12,7 @@
 #include "nanopress/constitutive/material.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
 #include "nanopress/constitutive/stress_tests.hpp"
+#include "test_helpers_curves.hpp"
 #include "test_helpers_material.hpp"
 
 using namespace nanopress::constitutive;
@@ -22,23 +23,9 @@ namespace {
 /// the processes (kx, ky), as the averaged DEM curves a reverse-loading fit reads
 std::vector<calibration::ProcessCurve> point_curves(const NanopowderMaterial& mat,
                                                     std::initializer_list<std::pair<double, double>> processes) {
-  std::vector<calibration::ProcessCurve> curves;
-  for (auto [kx, ky] : processes) {
-    PointSettings st;
-    st.process.kappa_x = kx, st.process.kappa_y = ky;
-    st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
-    calibration::ProcessCurve c;
-    c.kx = kx, c.ky = ky;
-    c.name = st.process.name();
-    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
-    for (const PointRow& r : run_point(mat, st)) {
-      c.avg.columns["phase"].push_back(r.phase);
-      c.avg.columns["p_z"].push_back(r.p_z);
-      c.avg.columns["density"].push_back(r.density);
-    }
-    curves.push_back(c);
-  }
-  return curves;
+  PointSettings st;
+  st.density0 = 0.34, st.p_max = 2.0, st.strain_step = 0.001;
+  return testing::point_curves(mat, processes, st);
 }
 
 ModelParameters reverse_model(double ratio = 0.2, double memory = 0.05) {

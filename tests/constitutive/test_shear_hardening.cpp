@@ -8,6 +8,7 @@
 #include "local_problem.hpp"
 #include "nanopress/constitutive/calibration.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
+#include "test_helpers_curves.hpp"
 #include "test_helpers_material.hpp"
 
 using namespace nanopress::constitutive;
@@ -117,22 +118,10 @@ TEST_CASE("shear hardening: the fit recovers eta of a material from its own curv
   truth.shear.recovery_density = 0.12;
   truth.shear.fade_start = 0.44, truth.shear.fade_end = 0.60;
   const NanopowderMaterial mat(truth);
-  std::vector<calibration::ProcessCurve> curves;
-  for (auto [kx, ky] : {std::pair{0.0, 0.0}, {0.0, 1.0}, {0.0, -0.2}, {1.0, 1.0}}) {
-    PointSettings st;
-    st.process.kappa_x = kx, st.process.kappa_y = ky;
-    st.density0 = 0.32, st.p_max = 1.0, st.strain_step = 0.001, st.unload = false;
-    calibration::ProcessCurve c;
-    c.kx = kx, c.ky = ky;
-    c.name = st.process.name();
-    for (const char* n : {"phase", "p_z", "density"}) c.avg.add(n);
-    for (const PointRow& r : run_point(mat, st)) {
-      c.avg.columns["phase"].push_back(r.phase);
-      c.avg.columns["p_z"].push_back(r.p_z);
-      c.avg.columns["density"].push_back(r.density);
-    }
-    curves.push_back(c);
-  }
+  PointSettings st;
+  st.density0 = 0.32, st.p_max = 1.0, st.strain_step = 0.001, st.unload = false;
+  const std::vector<calibration::ProcessCurve> curves =
+      testing::point_curves(mat, {{0.0, 0.0}, {0.0, 1.0}, {0.0, -0.2}, {1.0, 1.0}}, st);
   calibration::Settings s;
   s.shear_thresholds = {0.0, 1.0, 2.0};
   const calibration::ShearFit fit = calibration::fit_shear(curves, without_shear(truth), s);
