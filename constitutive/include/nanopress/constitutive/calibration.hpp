@@ -48,8 +48,10 @@ struct Settings {
   /// RMS = sqrt((1 - w) mean over rows + w mean over processes of the squared rho errors).
   /// On data/dem (session 16): 0.5 ends the 14 processes at RMS 0.0018, 5 within 2 SEM, the
   /// sheared branches at 0.207 GPa RMS in p_z; 0.75 at 0.0011, 9 within, 0.219 GPa; 1.0 at
-  /// 0.0010, 8 within, 0.227 GPa (docs/material.md, "Against the DEM").
-  double reverse_end_weight = 0.75;
+  /// 0.0010, 8 within, 0.227 GPa (docs/material.md, "Against the DEM"). With shear hardening
+  /// and its threshold (session 17): 0.75 at 0.0012, 7 within, 0.205 GPa; 0.9 at 0.0011, 10
+  /// within, 0.210 GPa; 1.0 at 0.0010, 9 within, 0.212 GPa: 0.9 since.
+  double reverse_end_weight = 0.9;
   /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
   bool shear_hardening = true;
   /// its recovery density and fade, held (ModelParameters::ShearHardening): on data/dem, with
@@ -85,7 +87,7 @@ struct ReverseFit {
   double ratio = 1.0, memory_strain = 0.05;
   ReverseParameters::Reference reference = ReverseParameters::Reference::surface;
   double strain_step = 0.001;  ///< of the point runs
-  double end_weight = 0.75;    ///< of the unloaded densities in the misfit (Settings::reverse_end_weight)
+  double end_weight = 0.9;     ///< of the unloaded densities in the misfit (Settings::reverse_end_weight)
   double rms_rho = 0;          ///< of the fit, over all unloading rows of the sheared processes
   double rms_rho_off = 0;      ///< the same without reverse loading (the paper's model)
   struct Process {
