@@ -26,14 +26,6 @@ struct Loaded {
   Eigen::Vector3d eps = Eigen::Vector3d::Zero();
 };
 
-/// (p_z, rho) of the model's unloading rows, sorted by p_z for interp.
-std::vector<std::pair<double, double>> rho_of_pz(const std::vector<PointRow>& rows) {
-  std::vector<std::pair<double, double>> xy;
-  for (const PointRow& r : rows) xy.emplace_back(r.p_z, r.density);
-  std::sort(xy.begin(), xy.end());
-  return xy;
-}
-
 }  // namespace
 
 ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
@@ -74,7 +66,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
     long n = 0;
     for (std::size_t k = 0; k < targets.size(); ++k) {
       const std::vector<PointRow> rows = run_point_unloading(mat, targets[k].settings, loaded[k].state, loaded[k].eps);
-      const std::vector<std::pair<double, double>> xy = rho_of_pz(rows);
+      const std::vector<std::pair<double, double>> xy = density_of_pz(rows);
       for (std::size_t i = 0; i < targets[k].p_z.size(); ++i) {
         // the DEM's rows from p_max to about 0; the model's branch ends are held beyond its range
         const double d = interp(xy, std::clamp(targets[k].p_z[i], xy.front().first, xy.back().first)) - targets[k].rho[i];
@@ -104,7 +96,6 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
 
   // memory strain on a grid (ln rho_plast), the ratio by golden section in ln(ratio) for each
   const double memories[] = {0.02, 0.05, 0.1, 0.2, 0.5};
-  const double lo0 = std::log(0.02), hi0 = 0.0, g = 0.5 * (std::sqrt(5.0) - 1.0);
   double best = std::numeric_limits<double>::infinity();
   for (double mem : memories) {
     ModelParameters m = model;
@@ -115,12 +106,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
       m.reverse.ratio = std::exp(lr);
       return misfit(m, loaded, nullptr);
     };
-    double a = lo0, b = hi0, x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = at(x1), f2 = at(x2);
-    for (int it = 0; it < 24; ++it) {
-      if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = at(x1);
-      else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = at(x2);
-    }
-    const double lr = f1 < f2 ? x1 : x2, v = std::min(f1, f2);
+    const auto [lr, v] = golden_section_min(at, std::log(0.02), 0.0, 24);
     if (v < best) best = v, fit.ratio = std::exp(lr), fit.memory_strain = mem;
   }
   fit.fitted = best < fit.rms_rho_off && fit.ratio < 1.0;

@@ -68,9 +68,7 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
       } catch (const std::runtime_error&) {
         return std::numeric_limits<double>::infinity();
       }
-      std::vector<std::pair<double, double>> xy;
-      for (const PointRow& r : rows) xy.emplace_back(r.p_z, r.density);
-      std::sort(xy.begin(), xy.end());
+      const std::vector<std::pair<double, double>> xy = density_of_pz(rows);
       double sp = 0;
       for (std::size_t i = 0; i < tg.p_z.size(); ++i) {
         const double d = interp(xy, std::clamp(tg.p_z[i], xy.front().first, xy.back().first)) - tg.rho[i];
@@ -92,7 +90,6 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
   // the threshold on a grid (Settings::shear_thresholds), eta by golden section in ln(eta) for
   // each, from 0.002 to 2 per unit plastic shear strain or to the saturation bound eta threshold
   // <= 0.4
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
   double best = std::numeric_limits<double>::infinity(), best_eta = 0.0, best_threshold = 0.0;
   for (double threshold : s.shear_thresholds) {
     m.shear.threshold = threshold;
@@ -101,13 +98,8 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
       return misfit(m, nullptr);
     };
     const double top = threshold > 0.0 ? std::min(2.0, 0.4 / threshold) : 2.0;
-    double a = std::log(0.002), b = std::log(top), x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = at(x1), f2 = at(x2);
-    for (int it = 0; it < 20; ++it) {
-      if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = at(x1);
-      else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = at(x2);
-    }
-    const double v = std::min(f1, f2);
-    if (v < best) best = v, best_eta = std::exp(f1 < f2 ? x1 : x2), best_threshold = threshold;
+    const auto [ln_eta, v] = golden_section_min(at, std::log(0.002), std::log(top), 20);
+    if (v < best) best = v, best_eta = std::exp(ln_eta), best_threshold = threshold;
   }
   if (!(best < fit.rms_rho_off)) return fit;
   fit.fitted = true;

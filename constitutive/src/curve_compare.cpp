@@ -97,6 +97,13 @@ std::vector<std::pair<double, double>> branch(const std::vector<PointRow>& m, in
 
 }  // namespace
 
+std::vector<std::pair<double, double>> density_of_pz(const std::vector<PointRow>& rows) {
+  std::vector<std::pair<double, double>> xy;
+  for (const PointRow& r : rows) xy.emplace_back(r.p_z, r.density);
+  std::sort(xy.begin(), xy.end());
+  return xy;
+}
+
 double interp(const std::vector<std::pair<double, double>>& xy, double x) {
   if (xy.size() < 2 || x < xy.front().first || x > xy.back().first) return std::numeric_limits<double>::quiet_NaN();
   auto it = std::lower_bound(xy.begin(), xy.end(), std::make_pair(x, -std::numeric_limits<double>::infinity()));

@@ -72,8 +72,8 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
 }
 
 /// h = H(p, rho_plast(p, tau; tau_tr / h, 2G / h^2)) with shear hardening (local_problem.hpp's
-/// solve_reverse_h, by Newton with the hand-derived slope 1 - H_r d rho / dh here: 3-4
-/// evaluations of H where the secant method took 6-8, and those were 65 % of a plastic update;
+/// solve_reverse_h, by Newton with the hand-derived slope 1 - H_r d rho / dh here; with the
+/// secant method the solve was 65 % of a plastic update (perf, bench material, session 17);
 /// newton_reverse_h, local_problem.hpp). tau_tr and 2G unscaled.
 inline double solve_reverse_h_newton(const Context& c, const History& hist, double p, double tau, double rho_c,
                                      double tau_tr, double G2, double rev_c) {

@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 #include <array>
 #include <functional>
+#include <cmath>
+#include <utility>
 #include <vector>
 
 #include "nanopress/constitutive/model_parameters.hpp"
@@ -100,6 +102,20 @@ struct BulkLawFit {
 /// Eq. (12) K = k1 rho + k2 rho exp(k3 rho) by least squares: (k1, k2) linear, k3 by a scan and a
 /// golden-section refinement of the profile; k1, k2 >= 0 (the material requires it).
 BulkLawFit fit_bulk_law(const std::vector<double>& rho, const std::vector<double>& K_GPa);
+
+/// Golden-section search for a minimum of f on [a, b], `iterations` narrowings after the two
+/// first evaluations: the better of the last two interior points and its value (the point fits of
+/// reverse loading and shear hardening search ln of their parameter with it).
+template <class F>
+std::pair<double, double> golden_section_min(F&& f, double a, double b, int iterations) {
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = f(x1), f2 = f(x2);
+  for (int it = 0; it < iterations; ++it) {
+    if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = f(x1);
+    else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = f(x2);
+  }
+  return f1 < f2 ? std::pair{x1, f1} : std::pair{x2, f2};
+}
 
 /// Pool-adjacent-violators: the non-decreasing sequence nearest to y in least squares.
 std::vector<double> isotonic_increasing(const std::vector<double>& y);

@@ -41,6 +41,9 @@ struct CurveComparison {
 
 /// Linear interpolation of y(x) on points sorted by x; NaN outside them.
 double interp(const std::vector<std::pair<double, double>>& xy, double x);
+/// (p_z, density) of point-driver rows, sorted by p_z for interp (one branch: the calibration's
+/// point fits run loading and unloading separately).
+std::vector<std::pair<double, double>> density_of_pz(const std::vector<PointRow>& rows);
 
 CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow>& model);
 
