@@ -72,20 +72,37 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
 }
 
 /// h = H(p, rho_plast(p, tau; tau_tr / h, 2G / h^2)) with shear hardening (local_problem.hpp's
-/// solve_reverse_h, by Newton with the hand-derived slope 1 - H_r d rho / dh here; with the
-/// secant method the solve was 65 % of a plastic update (perf, bench material, session 17);
-/// newton_reverse_h, local_problem.hpp). tau_tr and 2G unscaled.
+/// solve_reverse_h, by Newton with the hand-derived slope 1 - H_r d rho / dh here;
+/// newton_reverse_h, local_problem.hpp). tau_tr and 2G unscaled. The start is the linear
+/// prediction from the last solve of this return (History::h_start and its gradient): the outer
+/// Newton's iterates are close, and its own step is the linearisation that predicts h. Where the
+/// root is the Newton's last evaluation, `H` and `cache` hold that evaluation (`at_root` true):
+/// its rho_plast is formed as residual_jacobian() forms it from T = tau_tr / h and G = 2G / h^2, so
+/// that the caller's plain evaluation at the root reuses the surface's transcendental values.
 inline double solve_reverse_h_newton(const Context& c, const History& hist, double p, double tau, double rho_c,
-                                     double tau_tr, double G2, double rev_c) {
-  LocalEval scratch;
+                                     double tau_tr, double G2, double rev_c, ReverseH& H, LocalEval& cache,
+                                     bool& at_root) {
   auto F = [&](double hh, double* slope) {
-    const double gamma = hh * (tau_tr - hh * tau) / G2;  // (tau_tr / h - tau) / (2G / h^2)
+    const double inv_h = 1.0 / hh, T = tau_tr * inv_h, G = G2 * inv_h * inv_h;
+    const double gamma = (T - tau) / G;
     const ShearOffset so = shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0);
-    const ReverseH H = reverse_h(c, p, so.rho, rev_c, scratch);
+    H = reverse_h(c, p, so.rho, rev_c, cache);
+    // d gamma / dh of gamma = h (tau_tr - h tau) / 2G
     if (slope) *slope = 1.0 - H.h_r * (gamma > 0 ? so.d_gamma : 0.0) * (tau_tr - 2.0 * hh * tau) / G2;
     return hh - H.h;
   };
-  return hist.h_start = newton_reverse_h(F, hist.h_start > 0.0 ? hist.h_start : reverse_h(c, p, rho_c, rev_c, scratch).h);
+  double h0;
+  if (hist.h_start > 0.0) {
+    h0 = hist.h_start + hist.h_grad_p * (p - hist.h_at_p) + hist.h_grad_tau * (tau - hist.h_at_tau);
+    if (!(h0 > 0.0 && h0 <= 1.0)) h0 = hist.h_start;
+  } else {
+    h0 = reverse_h(c, p, rho_c, rev_c, cache).h;
+  }
+  const double h = newton_reverse_h(F, h0, &at_root);
+  hist.h_start = h;
+  hist.h_at_p = p;
+  hist.h_at_tau = tau;
+  return h;
 }
 
 /// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),
@@ -106,18 +123,19 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   LocalEval cache;
   ReverseH H;
   double h;
+  bool at_root = false;
   if (!sheared) {
     H = reverse_h(c, p, rho_c, rev_c, cache);
     h = H.h;
   } else {
-    h = solve_reverse_h_newton(c, hist, p, tau, rho_c, tau_tr, G2, rev_c);
+    h = solve_reverse_h_newton(c, hist, p, tau, rho_c, tau_tr, G2, rev_c, H, cache, at_root);
   }
   const double inv_h = 1.0 / h;
   const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
   LocalEval& s = out.e;
-  if (sheared) {
-    // H's partials at the final rho_plast, formed exactly as residual_jacobian() forms it, so that
-    // the plain evaluation reuses the surface's transcendental values
+  if (sheared && !at_root) {
+    // H's partials at the final rho_plast (the bisection's root), formed as residual_jacobian()
+    // forms it, so that the plain evaluation reuses the surface's transcendental values
     const double gamma = (T - tau) / G;
     H = reverse_h(c, p, shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0).rho, rev_c, cache);
   }
@@ -128,6 +146,10 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   const double rho_h = s.rho_y[1] * (-T * inv_h) + s.rho_y[3] * (-2.0 * G * inv_h);
   const double inv_D = 1.0 / (1.0 - H.h_r * rho_h);
   const double H_p = (H.h_p + H.h_r * s.rho_x[0]) * inv_D, H_t = H.h_r * s.rho_x[1] * inv_D;
+  if (sheared) {  // the next solve's prediction (solve_reverse_h_newton)
+    hist.h_grad_p = H_p;
+    hist.h_grad_tau = H_t;
+  }
   // d(T, G, N) along p and tau
   const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
   const double T_t = -T * H_t * inv_h, G_t = -2.0 * G * H_t * inv_h, N_t = -N * H_t * inv_h;

@@ -49,9 +49,10 @@ struct History {
   /// and the part of it in rho_plast_n; the compaction's own rho_c_n = rho_plast_n - shear_applied
   double shear_delta = 0, shear_applied = 0;
   double rho_c_n() const { return rho_plast_n - shear_applied; }
-  /// the last h solved for this return (local_jacobian_reverse.hpp, solve_reverse_h_newton):
-  /// the next solve starts there (the Newton's iterates are close; 0: none yet)
-  mutable double h_start = 0;
+  /// the last h solved for this return (local_jacobian_reverse.hpp, solve_reverse_h_newton) at
+  /// (h_at_p, h_at_tau), with its implicit gradient there: the next solve starts from the
+  /// linear prediction (the Newton's iterates are close; h_start 0: none yet)
+  mutable double h_start = 0, h_at_p = 0, h_at_tau = 0, h_grad_p = 0, h_grad_tau = 0;
 };
 
 struct Context {
@@ -274,21 +275,28 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
 /// The root of F(h) = h - G(h) in (0, 1], G the reverse-loading scale at the rho_plast that h
 /// itself gives (with shear hardening; solve_reverse_h below, local_jacobian_reverse.hpp):
 /// Newton from h0, F(h, &slope) giving F and F', steps clamped to h <= 1 (1 along the fabric,
-/// where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1), settled where a step
-/// is below 1e-13 (quadratic: the root to rounding) and then verified (a clamped step settles
-/// at 1 whether or not it is the root); bisection over (0, 1] where it leaves that range or does
-/// not settle. (The plain iteration h = G(h) contracts by only -0.4 where h ~ 0.3, fuzz.)
+/// where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1). An iterate is the root
+/// where its own residual is at rounding (1e-15; h <= 1), or below 1e-12 with its Newton step
+/// below 1e-14 h (then the step is
+/// not taken: the root is that close, and the caller keeps the evaluation made there instead of
+/// two more, the step's and a check of it; `at_last_evaluation` says so). Bisection over (0, 1]
+/// where the Newton leaves that range or does not settle (then `at_last_evaluation` is false).
+/// (The plain iteration h = G(h) contracts by only -0.4 where h ~ 0.3, fuzz.)
 template <class Fn>
-double newton_reverse_h(Fn&& F, double h0) {
+double newton_reverse_h(Fn&& F, double h0, bool* at_last_evaluation = nullptr) {
+  if (at_last_evaluation) *at_last_evaluation = false;
   double h = h0;
   for (int k = 0; k < 30; ++k) {
     double slope;
     const double f = F(h, &slope);
-    const double next = std::min(h - f / slope, 1.0);
-    if (!(next > 0.0)) break;
-    const bool settled = std::fabs(next - h) <= 1e-13 * h;
+    const double step = f / slope;
+    if (std::fabs(f) <= 1e-15 || (std::fabs(f) <= 1e-12 && std::fabs(step) <= 1e-14 * h)) {
+      if (at_last_evaluation) *at_last_evaluation = true;
+      return h;
+    }
+    const double next = std::min(h - step, 1.0);
+    if (!(next > 0.0) || next == h) break;
     h = next;
-    if (settled && std::fabs(F(h, nullptr)) <= 1e-12) return h;
   }
   double lo = 1e-6, hi = 1.0;
   for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
