@@ -102,7 +102,7 @@ def main():
          ["Material/Flow direction=implicit"]),
         ("Newton tolerance", "Solver/Newton tolerance", ["1e-3", "1e-4", "1e-5", "1e-7"], []),
         # the model the pipeline calibrates from data/dem (softening, reverse loading, apex steepness)
-        ("strain increment, calibrated model", "Loading/Strain increment", ["0.01", "0.005", "0.0025", "0.00125"],
+        ("strain increment, calibrated model", "Loading/Strain increment", ["0.02", "0.01", "0.005", "0.0025", "0.00125"],
          ["Material/Model file=data/models/calibrated.json"]),
     ]
     lines = ["| study | setting | wall [s] | CPU [s] | increments | Newton it./incr. | cuts | rho at 5 GPa | err rho_max | err field | err F_bot | err rho_end |",

@@ -87,7 +87,8 @@ void declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("Target displacement", "0.5", P::Double(0, 0.99),
                     "die, control = displacement: total punch travel / initial height.");
   prm.declare_entry("Strain increment", "0.01", P::Double(1e-6, 0.5),
-                    "Nominal strain of one increment: die: punch travel / current height; "
+                    "Nominal strain of one increment: die: punch travel / current height (loading, "
+                    "and the most an unloading increment travels); "
                     "isostatic: volumetric strain; homogeneous: |d eps_zz|.");
   prm.declare_entry("Target tolerance", "0.002", P::Double(0),
                     "Relative tolerance on hitting the load target (the last increment is resized).");
@@ -105,7 +106,7 @@ void declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("Eject", "true", P::Bool(),
                     "die: after unloading, release the top punch and open the die wall until the "
                     "part is free (quasi-static ejection; the springback follows).");
-  prm.declare_entry("Eject increment", "0.002", P::Double(0),
+  prm.declare_entry("Eject increment", "0.0005", P::Double(0),
                     "die: largest wall opening per increment / radius; the ejection starts at 1/16 of it and "
                     "doubles per accepted increment (halved on a cut).");
   prm.declare_entry("Process", "0;0", P::Anything(),

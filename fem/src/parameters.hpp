@@ -41,7 +41,7 @@ struct SceneParameters {
   double softening_tolerance = 0.05;  ///< isostatic unloading: largest |ln g_new / g_old| of an increment
   int softening_substeps = 16;        ///< homogeneous: increments per step that starts softened
   bool eject = true;
-  double eject_increment = 0.002;      // die wall opening per increment / radius
+  double eject_increment = 0.0005;     // die wall opening per increment / radius
   std::string process = "0;0";
   std::string pressure_surfaces = "all";  // isostatic: all | outer
   bool plane_strain = false;           // isostatic: top plane held (u_z = 0)         // homogeneous: kx;ky

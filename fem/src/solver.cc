@@ -1230,6 +1230,7 @@ void PressSolver<dim>::run_die() {
     increment_done();
   }
   // --- unload: punches retract until the top punch force vanishes
+  const double unload_travel_factor = 4;
   while (s.phase == DieProgram::kUnload) {
     s.load.top = dbl ? s.d / 2 : s.d;
     s.load.bottom = dbl ? s.d / 2 : 0;
@@ -1262,6 +1263,12 @@ void PressSolver<dim>::run_die() {
       const int left = std::max(1, prm.unload_increments - s.n_done);
       const double dF = s.F / left;
       s.d = s.k > 0 ? -dF / s.k : s.d;
+      // and no longer than a loading increment's travel: the unloading yields in reverse and
+      // softens, and its error is first order in the travel of an increment. With the force
+      // steps alone the default scene's springback density was 1 % off the limit (calibrated
+      // model, 5 unload increments: 0.6183 against 0.6122; docs/fem.md)
+      const double longest = x * current_height();
+      if (std::abs(s.d) > longest) s.d = std::copysign(longest, s.d);
     }
     increment_done();
   }

@@ -527,6 +527,48 @@ TEST_CASE("mesh and increment convergence of punch force and density field", "[f
   }
 }
 
+TEST_CASE("die unloading of a softening material: no unloading increment longer than a loading one", "[fem][die]") {
+  // The calibrated model yields in reverse and softens inside the surface as the punch retracts,
+  // both integrated at first order in an increment's travel; the unloading takes none longer
+  // than a loading increment's (Loading/Strain increment), whatever the force steps (one here).
+  // Measured on the default scene: 0.6183 with 5 force steps alone against the limit 0.6122
+  // (docs/fem.md). Frictionless, one cell: the "0;0" path, whose continuum limit is the point
+  // driver's at a fine step (0.6059 at p_z = 2 GPa, secant rule as the scenes).
+  if (!nanopowder_material_available()) return;
+  const std::string model = std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json";
+  auto die = [&](double x) {
+    const SceneResult r = run_scene_text(prm(quiet() + KV{
+        {"Material/Model", "nanopowder"}, {"Material/Model file", model},
+        {"Scene/Type", "die"}, {"Loading/Action", "single"}, {"Loading/Control", "pressure"},
+        {"Loading/Target pressure", "2"}, {"Loading/Strain increment", std::to_string(x)},
+        {"Loading/Unload", "true"}, {"Loading/Unload increments", "1"}, {"Loading/Eject", "false"},
+        {"Loading/Target tolerance", "1e-6"}, {"Friction/Coefficient", "0"}, {"Mesh/Cells radial", "1"},
+        {"Mesh/Cells axial", "1"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}}));
+    REQUIRE(r.success);
+    REQUIRE(r.curve.back().phase == "unload");
+    int unload_records = 0;
+    for (const auto& c : r.curve) unload_records += c.phase == "unload";
+    return std::make_pair(r.curve.back().mean_density, unload_records);
+  };
+  namespace cm = nanopress::constitutive;
+  cm::UpdateOptions secant;
+  secant.flow_direction = cm::FlowDirection::secant;
+  const cm::NanopowderMaterial law(cm::read_model_file(model), secant);
+  cm::PointSettings s;
+  s.process = cm::PointProcess::parse("0:0");
+  s.p_max = 2.0;
+  s.strain_step = 0.0001;
+  const double limit = cm::run_point(law, s).back().density;
+  const auto [coarse, n_coarse] = die(0.04);
+  const auto [fine, n_fine] = die(0.0025);
+  INFO("unloaded density: point driver limit " << limit << "; die at x = 0.04 " << coarse << " (" << n_coarse
+       << " unloading increments), at 0.0025 " << fine << " (" << n_fine << ")");
+  CHECK(limit == Approx(0.6059).margin(3e-4));  // docs/fem.md; a changed model moves it
+  CHECK(n_fine > 3 * n_coarse);                 // the travel, not the one force step, sets them
+  CHECK(std::abs(coarse - limit) > 2e-3);       // the check below can fail
+  CHECK(std::abs(fine - limit) < 1.2e-3);
+}
+
 TEST_CASE("nanopowder adapter: the converted tangent is the derivative of the stress", "[fem][adapter]") {
   if (!nanopowder_material_available()) {
     WARN("constitutive library not built: adapter test skipped");
