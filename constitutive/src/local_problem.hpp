@@ -275,12 +275,16 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
 /// The root of F(h) = h - G(h) in (0, 1], G the reverse-loading scale at the rho_plast that h
 /// itself gives (with shear hardening; solve_reverse_h below, local_jacobian_reverse.hpp):
 /// Newton from h0, F(h, &slope) giving F and F', steps clamped to h <= 1 (1 along the fabric,
-/// where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1). An iterate is the root
-/// where its own residual is at rounding (1e-15; h <= 1), or below 1e-12 with its Newton step
-/// below 1e-14 h (then the step is
-/// not taken: the root is that close, and the caller keeps the evaluation made there instead of
-/// two more, the step's and a check of it; `at_last_evaluation` says so). Bisection over (0, 1]
-/// where the Newton leaves that range or does not settle (then `at_last_evaluation` is false).
+/// where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1). An iterate whose own
+/// residual is at rounding (4.5e-16; h and G are <= 1) is the root, and the caller keeps the
+/// evaluation made there (`at_last_evaluation`): with the linear prediction of the start
+/// (solve_reverse_h_newton) that is most solves, one evaluation instead of three. Otherwise a
+/// step below 1e-13 h settles (quadratic: the root to rounding) and is verified by one more
+/// evaluation, which the caller keeps too (a clamped step settles at 1 whether or not it is
+/// the root). Accepting a residual of 1e-12 with a step of 1e-14 h instead, one evaluation
+/// sooner, ran as fast but moved `calibrate`'s reverse ratio on data/dem from 0.2042 to 0.2065:
+/// the implicit rule's point runs switch branches at such differences. Bisection over (0, 1]
+/// where the Newton leaves that range or does not settle (`at_last_evaluation` false).
 /// (The plain iteration h = G(h) contracts by only -0.4 where h ~ 0.3, fuzz.)
 template <class Fn>
 double newton_reverse_h(Fn&& F, double h0, bool* at_last_evaluation = nullptr) {
@@ -290,13 +294,18 @@ double newton_reverse_h(Fn&& F, double h0, bool* at_last_evaluation = nullptr) {
     double slope;
     const double f = F(h, &slope);
     const double step = f / slope;
-    if (std::fabs(f) <= 1e-15 || (std::fabs(f) <= 1e-12 && std::fabs(step) <= 1e-14 * h)) {
+    if (std::fabs(f) <= 4.5e-16) {
       if (at_last_evaluation) *at_last_evaluation = true;
       return h;
     }
     const double next = std::min(h - step, 1.0);
-    if (!(next > 0.0) || next == h) break;
+    if (!(next > 0.0)) break;
+    const bool settled = std::fabs(next - h) <= 1e-13 * h;
     h = next;
+    if (settled && std::fabs(F(h, nullptr)) <= 1e-12) {
+      if (at_last_evaluation) *at_last_evaluation = true;
+      return h;
+    }
   }
   double lo = 1e-6, hi = 1.0;
   for (int k = 0; k < 200 && hi - lo > 1e-16; ++k) {
