@@ -775,16 +775,21 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       if (std::abs(pz - d[1]) > 2 * d[2] + 1e-3) ++outside;
     }
     // On "1;1" the FE path of either model must lie within the DEM error bars (measured: 9 of 194
-    // points outside with paper.json, 0 of 193 with calibrated.json); on the sheared paths it
-    // measures how far each model's surface is from our DEM (docs/fem.md), a number, not a pass:
-    // "0;0" 149 of 180 (paper) and 122 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 68 of
-    // 190 (the calibrated model's loading is 0.0125 too dense at 0.1 GPa on "0;0", docs/material.md).
+    // points outside with paper.json, 0 of 193 with calibrated.json). On the sheared paths it
+    // measures how far each model's surface is from our DEM (docs/fem.md): "0;0" 149 of 180
+    // (paper) and 96 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 30 of 190 (session 18;
+    // 122 and 68 before session 17's shear hardening). The calibrated model must not fall back
+    // past a quarter more than that: a bound on a regression, not a claim of agreement.
+    INFO(process << ", " << model << ": " << outside << " of " << n << " DEM points outside 2 SEM");
     if (process == "1;1") {
-      INFO(process << ", " << model << ": " << outside << " of " << n << " DEM points outside 2 SEM");
       CHECK(n > 50);
       CHECK(outside <= n / 20);  // 95 %
     } else {
       WARN(process << ", " << model << ".json: " << outside << " of " << n << " DEM points outside 2 SEM");
+      if (model == std::string("calibrated")) {
+        CHECK(n > 150);
+        CHECK(outside <= (process == "0;0" ? 120 : 38));
+      }
     }
     }
     ++compared;
