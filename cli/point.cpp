@@ -170,7 +170,7 @@ void add_point_command(CLI::App& app) {
       ->check(CLI::Range(1, 4096));
   cmd->add_option("--max-steps", s.max_steps, "safety stop on the number of steps")->capture_default_str();
   cmd->add_option("--csv", o->csv, "write the curve as CSV (DEM column names + density_plast, plastic, omega, iterations)");
-  cmd->add_option("--compare", o->compare, "DEM curve CSV: run its process, p_max and rho0 and print the errors");
+  cmd->add_option("--compare", o->compare, "DEM curve CSV: run its process, p_max, rho0 and strain step (each unless given here) and print the errors");
   cmd->add_option("--compare-out", o->compare_out, "prefix of the comparison table and plot");
   cmd->add_flag("--quiet,-q", o->quiet, "no summary line");
   cmd->callback([o, cmd]() { run(*o, cmd); });
