@@ -1230,7 +1230,6 @@ void PressSolver<dim>::run_die() {
     increment_done();
   }
   // --- unload: punches retract until the top punch force vanishes
-  const double unload_travel_factor = 4;
   while (s.phase == DieProgram::kUnload) {
     s.load.top = dbl ? s.d / 2 : s.d;
     s.load.bottom = dbl ? s.d / 2 : 0;
