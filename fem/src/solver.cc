@@ -947,7 +947,7 @@ std::vector<FieldSample> PressSolver<dim>::sample_field() {
   for (const auto& v : all)
     for (size_t k = 0; k + 8 <= v.size(); k += 8) {
       FieldSample f;
-      f.x = {v[k], v[k + 1], v[k + 2]};
+      f.x = {{v[k], v[k + 1], v[k + 2]}};
       f.density = v[k + 3];
       f.density_plast = v[k + 4];
       f.p = v[k + 5];

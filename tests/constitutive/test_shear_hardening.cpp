@@ -25,8 +25,6 @@ ModelParameters without_shear(ModelParameters m) {
   return m;
 }
 
-double tau_of(const MaterialState& s) { return deviator(to_mandel(s.stress)).norm(); }
-
 }  // namespace
 
 TEST_CASE("shear hardening: 1:1 untouched, a sheared path compacts later, the offset saturates and fades out",
