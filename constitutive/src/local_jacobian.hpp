@@ -56,6 +56,9 @@ struct LocalEval {
   /// rho_plast = rho_key, and expm1(-k), expm1(k (x - 1)) at x = x_key.
   double rho_key = std::numeric_limits<double>::quiet_NaN(), ln_pa = 0, dln_pa = 0, k = 0;
   double x_key = std::numeric_limits<double>::quiet_NaN(), em_k = 0, em_x = 0;
+  /// the shear offset (two exponentials) at rho_c = so_rho_c and gamma = so_gamma
+  double so_rho_c = std::numeric_limits<double>::quiet_NaN(), so_gamma = 0;
+  ShearOffset so;
 };
 
 /// A value with its gradient in (p, tau).
@@ -167,7 +170,12 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
   if (shear_hardening_on(c, h)) {
     br |= sheared;
     gamma = (tau_tr - tau) / G2;
-    const ShearOffset so = shear_offset(c.shear, h, rho_c, gamma > 0 ? gamma : 0.0);
+    const double g = gamma > 0 ? gamma : 0.0;
+    const bool same = prior && prior->so_rho_c == rho_c && prior->so_gamma == g;
+    const ShearOffset so = same ? prior->so : shear_offset(c.shear, h, rho_c, g);
+    o.so = so;
+    o.so_rho_c = rho_c;
+    o.so_gamma = g;
     rho = so.rho;
     rho_rc = so.d_rho_c;
     if (gamma > 0) rho_g = so.d_gamma;

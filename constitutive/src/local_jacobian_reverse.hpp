@@ -87,6 +87,10 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
     const double gamma = (T - tau) / G;
     const ShearOffset so = shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0);
     H = reverse_h(c, p, so.rho, rev_c, cache);
+    // for the plain evaluation at the root (residual_jacobian), which forms the same rho_c and gamma
+    cache.so = so;
+    cache.so_rho_c = rho_c;
+    cache.so_gamma = gamma > 0 ? gamma : 0.0;
     // d gamma / dh of gamma = h (tau_tr - h tau) / 2G
     if (slope) *slope = 1.0 - H.h_r * (gamma > 0 ? so.d_gamma : 0.0) * (tau_tr - 2.0 * hh * tau) / G2;
     return hh - H.h;
