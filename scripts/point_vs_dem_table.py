@@ -8,9 +8,11 @@ usage: scripts/point_vs_dem_table.py [--nanopress build/cli/nanopress] [--model 
 Runs `nanopress point --compare data/dem/<process>.csv` for every averaged curve and prints the
 markdown table of docs/material.md, "Against the DEM": the unloaded density against the DEM's
 (last row, +- 2 SEM), how many error bars apart, the unloading p_z RMS at equal density, and the
-loading density error at p_z = 0.1, 1 and 5 GPa. Then the summary lines: the unloaded densities
-(RMS, largest miss, how many within 2 SEM), the sheared unloading branches (RMS of their p_z RMS)
-and the loading (RMS at 0.1 GPa, largest at 1 and 5 GPa). Only the standard library; nothing is written but stdout.
+loading density error at p_z = 0.1, 1 and 5 GPa, its RMS over the whole loading curve, and the
+share of the DEM's loading rows whose p_z the model meets within 2 SEM at equal density. Then the
+summary lines: the unloaded densities (RMS, largest miss, how many within 2 SEM), the sheared
+unloading branches (RMS of their p_z RMS), the loading (RMS at 0.1 GPa, largest at 1 and 5 GPa)
+and the range of the within-2-SEM shares. Only the standard library; nothing is written but stdout.
 """
 import argparse
 import csv
@@ -41,6 +43,12 @@ def run_point(np_bin, model, curve, step, flow, workdir):
     pz_unload = re.search(r"^\s*unload\s+p_z\s+\d+\s+([0-9.eE+-]+)", text, re.M)
     at = {float(m.group(1)): float(m.group(2))
           for m in re.finditer(r"p_z =\s*([0-9.]+) GPa: rho_model - rho_DEM = ([+-][0-9.]+)", text)}
+    # loading p_z at the DEM's densities within 2 SEM of the DEM's (share of its rows), and the
+    # density RMS at equal p_z over the whole loading curve
+    within = re.search(r"^\s*load\s+p_z\s+\d+\s+\S+\s+\S+\s+([0-9.]+) %", text, re.M)
+    load_rms = re.search(r"loading density at equal p_z: rms ([0-9.eE+-]+)", text)
+    at["within"] = float(within.group(1)) if within else math.nan
+    at["rms"] = float(load_rms.group(1)) if load_rms else math.nan
     if not unload:
         sys.exit(f"no unloaded density in the output of {' '.join(cmd)}")
     return float(unload.group(1)), float(unload.group(2)), (float(pz_unload.group(1)) if pz_unload else math.nan), at
@@ -67,8 +75,8 @@ def main():
             dem, model, pz_rms, at = run_point(a.nanopress, a.model, c, a.strain_step, a.flow_direction, work)
             rows.append((process, dem, 2 * sem, model, pz_rms, at))
     print("| process | ρ unloaded, DEM ± 2 SEM | model | model − DEM | error bars apart | unloading p_z at equal ρ, RMS [GPa] "
-          "| loading ρ, model − DEM, at p_z = 0.1 / 1 / 5 GPa |")
-    print("|---|---|---|---|---|---|---|")
+          "| loading ρ, model − DEM, at p_z = 0.1 / 1 / 5 GPa | loading ρ RMS at equal p_z | loading p_z within 2 SEM |")
+    print("|---|---|---|---|---|---|---|---|---|")
     misses, inside = [], 0
     for process, dem, two_sem, model, pz_rms, at in rows:
         d = model - dem
@@ -76,7 +84,8 @@ def main():
         ratio = abs(d) / two_sem if two_sem > 0 else math.inf
         inside += ratio <= 1.0
         loads = " / ".join(f"{at.get(p, math.nan):+.4f}" for p in (0.1, 1.0, 5.0))
-        print(f"| {process} | {dem:.4f} ± {two_sem:.4f} | {model:.4f} | {d:+.4f} | {ratio:.1f} | {pz_rms:.3g} | {loads} |")
+        print(f"| {process} | {dem:.4f} ± {two_sem:.4f} | {model:.4f} | {d:+.4f} | {ratio:.1f} | {pz_rms:.3g} | {loads} "
+              f"| {at['rms']:.4f} | {at['within']:.0f} % |")
     rms = math.sqrt(sum(d * d for d in misses) / len(misses))
     worst = max(misses, key=abs)
     print(f"\nunloaded density: RMS {rms:.4f}, largest miss {worst:+.4f}, {inside} of {len(rows)} within 2 SEM "
@@ -90,6 +99,10 @@ def main():
     worst5 = max(abs(r[5].get(5.0, math.nan)) for r in rows)
     print(f"unloading branches: p_z RMS at equal density over the {len(sheared)} sheared processes {branch:.3f} GPa; "
           f"loading density error: RMS {load01:.4f} at p_z = 0.1 GPa, largest {worst1:.4f} at 1 GPa, {worst5:.4f} at 5 GPa")
+    shares = [r[5]["within"] for r in rows if math.isfinite(r[5]["within"])]
+    if shares:
+        print(f"loading p_z within 2 SEM of the DEM at the DEM's densities: {min(shares):.0f} … {max(shares):.0f} % "
+              f"of the rows per process, mean {sum(shares) / len(shares):.0f} %")
 
 
 if __name__ == "__main__":
