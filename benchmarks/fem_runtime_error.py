@@ -101,6 +101,8 @@ def main():
         ("strain increment, implicit flow direction", "Loading/Strain increment", ["0.02", "0.01", "0.005", "0.0025"],
          ["Material/Flow direction=implicit"]),
         ("Newton tolerance", "Solver/Newton tolerance", ["1e-3", "1e-4", "1e-5", "1e-7"], []),
+        # each point's local return (the material's default 1e-11 on its scaled residuals)
+        ("local tolerance", "Material/Local tolerance", ["1e-5", "1e-7", "1e-9", "1e-11", "1e-12"], []),
         # the model the pipeline calibrates from data/dem (softening, reverse loading, apex steepness)
         ("strain increment, calibrated model", "Loading/Strain increment", ["0.02", "0.01", "0.005", "0.0025", "0.00125"],
          ["Material/Model file=data/models/calibrated.json"]),

@@ -101,7 +101,7 @@ LocalResult VolumetricCap::update(const MaterialState& old, const SymmetricTenso
 }
 
 #ifndef NANOPRESS_FEM_WITH_CONSTITUTIVE
-std::unique_ptr<Material> make_nanopowder_material(const std::string&, const std::string&) {
+std::unique_ptr<Material> make_nanopowder_material(const std::string&, const std::string&, double) {
   throw std::runtime_error(
       "Material model 'nanopowder' needs the constitutive library (branch material), which "
       "this build does not have; use 'elastic' or 'cap'");

@@ -35,6 +35,10 @@ void declare_parameters(ParameterHandler& prm) {
                     "file (constitutive library).");
   prm.declare_entry("Model file", "data/models/paper.json", P::Anything(),
                     "Model file of the nanopowder law (relative to the working directory).");
+  prm.declare_entry("Local tolerance", "1e-11", P::Double(1e-15, 1e-3),
+                    "nanopowder: tolerance of each point's local return on its scaled residuals and on "
+                    "the yield function (the material's own default; docs/fem.md, 'Run time against "
+                    "error', measures what looser ones give).");
   prm.declare_entry("Flow direction", "secant", P::Selection("secant|implicit"),
                     "nanopowder: the stress-path direction that sets t and omega = omega1 - "
                     "omega2 tau_p of a plastic step (docs/material.md, 'Flow direction'). "
@@ -187,6 +191,7 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.model = prm.get("Model");
   s.model_file = prm.get("Model file");
   s.flow_direction = prm.get("Flow direction");
+  s.local_tolerance = prm.get_double("Local tolerance");
   s.initial_density = prm.get_double("Initial density");
   s.bulk_modulus = prm.get_double("Bulk modulus");
   s.shear_modulus = prm.get_double("Shear modulus");

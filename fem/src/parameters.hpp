@@ -20,6 +20,7 @@ struct SceneParameters {
   std::string model = "elastic";       // elastic | cap | nanopowder
   std::string model_file = "data/models/paper.json";
   std::string flow_direction = "implicit";  ///< nanopowder: implicit | secant
+  double local_tolerance = 1e-11;           ///< nanopowder: the local return's tolerance
   double initial_density = 0.24;
   double bulk_modulus = 3.0, shear_modulus = 2.0;
   double cap_p0 = 0.02, cap_lambda = 0.2, cap_max_increment = 0.2;

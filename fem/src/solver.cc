@@ -1683,7 +1683,7 @@ std::unique_ptr<Material> make_material(const SceneParameters& p) {
   if (p.model == "cap")
     return std::make_unique<VolumetricCap>(p.bulk_modulus, p.shear_modulus, p.cap_p0, p.cap_lambda,
                                            p.cap_max_increment);
-  return make_nanopowder_material(p.model_file, p.flow_direction);
+  return make_nanopowder_material(p.model_file, p.flow_direction, p.local_tolerance);
 }
 
 SceneResult run_scene(const SceneParameters& p, MPI_Comm comm) {

@@ -569,6 +569,29 @@ TEST_CASE("die unloading of a softening material: no unloading increment longer 
   CHECK(std::abs(fine - limit) < 1.2e-3);
 }
 
+TEST_CASE("Material/Local tolerance reaches the local return: a loose one moves the result, within its size", "[fem][homogeneous]") {
+  // the homogeneous block on "0;0.5" to 1 GPa with the local return's tolerance at 1e-3 (loose)
+  // and the material's default 1e-11: the loose one must change the curve (the parameter is
+  // used) and by no more than its own order (the residuals are scaled by max(p_a, |p|))
+  if (!nanopowder_material_available()) return;
+  auto final_pz = [](const std::string& tolerance) {
+    const SceneResult r = run_scene_text(prm(quiet() + nanopowder() + KV{
+        {"Material/Local tolerance", tolerance}, {"Scene/Type", "homogeneous"}, {"Scene/Geometry", "3d"},
+        {"Geometry/Shape", "block"}, {"Loading/Process", "0;0.5"}, {"Loading/Strain increment", "0.01"},
+        {"Loading/Target pressure", "1"}, {"Loading/Unload", "false"}, {"Mesh/Cells radial", "1"},
+        {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}}));
+    REQUIRE(r.success);
+    return std::make_pair(r.curve.back().mean_p_dir[0], r.curve.back().mean_density);
+  };
+  const auto [px_loose, rho_loose] = final_pz("1e-3");
+  const auto [px_tight, rho_tight] = final_pz("1e-11");
+  INFO("p_x at the end: " << px_loose << " (1e-3) against " << px_tight << " (1e-11); density " << rho_loose
+                           << " against " << rho_tight);
+  CHECK(std::abs(px_loose - px_tight) > 1e-9);
+  CHECK(std::abs(px_loose - px_tight) < 1e-2 * std::abs(px_tight));
+  CHECK(std::abs(rho_loose - rho_tight) < 1e-3);
+}
+
 TEST_CASE("nanopowder adapter: the converted tangent is the derivative of the stress", "[fem][adapter]") {
   if (!nanopowder_material_available()) {
     WARN("constitutive library not built: adapter test skipped");

@@ -86,9 +86,11 @@ class VolumetricCap final : public Material {
 };
 
 /// The nanopowder law of constitutive/ (built when that library is present).
-/// flow_direction: "implicit" or "secant" (constitutive::FlowDirection).
+/// flow_direction: "implicit" or "secant" (constitutive::FlowDirection); local_tolerance: the
+/// return's tolerance on its scaled residuals and on f (constitutive::UpdateOptions::tolerance).
 std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file,
-                                                   const std::string& flow_direction = "implicit");
+                                                   const std::string& flow_direction = "implicit",
+                                                   double local_tolerance = 1e-11);
 bool nanopowder_material_available();
 
 }  // namespace nanopress::fem
