@@ -277,8 +277,8 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
 /// Newton from h0, F(h, &slope) giving F and F', steps clamped to h <= 1 (1 along the fabric,
 /// where the root is often 1 itself: a step to 1 + 1e-16 is a step to 1). An iterate whose own
 /// residual is at rounding (4.5e-16; h and G are <= 1) is the root, and the caller keeps the
-/// evaluation made there (`at_last_evaluation`): with the linear prediction of the start
-/// (solve_reverse_h_newton) that is most solves, one evaluation instead of three. Otherwise a
+/// evaluation made there (`at_last_evaluation`): where the start (solve_reverse_h_newton's linear
+/// prediction) is already the root, one evaluation instead of three. Otherwise a
 /// step below 1e-13 h settles (quadratic: the root to rounding) and is verified by one more
 /// evaluation, which the caller keeps too (a clamped step settles at 1 whether or not it is
 /// the root). Accepting a residual of 1e-12 with a step of 1e-14 h instead, one evaluation

@@ -205,8 +205,9 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
       detail::ReverseEval a;
       detail::residual_jacobian_reverse(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, a);
       // the Newton's evaluation without the input partials: the same R and J to the last bits
-      // (with shear hardening to 1e-10 relative, 1e-11 in R: h's own solve stops at 1e-13 and
-      // starts from the last h solved, History::h_start)
+      // (with shear hardening to 1e-10 relative, 1e-11 in R: h's own solve starts from the linear
+      // prediction of the last h solved (History::h_start) and stops at a residual at rounding or
+      // a settled step of 1e-13 h, so the two evaluations may stop at neighbouring iterates)
       detail::ReverseEval plain;
       detail::residual_jacobian_reverse<false>(c, h, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, plain);
       const double same = m.shear.active() ? 1e-10 : 1e-14;
