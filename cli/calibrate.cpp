@@ -30,6 +30,7 @@ struct CalibrateOptions {
   bool no_apex_steepness = false;
   std::string unloading_level = "forward";
   std::string reverse_reference = "loading";
+  std::vector<double> shear_fade = {settings.shear_fade_start, settings.shear_fade_end};
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -173,6 +174,18 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_option("--shear-fit-pmax", o->settings.shear_fit_pz_max_GPa,
                   "the DEM's loading rows up to this p_z [GPa] enter the shear-hardening fit")
       ->check(CLI::Range(0.01, 100.0))->capture_default_str();
+  cmd->add_option("--shear-recovery-density", o->settings.shear_recovery_density,
+                  "held in the shear-hardening fit: the plastic compaction (in rho_c) over which the shear offset "
+                  "recovers by 1/e (yield.shear_hardening.recovery_density)")
+      ->check(CLI::Range(1e-3, 1.0))->capture_default_str();
+  cmd->add_option("--shear-hardening-floor", o->settings.shear_hardening_floor,
+                  "held in the shear-hardening fit: the least d rho_plast / d rho_c that the offset's saturation "
+                  "leaves (yield.shear_hardening.hardening_floor)")
+      ->check(CLI::Range(0.05, 0.5))->capture_default_str();
+  cmd->add_option("--shear-fade", o->shear_fade,
+                  "held in the shear-hardening fit: the rho_c where the applied shear offset fades from full to 0 "
+                  "(yield.shear_hardening.fade_rho_plast; end at least 0.01 above start, both in (0, 1))")
+      ->expected(2)->delimiter(',')->capture_default_str();
   cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();
@@ -192,6 +205,11 @@ void add_calibrate_command(CLI::App& app) {
   cmd->callback([o, cmd]() {
     if (!o->paper_model_out.empty() && o->paper_model.empty())
       throw std::invalid_argument("--paper-model-out needs --paper-model (e.g. data/models/paper.json)");
+    if (!(o->shear_fade.size() == 2 && o->shear_fade[0] > 0.0 && o->shear_fade[0] + 0.01 <= o->shear_fade[1] &&
+          o->shear_fade[1] < 1.0))
+      throw std::invalid_argument("--shear-fade: needs two solid fractions start, end with 0 < start, start + 0.01 <= end < 1");
+    o->settings.shear_fade_start = o->shear_fade[0];
+    o->settings.shear_fade_end = o->shear_fade[1];
     for (double L : o->settings.levels)
       if (!(L > 0 && L < 1)) throw std::invalid_argument("--levels: " + std::to_string(L) + " is not a solid fraction in (0, 1)");
     std::string command = "nanopress calibrate";

@@ -75,7 +75,8 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
     j["yield"]["shear_hardening"] = {{"eta", m.shear.eta},
                                      {"threshold", m.shear.threshold},
                                      {"recovery_density", m.shear.recovery_density},
-                                     {"fade_rho_plast", {m.shear.fade_start, m.shear.fade_end}}};
+                                     {"fade_rho_plast", {m.shear.fade_start, m.shear.fade_end}},
+                                     {"hardening_floor", m.shear.hardening_floor}};
   if (m.reverse.active())
     j["yield"]["reverse"] = {{"ratio", m.reverse.ratio},
                              {"memory_strain", m.reverse.memory_strain},

@@ -293,7 +293,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
            "saturation C, dδ = η (1 − δ/C) (dγ^p − threshold dρ_c)+, recovers exponentially over a plastic compaction of "
         << num(v.shear.recovery_density) << " in ρ_c and fades out between ρ_c = " << num(v.shear.fade_start) << " and "
         << num(v.shear.fade_end) << " (held; C = " << num(v.shear.saturation())
-        << " keeps dρ_plast/dρ_c ≥ 1/2, docs/material.md). η fitted with the point driver (step " << num(v.strain_step)
+        << " keeps dρ_plast/dρ_c ≥ " << num(v.shear.hardening_floor) << ", docs/material.md). η fitted with the point driver (step " << num(v.strain_step)
         << ") to the " << v.points << " averaged loading rows up to p_z = " << num(v.pz_max_GPa) << " GPa of the "
         << v.processes.size() << " sheared processes, least squares in ρ at the DEM's p_z, golden section in ln η for "
            "each threshold of a grid: η = "

@@ -32,6 +32,7 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
   fit.shear.recovery_density = s.shear_recovery_density;
   fit.shear.fade_start = s.shear_fade_start;
   fit.shear.fade_end = s.shear_fade_end;
+  fit.shear.hardening_floor = s.shear_hardening_floor;
   std::vector<LoadingTarget> targets;
   for (const ProcessCurve& c : curves) {
     if (c.uniform()) continue;

@@ -121,6 +121,8 @@ void ModelParameters::validate() const {
     r.fail("yield.shear_hardening.recovery_density", "must lie in [0.001, 1]");
   if (!(shear.fade_start > 0.0 && shear.fade_start + 0.01 <= shear.fade_end && shear.fade_end < 1.0))
     r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a, a + 0.01 <= b < 1");
+  if (!(shear.hardening_floor >= 0.05 && shear.hardening_floor <= 0.5))
+    r.fail("yield.shear_hardening.hardening_floor", "must lie in [0.05, 0.5]");
 }
 
 ModelParameters parse_model_json(const std::string& text, const std::string& name) {
@@ -209,11 +211,13 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
   if (y.contains("shear_hardening")) {
     const json& sh = y.at("shear_hardening");
-    r.only_keys(sh, "yield.shear_hardening", {"eta", "threshold", "recovery_density", "fade_rho_plast"});
+    r.only_keys(sh, "yield.shear_hardening", {"eta", "threshold", "recovery_density", "fade_rho_plast", "hardening_floor"});
     m.shear.eta = r.number(sh, "yield.shear_hardening", "eta", 0.0, 100.0);
     if (sh.contains("threshold")) m.shear.threshold = r.number(sh, "yield.shear_hardening", "threshold", 0.0, 100.0);
     if (sh.contains("recovery_density"))
       m.shear.recovery_density = r.number(sh, "yield.shear_hardening", "recovery_density", 1e-3, 1.0);
+    if (sh.contains("hardening_floor"))
+      m.shear.hardening_floor = r.number(sh, "yield.shear_hardening", "hardening_floor", 0.05, 0.5);
     if (sh.contains("fade_rho_plast")) {
       const std::vector<double> fade = r.numbers(sh, "yield.shear_hardening", "fade_rho_plast");
       if (fade.size() != 2 || !(fade[0] > 0.0 && fade[0] + 0.01 <= fade[1] && fade[1] < 1.0))

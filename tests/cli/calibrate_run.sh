@@ -16,6 +16,8 @@ report = "calibration.md"
 figures = "figures"
 paper-model = "$src/data/models/paper.json"
 paper-model-out = "paper_refreshed.json"
+shear-fade = "0.40,0.56"
+shear-recovery-density = 0.2
 TOML
 "$exe" calibrate --input calibrate.toml
 for f in model.json calibration.md paper_refreshed.json figures/tables/points.csv figures/tables/levels.csv \
@@ -37,6 +39,8 @@ for k in ("k1_GPa", "k3", "tau1.c0", "tau2.c1", "omega1", "omega2"):
     assert "interval" in v and v["interval"][0] <= v["interval"][1], (k, v)
     assert "paper" in v, k
 assert len(p["fit_residuals"]["points"]) > 10
+sh = m["yield"]["shear_hardening"]  # the held settings reach the fitted model
+assert sh["fade_rho_plast"] == [0.40, 0.56] and sh["recovery_density"] == 0.2, sh
 r = json.load(open("paper_refreshed.json"))
 assert r["elastic"]["k1_GPa"] == 10.987 and r["yield"]["tau1"]["c0"] == 2.4
 assert "NOT from the paper" in r["provenance"]["source"]

@@ -54,21 +54,25 @@ TEST_CASE("shear hardening: 1:1 untouched, a sheared path compacts later, the of
 
 TEST_CASE("shear hardening: compaction never shrinks the surface, the offset stays below its saturation",
           "[shear]") {
-  // d rho_plast / d rho_c >= 1/2 where max(C / recovery, eta threshold) + 1.5 C / fade width =
-  // 1/2 holds: over old offsets up to C, compactions across the fade and shears of any size,
-  // with and without a threshold, rho_plast(rho_c) is increasing with slope >= 1/2 and
-  // rho_plast(gamma) nondecreasing, delta in [0, C]
+  // d rho_plast / d rho_c >= floor where max(C / recovery, eta threshold) + 1.5 C / fade width <=
+  // 1 - floor holds: over old offsets up to C, compactions across the fade and shears of any
+  // size, with and without a threshold, for the floors 0.5 (files without the key), 0.2
+  // (calibrate's) and 0.05 (the least allowed), rho_plast(rho_c) is increasing with slope >=
+  // the floor and rho_plast(gamma) nondecreasing, delta in [0, C]
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  double min_slope = 10;
-  for (int n = 0; n < 40000; ++n) {
+  const double floors[3] = {0.5, 0.2, 0.05};
+  double min_margin[3] = {10, 10, 10};  // the smallest slope above each floor
+  for (int n = 0; n < 60000; ++n) {
     ShearHardening sh;
+    const int which = (n / 4) % 3;
+    sh.hardening_floor = floors[which];
     sh.eta = n % 2 ? 0.5 : 0.2;
     sh.threshold = n % 2 ? 0.0 : 2.0;  // eta threshold 0.4, the largest allowed
     sh.recovery_density = n % 4 < 2 ? 0.12 : 0.03;
     sh.fade_start = 0.44, sh.fade_end = 0.60;
     const double C = sh.saturation(), w = sh.fade_end - sh.fade_start;
-    CHECK(std::max(C / sh.recovery_density, sh.eta * sh.threshold) + 1.5 * C / w <= 0.5 + 1e-12);
+    CHECK(std::max(C / sh.recovery_density, sh.eta * sh.threshold) + 1.5 * C / w <= 1.0 - sh.hardening_floor + 1e-12);
     detail::History h;
     const double rc_n = 0.3 + 0.35 * u(rng);
     h.shear_delta = C * u(rng);
@@ -82,8 +86,8 @@ TEST_CASE("shear hardening: compaction never shrinks the surface, the offset sta
     const double dg = 1e-6 * std::max(gamma, 1e-2);  // < gamma / 10: both sides have gamma > 0
     const detail::ShearOffset s2 = detail::shear_offset(sh, h, rc_n + gain, gamma + dg);
     const detail::ShearOffset s3 = detail::shear_offset(sh, h, rc_n + gain, gamma - dg);
-    min_slope = std::min(min_slope, (s1.rho - s0.rho) / d);
-    CHECK(s0.d_rho_c >= 0.5 - 1e-12);
+    min_margin[which] = std::min(min_margin[which], (s1.rho - s0.rho) / d - sh.hardening_floor);
+    CHECK(s0.d_rho_c >= sh.hardening_floor - 1e-12);
     CHECK(s0.delta >= 0.0);
     CHECK(s0.delta <= C * (1.0 + 1e-12));
     CHECK(s2.rho >= s0.rho);
@@ -96,9 +100,11 @@ TEST_CASE("shear hardening: compaction never shrinks the surface, the offset sta
     // no compaction, no shear: the state's own rho_plast
     CHECK(detail::shear_offset(sh, h, rc_n, 0.0).rho == Approx(h.rho_plast_n).epsilon(1e-15));
   }
-  INFO("smallest slope d rho_plast / d rho_c: " << min_slope);
-  CHECK(min_slope >= 0.5 - 1e-6);
-  CHECK(min_slope < 0.9);  // the bound is approached, not vacuous
+  for (int k = 0; k < 3; ++k) {
+    INFO("floor " << floors[k] << ": smallest slope d rho_plast / d rho_c above it " << min_margin[k]);
+    CHECK(min_margin[k] >= -1e-6);
+    CHECK(min_margin[k] < 0.4);  // the bound is approached, not vacuous
+  }
 }
 
 TEST_CASE("shear hardening: tangent exact and fuzz clean for both flow rules, reverse loading on", "[shear][tangent][fuzz]") {
@@ -110,18 +116,20 @@ TEST_CASE("shear hardening: tangent exact and fuzz clean for both flow rules, re
 }
 
 TEST_CASE("shear hardening: the fit recovers eta of a material from its own curves", "[shear][calibration]") {
+  // the truth holds what the fit holds: calibrate's recovery, fade and hardening floor
+  calibration::Settings s;
+  s.shear_thresholds = {0.0, 1.0, 2.0};
   ModelParameters truth = testing::paper_model_with(1.0, 1.0);
   truth.shear.eta = 0.15;
   truth.shear.threshold = 1.0;
-  truth.shear.recovery_density = 0.12;
-  truth.shear.fade_start = 0.44, truth.shear.fade_end = 0.60;
+  truth.shear.recovery_density = s.shear_recovery_density;
+  truth.shear.fade_start = s.shear_fade_start, truth.shear.fade_end = s.shear_fade_end;
+  truth.shear.hardening_floor = s.shear_hardening_floor;
   const NanopowderMaterial mat(truth);
   PointSettings st;
   st.density0 = 0.32, st.p_max = 1.0, st.strain_step = 0.001, st.unload = false;
   const std::vector<calibration::ProcessCurve> curves =
       testing::point_curves(mat, {{0.0, 0.0}, {0.0, 1.0}, {0.0, -0.2}, {1.0, 1.0}}, st);
-  calibration::Settings s;
-  s.shear_thresholds = {0.0, 1.0, 2.0};
   const calibration::ShearFit fit = calibration::fit_shear(curves, without_shear(truth), s);
   REQUIRE(fit.fitted);
   INFO("eta " << fit.shear.eta << ", threshold " << fit.shear.threshold << ", RMS " << fit.rms_rho << " (without "
@@ -153,15 +161,25 @@ TEST_CASE("yield.shear_hardening in a model file: read, and out of range refused
   CHECK(m.shear.fade_start == 0.45);
   CHECK(m.shear.fade_end == 0.55);
   CHECK(m.shear.saturation() == Approx(0.5 / (10.0 + 15.0)));  // 0.02 (the threshold's bound: 0.02 too)
-  // defaults: no threshold, calibrate's recovery and fade
+  // a lower hardening floor leaves more of d rho_plast / d rho_c to the offset
+  const ModelParameters f = parse_model_json(
+      with(R"({"eta": 0.1, "threshold": 2, "recovery_density": 0.1, "fade_rho_plast": [0.45, 0.55],
+               "hardening_floor": 0.2})"),
+      "sh.json");
+  CHECK(f.shear.hardening_floor == 0.2);
+  CHECK(f.shear.saturation() == Approx(0.8 / (10.0 + 15.0)));  // 0.032 (the threshold's: (0.8 - 0.2) / 15 = 0.04)
+  // defaults: no threshold, session 17's recovery, fade and floor
   const ModelParameters d = parse_model_json(with(R"({"eta": 0.1})"), "sh.json");
   CHECK(d.shear.threshold == 0.0);
   CHECK(d.shear.recovery_density == 0.12);
   CHECK(d.shear.fade_start == 0.44);
+  CHECK(d.shear.hardening_floor == 0.5);
   for (auto [block, key] : {std::pair{R"({"eta": -1, "recovery_density": 0.1})", "yield.shear_hardening.eta"},
                             {R"({"eta": 0.5, "threshold": 1})", "yield.shear_hardening.threshold"},
                             {R"({"eta": 0.1, "fade_rho_plast": [0.5, 0.505]})", "yield.shear_hardening.fade_rho_plast"},
                             {R"({"eta": 0.1, "recovery_density": 0})", "yield.shear_hardening.recovery_density"},
+                            {R"({"eta": 0.1, "hardening_floor": 0.6})", "yield.shear_hardening.hardening_floor"},
+                            {R"({"eta": 0.1, "hardening_floor": 0.01})", "yield.shear_hardening.hardening_floor"},
                             {R"({"eta": 0.1, "recovery_density": 0.1, "fade_rho_plast": [0.6, 0.5]})",
                              "yield.shear_hardening.fade_rho_plast"},
                             {R"({"eta": 0.1, "recovery_density": 0.1, "rate": 2})", "yield.shear_hardening"}}) {

@@ -694,7 +694,10 @@ TEST_CASE("nanopowder adapter: the shear-hardening offset survives the history r
   INFO("at p_z " << -s.stress[2][2] << ": offset " << s.internal[9] << ", applied " << s.internal[10] << ", rho "
                  << s.density << " (material " << c.density << ")");
   CHECK(s.internal[9] > 0.005);
-  CHECK(s.internal[10] == Approx(s.internal[9]).epsilon(1e-12));  // below the fade: all of it
+  // the applied part is the offset times the fade at the compaction's own rho_c
+  double fade, dfade;
+  law.parameters().shear.fade(s.density_plast - s.internal[10], fade, dfade);
+  CHECK(s.internal[10] == Approx(s.internal[9] * fade).epsilon(1e-12));
   CHECK(s.internal[9] == Approx(c.shear_offset).epsilon(1e-10));
   CHECK(s.density_plast == Approx(c.density_plast).epsilon(1e-12));
   CHECK(-s.stress[2][2] == Approx(-c.stress(2, 2)).epsilon(1e-10));

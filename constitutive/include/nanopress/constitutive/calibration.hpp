@@ -54,12 +54,15 @@ struct Settings {
   double reverse_end_weight = 0.9;
   /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
   bool shear_hardening = true;
-  /// its recovery density and fade, held (ModelParameters::ShearHardening): on data/dem, with
-  /// eta fitted for each, recovery 0.06 / fade [0.46, 0.54] left the loading at 0.1 GPa at RMS
-  /// 0.0054 in rho, 0.12 / [0.44, 0.60] at 0.0043, 0.15 / [0.42, 0.62] at 0.0036 but 0.0016
-  /// at 1 GPa (0.0010) (session 17, docs/material.md, "Sheared loading")
-  double shear_recovery_density = 0.12;
-  double shear_fade_start = 0.44, shear_fade_end = 0.60;
+  /// its recovery density, fade and hardening floor, held (ModelParameters::ShearHardening). With
+  /// the floor 0.5 of session 17 the saturation C bound the offset wherever the fade was narrow
+  /// (eta then made no difference); the floor 0.2 lets C reach 0.074 here. On data/dem, each a
+  /// full calibrate (docs/material.md, "Against the DEM"): the DEM's loading rows met within 2
+  /// SEM, mean over the processes, 50 % with 0.12 / [0.44, 0.60] / 0.5 (session 17), 60 % with
+  /// 0.3 / [0.34, 0.54] / 0.2, 60 % with 0.5 / [0.30, 0.54], 53 % with 0.2 / [0.30, 0.54]
+  double shear_recovery_density = 0.3;
+  double shear_fade_start = 0.34, shear_fade_end = 0.54;
+  double shear_hardening_floor = 0.2;  ///< ShearHardening::hardening_floor of the fitted model
   double shear_fit_pz_max_GPa = 1.0;  ///< the DEM's loading rows up to this p_z enter the fit
   /// the thresholds tried (ShearHardening::threshold), eta fitted for each
   std::vector<double> shear_thresholds = {0.0, 0.5, 1.0, 1.5, 2.0, 3.0};

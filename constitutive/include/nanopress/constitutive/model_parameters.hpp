@@ -114,12 +114,16 @@ struct ShearHardening {
   double eta = 0.0;                 ///< offset per unit plastic shear strain at delta = 0 (0: off)
   double threshold = 0.0;           ///< plastic shear per unit compaction (in rho_c) that does not harden
   double recovery_density = 0.12;   ///< plastic compaction (in rho_c) over which delta recovers (1/e)
-  double fade_start = 0.44, fade_end = 0.60;  ///< rho_c where the applied offset fades out (calibrate's)
+  double fade_start = 0.44, fade_end = 0.60;  ///< rho_c where the applied offset fades out
+  /// the least d rho_plast / d rho_c that the saturation C leaves (compaction always hardens):
+  /// 0.5 in files without the key (session 17's bound), calibrate's 0.2 since session 19
+  double hardening_floor = 0.5;
   bool active() const { return eta > 0.0; }
-  /// the saturation C of delta (above); eta threshold < 1/2 (ModelParameters::validate)
+  /// the saturation C of delta (above): recovery, fade and threshold growth together take at most
+  /// 1 - hardening_floor of d rho_plast / d rho_c; eta threshold <= 0.4 < 1 - floor (validate)
   double saturation() const {
-    const double w = fade_end - fade_start;
-    return std::min(0.5 / (1.0 / recovery_density + 1.5 / w), (0.5 - eta * threshold) * w / 1.5);
+    const double w = fade_end - fade_start, q = 1.0 - hardening_floor;
+    return std::min(q / (1.0 / recovery_density + 1.5 / w), (q - eta * threshold) * w / 1.5);
   }
   /// F and dF/drho_c
   void fade(double rho_c, double& F, double& dF) const {
