@@ -117,6 +117,14 @@ void run(PointOptions& o, CLI::App* cmd) {
     std::printf("  %-6s %-6s %6zu %10.4g %10.4g %s\n", e.phase == 0 ? "load" : "unload", e.name.c_str(), e.points,
                 e.rms, e.max_abs, sem);
   }
+  if (!c.load_pz_bands.empty()) {
+    std::printf("  loading p_z by density band (DEM rows within 2 SEM; mean (model - DEM) / DEM where p_z >= 1 MPa):\n");
+    for (const DensityBand& b : c.load_pz_bands) {
+      char rel[32] = "-";
+      if (std::isfinite(b.mean_relative)) std::snprintf(rel, sizeof rel, "%+.1f %%", 100 * b.mean_relative);
+      std::printf("    rho %.2f-%.2f: %3zu of %3zu within, %s\n", b.lo, b.hi, b.within_2sem, b.points, rel);
+    }
+  }
   std::printf("  loading density at equal p_z: rms %.4f, max %.4f\n", c.density_rms_load, c.density_max_load);
   for (const auto& [pz, d] : c.density_error_at_pz)
     if (std::isfinite(d)) std::printf("    p_z = %4g GPa: rho_model - rho_DEM = %+.4f\n", pz, d);

@@ -12,13 +12,12 @@ loading density error at p_z = 0.1, 1 and 5 GPa, its RMS over the whole loading 
 share of the DEM's loading rows whose p_z the model meets within 2 SEM at equal density. Then the
 summary lines: the unloaded densities (RMS, largest miss, how many within 2 SEM), the sheared
 unloading branches (RMS of their p_z RMS), the loading (RMS at 0.1 GPa, largest at 1 and 5 GPa)
-and the range of the within-2-SEM shares. Last, the loading by density band: per process and band, the
-DEM's loading rows met within 2 SEM and the mean relative p_z error (model - DEM) / DEM at equal
-density, which shows where along the curve the misses lie. Only the standard library; nothing is
-written but stdout.
+and the range of the within-2-SEM shares. Last, the loading by density band as `point --compare`
+prints it: per process and band of 0.05 in density, the DEM's loading rows met within 2 SEM and the
+mean relative p_z error (model - DEM) / DEM at equal density where p_z >= 1 MPa, which shows where
+along the curve the misses lie. Only the standard library; nothing is written but stdout.
 """
 import argparse
-import bisect
 import csv
 import glob
 import math
@@ -33,39 +32,6 @@ def last_row(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     return rows[-1]
-
-
-# density bands of the loading table by band (solid fraction)
-BANDS = (0.30, 0.40, 0.45, 0.50, 0.55, 0.60, 0.65, 0.72)
-
-
-def loading_bands(curve, model_csv):
-    """Per band of BANDS: (DEM rows met within 2 SEM, DEM rows, mean relative p_z error) of the
-    model's loading p_z at the DEM's loading densities (linear between the model's rows)."""
-    with open(model_csv, newline="") as f:
-        model = [r for r in csv.DictReader(f) if r["phase"] == "load"]
-    with open(curve, newline="") as f:
-        dem = [r for r in csv.DictReader(f) if r["phase"] == "load"]
-    rho = [float(r["density"]) for r in model]
-    pz = [float(r["p_z"]) for r in model]
-    out = []
-    for lo, hi in zip(BANDS[:-1], BANDS[1:]):
-        inside = n = 0
-        rel = 0.0
-        for r in dem:
-            x = float(r["density"])
-            if not lo <= x < hi:
-                continue
-            i = bisect.bisect_left(rho, x)
-            if i <= 0 or i >= len(rho) or rho[i] == rho[i - 1]:
-                continue
-            p_model = pz[i - 1] + (pz[i] - pz[i - 1]) * (x - rho[i - 1]) / (rho[i] - rho[i - 1])
-            p_dem, sem = float(r["p_z"]), float(r["p_z_sem"])
-            n += 1
-            inside += abs(p_model - p_dem) <= 2 * sem
-            rel += (p_model - p_dem) / p_dem
-        out.append((inside, n, rel / n if n else math.nan))
-    return out
 
 
 def run_point(np_bin, model, curve, step, flow, workdir):
@@ -88,7 +54,11 @@ def run_point(np_bin, model, curve, step, flow, workdir):
     at["rms"] = float(load_rms.group(1)) if load_rms else math.nan
     if not unload:
         sys.exit(f"no unloaded density in the output of {' '.join(cmd)}")
-    at["bands"] = loading_bands(curve, out)
+    # `point --compare`'s loading p_z by density band: (lo, hi) -> (within, rows, mean relative)
+    at["bands"] = {(float(m.group(1)), float(m.group(2))): (int(m.group(3)), int(m.group(4)),
+                                                            float(m.group(5)) / 100 if m.group(5) else math.nan)
+                   for m in re.finditer(r"^\s*rho ([0-9.]+)-([0-9.]+):\s*(\d+) of\s*(\d+) within, (?:([+-][0-9.]+) %|-)",
+                                        text, re.M)}
     return float(unload.group(1)), float(unload.group(2)), (float(pz_unload.group(1)) if pz_unload else math.nan), at
 
 
@@ -141,18 +111,23 @@ def main():
     if shares:
         print(f"loading p_z within 2 SEM of the DEM at the DEM's densities: {min(shares):.0f} … {max(shares):.0f} % "
               f"of the rows per process, mean {sum(shares) / len(shares):.0f} %")
-    print("\nloading by density band: the DEM's rows met within 2 SEM, and the mean relative p_z error at equal density\n")
-    print("| process | " + " | ".join(f"{lo:.2f}–{hi:.2f}" for lo, hi in zip(BANDS[:-1], BANDS[1:])) + " |")
-    print("|---|" + "---|" * (len(BANDS) - 1))
-    totals = [[0, 0] for _ in BANDS[:-1]]
-    for process, _, _, _, _, at in rows:
-        cells = []
-        for k, (inside, n, rel) in enumerate(at["bands"]):
-            totals[k][0] += inside
-            totals[k][1] += n
-            cells.append(f"{inside}/{n}, {100 * rel:+.1f} %" if n else "–")
-        print(f"| {process} | " + " | ".join(cells) + " |")
-    print("| all | " + " | ".join(f"{100 * i / n:.0f} %" if n else "–" for i, n in totals) + " |")
+    bands = sorted({b for r in rows for b in r[5]["bands"]})
+    if bands:
+        print("\nloading by density band (`point --compare`): the DEM's rows met within 2 SEM, and the mean relative "
+              "p_z error at equal density where p_z >= 1 MPa\n")
+        print("| process | " + " | ".join(f"{lo:.2f}–{hi:.2f}" for lo, hi in bands) + " |")
+        print("|---|" + "---|" * len(bands))
+        totals = {b: [0, 0] for b in bands}
+        for process, _, _, _, _, at in rows:
+            cells = []
+            for b in bands:
+                inside, n, rel = at["bands"].get(b, (0, 0, math.nan))
+                totals[b][0] += inside
+                totals[b][1] += n
+                cells.append("–" if not n else f"{inside}/{n}" + (f", {100 * rel:+.1f} %" if math.isfinite(rel) else ""))
+            print(f"| {process} | " + " | ".join(cells) + " |")
+        print("| all | " + " | ".join(f"{100 * totals[b][0] / totals[b][1]:.0f} %" if totals[b][1] else "–"
+                                      for b in bands) + " |")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -125,17 +126,38 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
       e.name = q;
       e.phase = phase;
       const bool sem = dem.has(q + "_sem");
+      const bool bands = phase == 0 && q == "p_z";
+      std::map<long, DensityBand> by_band;
+      std::map<long, std::size_t> relative_rows;
       std::size_t inside = 0;
       double s2 = 0;
       for (std::size_t i = 0; i < ph.size(); ++i) {
         if (int(ph[i]) != phase) continue;
         const double mv = interp(xy, rho[i]);
         if (!std::isfinite(mv)) continue;
-        const double err = mv - dem.values.at(q)[i];
+        const double dv = dem.values.at(q)[i], err = mv - dv;
         ++e.points;
         s2 += err * err;
         e.max_abs = std::max(e.max_abs, std::fabs(err));
-        if (sem && std::fabs(err) <= 2 * dem.values.at(q + "_sem")[i]) ++inside;
+        const bool in = sem && std::fabs(err) <= 2 * dem.values.at(q + "_sem")[i];
+        if (in) ++inside;
+        if (bands) {
+          const long k = long(std::floor(rho[i] / CurveComparison::band_width));
+          DensityBand& b = by_band[k];
+          b.lo = double(k) * CurveComparison::band_width;
+          b.hi = double(k + 1) * CurveComparison::band_width;
+          ++b.points;
+          if (in) ++b.within_2sem;
+          if (dv >= 1e-3) {  // below, the relative error of a nearly unloaded powder says little
+            b.mean_relative += err / dv;
+            ++relative_rows[k];
+          }
+        }
+      }
+      for (auto& [k, b] : by_band) {
+        const std::size_t n = relative_rows[k];
+        b.mean_relative = n ? b.mean_relative / double(n) : std::numeric_limits<double>::quiet_NaN();
+        c.load_pz_bands.push_back(b);
       }
       if (e.points == 0) continue;
       e.rms = std::sqrt(s2 / double(e.points));

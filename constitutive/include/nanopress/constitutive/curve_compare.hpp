@@ -31,8 +31,23 @@ struct QuantityError {
   double within_2sem = -1;         ///< fraction of points with |error| <= 2 SEM (-1: no SEM column)
 };
 
+/// The loading p_z against density within one density band [lo, hi): where along the curve the
+/// misses lie (docs/material.md, "Against the DEM").
+struct DensityBand {
+  double lo = 0, hi = 0;
+  std::size_t points = 0;        ///< DEM loading rows in the band that the model's loading covers
+  std::size_t within_2sem = 0;   ///< of those, |model - DEM| <= 2 SEM (0 without a p_z_sem column)
+  double mean_relative = 0;      ///< mean of (model - DEM) / DEM over the rows with p_z >= 1e-3 GPa
+                                 ///< (NaN where none)
+};
+
 struct CurveComparison {
   std::vector<QuantityError> errors;
+  /// loading p_z by density band of width band_width (from a multiple of it; the rows of the
+  /// "load p_z" line of `errors`, so the bands' within_2sem add up to its share); empty bands
+  /// left out
+  static constexpr double band_width = 0.05;
+  std::vector<DensityBand> load_pz_bands;
   /// loading: rho_model(p_z) - rho_DEM(p_z) at these p_z [GPa] (NaN where not covered)
   std::vector<std::pair<double, double>> density_error_at_pz;
   double density_rms_load = 0, density_max_load = 0;
