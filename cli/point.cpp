@@ -118,11 +118,14 @@ void run(PointOptions& o, CLI::App* cmd) {
                 e.rms, e.max_abs, sem);
   }
   if (!c.load_pz_bands.empty()) {
-    std::printf("  loading p_z by density band (DEM rows within 2 SEM; mean (model - DEM) / DEM where p_z >= 1 MPa):\n");
+    const bool sem = dem.has("p_z_sem");  // a single run has no error bars to be within
+    std::printf("  loading p_z by density band (%smean (model - DEM) / DEM where p_z >= 1 MPa):\n",
+                sem ? "DEM rows within 2 SEM; " : "");
     for (const DensityBand& b : c.load_pz_bands) {
       char rel[32] = "-";
       if (std::isfinite(b.mean_relative)) std::snprintf(rel, sizeof rel, "%+.1f %%", 100 * b.mean_relative);
-      std::printf("    rho %.2f-%.2f: %3zu of %3zu within, %s\n", b.lo, b.hi, b.within_2sem, b.points, rel);
+      if (sem) std::printf("    rho %.2f-%.2f: %3zu of %3zu within, %s\n", b.lo, b.hi, b.within_2sem, b.points, rel);
+      else std::printf("    rho %.2f-%.2f: %3zu rows, %s\n", b.lo, b.hi, b.points, rel);
     }
   }
   std::printf("  loading density at equal p_z: rms %.4f, max %.4f\n", c.density_rms_load, c.density_max_load);

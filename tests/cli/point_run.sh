@@ -44,5 +44,8 @@ out=$("$exe" point --model "$src/data/models/paper.json" --compare "$src/tests/d
 echo "$out"
 grep -q "strain process 0:0" <<<"$out" || { echo "process not taken from the DEM file"; exit 1; }
 grep -q "load   p_z" <<<"$out" || { echo "no p_z error line"; exit 1; }
+# a single run has no _sem columns: the density bands give rows and relative errors, no share
+grep -Eq "rho 0\.30-0\.35: +[0-9]+ rows, [+-][0-9.]+ %" <<<"$out" || { echo "no density band line"; exit 1; }
+if grep -q " within, " <<<"$out"; then echo "a within-2-SEM count without SEM columns"; exit 1; fi
 [ -s cmp.csv ] || { echo "no comparison table"; exit 1; }
 echo "ok"
