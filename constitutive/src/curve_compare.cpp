@@ -127,8 +127,7 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
       e.phase = phase;
       const bool sem = dem.has(q + "_sem");
       const bool bands = phase == 0 && q == "p_z";
-      std::map<long, DensityBand> by_band;
-      std::map<long, std::size_t> relative_rows;
+      std::map<long, std::pair<DensityBand, std::size_t>> by_band;  // the band, its rows with a relative error
       std::size_t inside = 0;
       double s2 = 0;
       for (std::size_t i = 0; i < ph.size(); ++i) {
@@ -143,19 +142,19 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
         if (in) ++inside;
         if (bands) {
           const long k = long(std::floor(rho[i] / CurveComparison::band_width));
-          DensityBand& b = by_band[k];
+          auto& [b, relative_rows] = by_band[k];
           b.lo = double(k) * CurveComparison::band_width;
           b.hi = double(k + 1) * CurveComparison::band_width;
           ++b.points;
           if (in) ++b.within_2sem;
           if (dv >= 1e-3) {  // below, the relative error of a nearly unloaded powder says little
             b.mean_relative += err / dv;
-            ++relative_rows[k];
+            ++relative_rows;
           }
         }
       }
-      for (auto& [k, b] : by_band) {
-        const std::size_t n = relative_rows[k];
+      for (auto& [k, entry] : by_band) {
+        auto& [b, n] = entry;
         b.mean_relative = n ? b.mean_relative / double(n) : std::numeric_limits<double>::quiet_NaN();
         c.load_pz_bands.push_back(b);
       }
