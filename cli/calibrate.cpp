@@ -159,7 +159,7 @@ void add_calibrate_command(CLI::App& app) {
                   "|d eps_zz| of the reverse-loading fit's point runs")
       ->check(CLI::Range(1e-5, 0.01))->capture_default_str();
   cmd->add_option("--reverse-end-weight", o->settings.reverse_end_weight,
-                  "weight of the unloaded densities in the reverse-loading fit's misfit, the rest on the unloading "
+                  "weight of the unloaded densities in the reverse-loading fit's loss, the rest on the unloading "
                   "rows (docs/calibration.md)")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
@@ -186,7 +186,14 @@ void add_calibrate_command(CLI::App& app) {
                   "held in the shear-hardening fit: the rho_c where the applied shear offset fades from full to 0 "
                   "(yield.shear_hardening.fade_rho_plast; end at least 0.01 above start, both in (0, 1))")
       ->expected(2)->delimiter(',')->capture_default_str();
-  cmd->add_option("--pa-nodes", o->settings.pa_nodes, "nodes of the p_a(rho_plast) table")->check(CLI::Range(4, 1000))->capture_default_str();
+  cmd->add_option("--pa-nodes", o->settings.pa_nodes,
+                  "nodes of the p_a(rho_plast) table from p = 1 MPa (or --pa-p-min) to the top of the 1:1 curve, "
+                  "equally spaced in ln p; the same spacing below, down to --pa-p-min")
+      ->check(CLI::Range(4, 1000))->capture_default_str();
+  cmd->add_option("--pa-p-min", o->settings.pa_p_min_GPa,
+                  "lowest p [GPa] of the 1:1 curve that enters the p_a(rho_plast) table (below it p_a is extrapolated "
+                  "in ln p_a; the DEM's fill is at p < 0)")
+      ->check(CLI::Range(1e-7, 1.0))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();
   cmd->add_option("--omega-level-min", o->settings.omega_level_min,

@@ -216,6 +216,37 @@ std::vector<std::string> averaged_curves(const std::string& data) {
   return out;
 }
 
+std::string format_density(double rho) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", rho);
+  return buf;
+}
+
+/// The fill density of the data set: the lowest first-row `density` of its averaged curves (0 if
+/// none can be read). The DEM poured its powder there; the calibrated p_a table starts just
+/// above it, and below it p_a is an extrapolation (on a 400-particle set filled at 0.34, the
+/// table's first slope put p_a(0.24) at 1e-13 GPa, where a die pressed from 0.24 cut at once).
+double data_fill_density(const std::vector<std::string>& curves) {
+  double fill = 0.0;
+  for (const std::string& path : curves) {
+    std::ifstream in(path);
+    std::string header, row;
+    if (!std::getline(in, header) || !std::getline(in, row)) continue;
+    std::stringstream hs(header), rs(row);
+    std::string name, value;
+    while (std::getline(hs, name, ',') && std::getline(rs, value, ','))
+      if (name == "density") {
+        try {
+          const double rho = std::stod(value);
+          if (rho > 0.0 && rho < 1.0 && (fill == 0.0 || rho < fill)) fill = rho;
+        } catch (const std::exception&) {
+        }
+        break;
+      }
+  }
+  return fill;
+}
+
 /// The mesh file of a scene, resolved like every other resource, so a scene runs from anywhere.
 std::string scene_mesh_file(const std::string& scene) {
   const dem::ParameterFile f = dem::read_parameter_file(scene);
@@ -415,6 +446,7 @@ class Pipeline {
   std::vector<Stage> press_stages() {
     std::vector<Stage> out;
     const std::string model = model_path(spec_.press_model);
+    const double fill = data_fill_density(averaged_curves(data_directory()));
     for (const std::string& scene_name : spec_.scenes) {
       const std::string scene = resource_path(scene_name);
       if (!fs::exists(scene)) throw std::invalid_argument(spec_.source + ": [press] scene file '" + scene_name + "' not found");
@@ -422,6 +454,9 @@ class Pipeline {
       const std::string dir = out_ + "/press/" + stem;
       // the scene's own Model entry could name the elastic check material: this stage presses the powder
       std::vector<std::string> sets = {"Material/Model=nanopowder", "Material/Model file=" + model, "Scene/Output directory=" + dir, "Scene/Output name=" + stem};
+      // pressed from the powder the DEM poured (the scene's fill is the model's business only
+      // within the calibrated range); `overrides` below can still set another
+      if (fill > 0.0) sets.push_back("Material/Initial density=" + format_density(fill));
       const std::string mesh = scene_mesh_file(scene);
       if (!mesh.empty()) sets.push_back("Geometry/Mesh file=" + mesh);
       sets.insert(sets.end(), spec_.press_overrides.begin(), spec_.press_overrides.end());

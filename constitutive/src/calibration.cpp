@@ -239,11 +239,18 @@ void apex_table(const std::vector<double>& rho, const std::vector<double>& p, co
     throw std::invalid_argument("process 1:1: fewer than 4 loading rows with p >= " + fmt(s.pa_p_min_GPa) +
                                 " GPa, no p_a(rho_plast) table");
   const double lo = *std::min_element(lx.begin(), lx.end()), hi = *std::max_element(lx.begin(), lx.end());
-  const int m = std::max(4, s.pa_nodes);
-  const double step = (hi - lo) / double(m - 1), h = s.pa_bandwidth;
+  // the grid starts at the lowest row at or above the reference pressure (as the whole table did
+  // before the rows below it entered) and steps down from there
+  double ref_lo = hi;
+  for (double x : lx)
+    if (x >= std::log(s.pa_node_reference_GPa)) ref_lo = std::min(ref_lo, x);
+  ref_lo = std::max(ref_lo, lo);
+  const double step = (hi - ref_lo) / double(std::max(4, s.pa_nodes) - 1), h = s.pa_bandwidth;
+  const int below = int(std::floor((ref_lo - lo) / step + 1e-9));  // nodes below the reference
+  const int m = std::max(4, s.pa_nodes) + below;
   std::vector<double> nodes_lp, nodes_r;
   for (int k = 0; k < m; ++k) {
-    const double x0 = lo + step * double(k);
+    const double x0 = ref_lo + step * double(k - below);
     // Gaussian-weighted local line in ln p: smooths the realization noise, keeps the ends unbiased
     double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
     for (std::size_t i = 0; i < lx.size(); ++i) {

@@ -141,7 +141,10 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << "/fig6_rho_plast.png)\n\n";
 
   o << "## 3. Yield surface (Eq. 14)\n\n"
-    << "p_a(ρ_plast): the \"1:1\" loading curve, ρ_plast(ln p) smoothed by a Gaussian-weighted local line, made monotone "
+    << "p_a(ρ_plast): the \"1:1\" loading curve from p = " << num(info.settings.pa_p_min_GPa)
+    << " GPa (the DEM's fill is at p < 0, adhesion), ρ_plast(ln p) smoothed by a Gaussian-weighted local line on nodes "
+       "equally spaced in ln p (" << info.settings.pa_nodes << " from " << num(info.settings.pa_node_reference_GPa)
+    << " GPa up, the same spacing below), made monotone "
        "(pool-adjacent-violators) and written as a " << r.pa_rho_plast.size() << "-node table from ρ_plast = "
     << num(r.pa_rho_plast.front()) << " to " << num(r.pa_rho_plast.back()) << " (p_a = " << num(r.pa_GPa.front())
     << " to " << num(r.pa_GPa.back()) << " GPa); the material interpolates it by PCHIP in ln p_a.\n\n"
@@ -267,9 +270,12 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
                 : "The reversed strength is ratio × the forward surface at the current pressure (`reference = surface`). ")
         << "Fitted with the point driver (step "
         << num(v.strain_step) << ") to the " << v.points << " averaged unloading rows of the " << v.processes.size()
-        << " sheared processes, least squares in ρ at the DEM's p_z with weight " << num(v.end_weight)
+        << " sheared processes, a robust loss of the ρ errors at the DEM's p_z, ln(1 + (Δρ / 2 SEM)²) (a process "
+           "within its error bars costs little, one that no ratio brings near costs only logarithmically and does not "
+           "drag the ratio off the others), with weight " << num(v.end_weight)
         << " on the unloaded densities and " << num(1.0 - v.end_weight) << " on the rows: ratio = " << num(v.ratio)
-        << ", memory strain = " << num(v.memory_strain) << " (grid); RMS in ρ " << num(v.rms_rho)
+        << ", memory strain = " << num(v.memory_strain) << " (grid; the ratio on a grid in ln ratio, then golden section); "
+           "RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
         << "). No bootstrap interval: the replicates leave this fit out (0.7 s each, on top of 1.1 s for the rest of a replicate).\n\n"
            "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";

@@ -581,6 +581,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // previous iterate at this point) only saves iterations; where its Newton fails (at most 15
     // iterations) the old stress is the start as without one.
     if (start && !t.isotropic) converged = newton(start->root, std::min(15, options_.max_iterations));
+    // Beyond the tension cut-off the secant return has a second root: from a start perturbed
+    // by 10 % the Newton found it once in 44349 fuzz returns (rho 0.365, p 0.0054 GPa, session
+    // 20's model), where the start-free return compacts to p = 0.0091. A started root there is
+    // not taken: the old stress decides, as without a start.
+    if (converged && x[0] < surface_.p_cut(o.rho_plast, o.p_a)) converged = false;
     const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
     if (!converged) converged = newton(x_old, std::min(15, options_.max_iterations));
   }

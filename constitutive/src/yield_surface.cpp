@@ -30,6 +30,7 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
   }
   if (n == 2) {
     d_[0] = d_[1] = s[0];
+    below_table();
     return;
   }
   // Fritsch-Carlson: weighted harmonic mean inside, shape-preserving three-point ends
@@ -49,6 +50,13 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
   // a zero end slope would make the extrapolated p_a flat (no hardening): use the secant
   if (d_[0] <= 0) d_[0] = s[0];
   if (d_[n - 1] <= 0) d_[n - 1] = s[n - 2];
+  below_table();
+}
+
+void ApexTable::below_table() {
+  p_a_first_ = std::exp(y_[0]);
+  p_a_floor_ = kBelowTableFloor * p_a_first_;
+  d0_below_ = d_[0] * p_a_first_ / (p_a_first_ - p_a_floor_);
 }
 
 void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
@@ -58,8 +66,10 @@ void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
     return;
   }
   if (r <= x_[0]) {
-    ln_p_a = y_[0] + d_[0] * (r - x_[0]);
-    dln_p_a = d_[0];
+    const double above_floor = (p_a_first_ - p_a_floor_) * std::exp(d0_below_ * (r - x_[0]));
+    const double p = p_a_floor_ + above_floor;
+    ln_p_a = std::log(p);
+    dln_p_a = d0_below_ * above_floor / p;
     return;
   }
   if (r >= x_[n - 1]) {

@@ -1197,7 +1197,12 @@ void PressSolver<dim>::run_die() {
       continue;
     }
     const double P = info.top_force / area;
-    if (by_pressure && P > prm.target_pressure * (1 + prm.target_tolerance)) {
+    // An increment shrunk to nothing that still lands above the target: the pressure jumps by
+    // the geometry's lag (the forces of an increment are taken on its start's mesh, which the
+    // last increment's wall penetration has moved since; 3e-5 relative on one cell of the
+    // calibrated model at 2 GPa), more than a tight Target tolerance. Accept it as landed.
+    const bool landed_on_lag = s.resize < 1e-6;
+    if (by_pressure && !landed_on_lag && P > prm.target_pressure * (1 + prm.target_tolerance)) {
       // overshoot: resize this increment by secant interpolation and redo it
       const double frac = (prm.target_pressure - s.p_prev) / (P - s.p_prev);
       s.resize *= std::clamp(frac, 0.05, 0.95);
@@ -1213,7 +1218,7 @@ void PressSolver<dim>::run_die() {
     s.factor = std::min(1.0, s.factor * 2);
     bool done = false;
     if (by_pressure) {
-      done = P >= prm.target_pressure * (1 - prm.target_tolerance);
+      done = P >= prm.target_pressure * (1 - prm.target_tolerance) || landed_on_lag;
       if (!done && s.resize < 1.0) s.resize = std::min(1.0, s.resize * 2);
       // next increment would overshoot a lot: resize by a linear estimate
       if (!done && result.curve.size() >= 2) {

@@ -1,6 +1,7 @@
 // Model file reader: the shipped file reads, and every kind of bad input is refused with a
 // message that names the key and what is allowed.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -50,6 +51,37 @@ TEST_CASE("p_a is interpolated through the table points, monotone, and extrapola
     prev = pa;
   }
   CHECK(t.rho_plast_at(t.p_a_GPa(0.5)) == Approx(0.5).epsilon(1e-12));
+}
+
+TEST_CASE("below the p_a table p_a falls smoothly to its floor, never to zero", "[model]") {
+  // a hand table whose first interval has the ln p_a slope 140 of data/dem's start: straight
+  // extrapolation would give p_a(0.06) = 1e-16 GPa; the floor is 1e-3 x the first p_a
+  YieldParameters y;
+  y.rho_plast = {0.25, 0.26, 0.30, 0.40};
+  y.p_a_GPa = {2.5e-5, 2.5e-5 * std::exp(1.4), 2.0e-3, 5.0e-2};
+  const ApexTable t(y);
+  double ln0, d0, lnm, dm, lnp, dp;
+  const double h = 1e-7;
+  t.evaluate(0.25, ln0, d0);
+  t.evaluate(0.25 - h, lnm, dm);
+  t.evaluate(0.25 + h, lnp, dp);
+  CHECK(ln0 == Approx(std::log(2.5e-5)).epsilon(1e-14));
+  CHECK((ln0 - lnm) / h == Approx(d0).epsilon(1e-5));  // value and slope continuous at the first node
+  CHECK(dm == Approx(dp).epsilon(1e-5));
+  CHECK(d0 > 100.0);
+  const double floor = ApexTable::kBelowTableFloor * 2.5e-5;
+  CHECK(t.p_a_GPa(0.06) == Approx(floor).epsilon(1e-9));
+  CHECK(t.p_a_GPa(0.20) > floor);
+  CHECK(t.p_a_GPa(0.20) < 2.5e-5 * std::exp(-0.05 * d0) + floor);
+  // still increasing, so a compaction below the table hardens
+  double prev = 0;
+  for (double r = 0.05; r < 0.26; r += 1e-3) {
+    double lnv, dv;
+    t.evaluate(r, lnv, dv);
+    REQUIRE(dv > 0.0);
+    REQUIRE(std::exp(lnv) > prev);
+    prev = std::exp(lnv);
+  }
 }
 
 TEST_CASE("bad model files are refused with the key and the allowed range", "[model]") {

@@ -19,7 +19,12 @@ struct Settings {
   double rho_inf_p_min_GPa = 1.0;   ///< rows with p_z >= this enter rho_plast = rho_inf - k_rho / sqrt(p_max)
   double slope_window = 0.01;       ///< half-width in density of the local fits that give path directions
   double k_fit_rho_min = 0.0;       ///< probe rows with density >= this enter Eq. (12)
-  int pa_nodes = 40;                ///< nodes of the p_a(rho_plast) table
+  /// nodes of the p_a(rho_plast) table from the lowest 1:1 row at or above p =
+  /// pa_node_reference_GPa (or pa_p_min_GPa, the higher) to the top of the 1:1 curve, equally
+  /// spaced in ln p; below, the same spacing goes on down to pa_p_min_GPa, so that the nodes
+  /// above do not move with pa_p_min_GPa (the table of sessions <= 19 is the part above)
+  int pa_nodes = 40;
+  double pa_node_reference_GPa = 1e-3;
   double omega_min_angle_deg = 3.0; ///< points where n and t are closer than this leave Eq. (22) out
   /// Eq. (22) from the levels at and above this (the paper's Fig. 7 levels start at 0.55). Below,
   /// on the cap of the steep apex, the DEM's plastic strain rate lies beyond t (omega > 1, which
@@ -31,7 +36,11 @@ struct Settings {
   /// within 2 SEM (1 with `stress`), the largest miss 0.0067 (0.0084), loading unchanged.
   ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::forward;
   double pa_bandwidth = 0.03;       ///< Gaussian smoothing half-width of rho_plast(ln p) for p_a [in ln p]
-  double pa_p_min_GPa = 1e-3;       ///< lowest p of the p_a table
+  /// lowest p of the 1:1 curve that enters the p_a table. The DEM fill is at p < 0 (adhesion,
+  /// -35 kPa on data/dem); from 10 kPa the table follows the DEM's 1:1 curve, where the earlier
+  /// 1 MPa left rho 0.25-0.31 to the table's ln p_a extrapolation (session 20: the DEM's loading
+  /// rows met within 2 SEM, 0.25-0.30, 20 -> 61 %; every process, 60 -> 66 %; docs/material.md)
+  double pa_p_min_GPa = 1e-5;
   bool unloading_softening = true;  ///< fit elastic.unloading (g0, m) to the relaxed 1:1 unloading
   bool reverse_loading = true;      ///< fit yield.reverse (ratio, memory strain) to the sheared unloadings
   /// yield.reverse.reference of that fit. On data/dem `loading` (the default since session 12)
@@ -40,17 +49,19 @@ struct Settings {
   /// largest 0.0056, 3 within 2 SEM (session 12; docs/material.md, "Against the DEM").
   ReverseParameters::Reference reverse_reference = ReverseParameters::Reference::loading;
   bool apex_steepness = true;       ///< fit yield.apex_steepness k(rho_plast) with the laws (false: Eq. 14)
-  /// |d eps_zz| of the point runs of that fit. 0.0005 (the point driver's default) fits ratio
-  /// 0.228 instead of 0.227 on data/dem and the same 9 of 14 unloaded densities within 2 SEM,
-  /// in 6.3 instead of 3.8 s (session 16, `calibrate --bootstrap 0`)
-  double reverse_strain_step = 0.001;
-  /// weight of the unloaded densities in that fit's misfit (the rest on the unloading rows):
-  /// RMS = sqrt((1 - w) mean over rows + w mean over processes of the squared rho errors).
-  /// On data/dem (session 16): 0.5 ends the 14 processes at RMS 0.0018, 5 within 2 SEM, the
-  /// sheared branches at 0.207 GPa RMS in p_z; 0.75 at 0.0011, 9 within, 0.219 GPa; 1.0 at
-  /// 0.0010, 8 within, 0.227 GPa (docs/material.md, "Against the DEM"). With shear hardening
-  /// and its threshold (session 17): 0.75 at 0.0012, 7 within, 0.205 GPa; 0.9 at 0.0011, 10
-  /// within, 0.210 GPa; 1.0 at 0.0010, 9 within, 0.212 GPa: 0.9 since.
+  /// |d eps_zz| of the point runs of that fit: the point driver's default, at which the
+  /// comparisons with the DEM run. A sheared unloaded density moves by up to 0.001 between the
+  /// steps 0.001 and 0.0005 (the loose start's first-order error carries through), as much as
+  /// its 2 SEM: fitted at 0.001 and compared at 0.0005, session 20's model kept 8 of 14 unloaded
+  /// densities within 2 SEM, fitted at 0.0005 10 (calibrate 6 s longer on data/dem).
+  double reverse_strain_step = 0.0005;
+  /// weight of the unloaded densities in that fit's loss (the rest on the unloading rows):
+  /// loss = (1 - w) mean over rows + w mean over processes of ln(1 + (d / 2 SEM)^2), d the rho
+  /// error (ReverseFit). Under least squares (sessions 16-19): on data/dem 0.5 ended the 14
+  /// processes at RMS 0.0018, 5 within 2 SEM, the sheared branches at 0.207 GPa RMS in p_z;
+  /// 0.75 at 0.0011, 9 within, 0.219 GPa; 1.0 at 0.0010, 8 within, 0.227 GPa (session 16);
+  /// with shear hardening (session 17) 0.75 at 0.0012, 7 within; 0.9 at 0.0011, 10 within,
+  /// 0.210 GPa; 1.0 at 0.0010, 9 within: 0.9 since.
   double reverse_end_weight = 0.9;
   /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
   bool shear_hardening = true;
@@ -83,15 +94,18 @@ struct UnloadingFit {
 };
 
 /// Reverse loading (ModelParameters::reverse) fitted to the relaxed unloading branches of every
-/// process but "1:1" with the point driver: least squares in rho at the DEM's unloading p_z, the
-/// memory strain on a grid, the ratio by golden section in ln(ratio) for each.
+/// process but "1:1" with the point driver: a robust (Cauchy) loss of the rho errors at the DEM's
+/// unloading p_z in units of 2 SEM (Settings::reverse_end_weight), the memory strain on a grid,
+/// the ratio on a grid in ln(ratio) and then by golden section about the grid's best.
 struct ReverseFit {
   bool fitted = false;
   double ratio = 1.0, memory_strain = 0.05;
   ReverseParameters::Reference reference = ReverseParameters::Reference::surface;
   double strain_step = 0.001;  ///< of the point runs
   double end_weight = 0.9;     ///< of the unloaded densities in the misfit (Settings::reverse_end_weight)
-  double rms_rho = 0;          ///< of the fit, over all unloading rows of the sheared processes
+  /// RMS in rho of the fit, sqrt((1 - end_weight) mean over rows + end_weight mean over the
+  /// unloaded densities of the squared errors), over the sheared processes
+  double rms_rho = 0;
   double rms_rho_off = 0;      ///< the same without reverse loading (the paper's model)
   struct Process {
     std::string name;

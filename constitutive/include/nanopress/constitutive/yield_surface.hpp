@@ -17,6 +17,12 @@ namespace nanopress::constitutive {
 /// increasing, the hardening never stops).
 class ApexTable {
  public:
+  /// The floor below the table, as a fraction of its first p_a. A table that starts where the
+  /// DEM's 1:1 curve leaves p = 0 (about 10 kPa at rho 0.246 on data/dem) rises there with a
+  /// ln p_a slope of ~140: extrapolated at that slope, rho_plast = 0.06 (fuzzed states) gets p_a
+  /// = 1e-16 GPa and the return's scales span 1e17. 1e-3: 27 Pa on data/dem, no hardening the
+  /// powder below its jamming density would show.
+  static constexpr double kBelowTableFloor = 1e-3;
   ApexTable() = default;
   explicit ApexTable(const YieldParameters& y);
   /// ln p_a and its derivative d ln p_a / d rho_plast.
@@ -26,7 +32,12 @@ class ApexTable {
   double rho_plast_at(double p_a_GPa) const;
 
  private:
+  void below_table();
   std::vector<double> x_, y_, d_;
+  /// Below the table p_a falls towards this floor (kBelowTableFloor x the first node's p_a)
+  /// instead of without bound: p_a_floor_ + (P0 - p_a_floor_) exp(d0_below_ (r - x0)), the
+  /// value and the slope of ln p_a continuous at x0 (d0_below_ = d0 P0 / (P0 - floor)).
+  double p_a_floor_ = 0, p_a_first_ = 0, d0_below_ = 0;
   // The return evaluates p_a at every residual: the interval of rho_plast comes from a uniform
   // grid of buckets over the table (each bucket's first interval, then at most a few steps)
   // instead of a binary search, and each interval's 1/h is stored.
