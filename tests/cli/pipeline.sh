@@ -2,7 +2,8 @@
 # usage: pipeline.sh <nanopress> <workdir> <source dir>
 # The whole pipeline on the small committed data set (N = 400, 8 processes x 3 seeds): every
 # stage runs once and writes what it promises; the report renders in headless chromium with
-# every figure decoded (skipped, exit 77, only where chromium is missing); a second run skips
+# every figure decoded (skipped, exit 77, only where chromium is missing); the scenes fill at the
+# data's density; a second run skips
 # every stage; a changed press setting reruns only press and report; a bad file is refused
 # with file:line and the key.
 set -u
@@ -64,6 +65,10 @@ for st in dem calibrate point press/die_single_action report; do
 done
 # the die stage reached its target and its log sits beside its results
 reached out/press/die_single_action/log.txt 0.3 || fail "die scene did not reach 0.3 GPa"
+# ... pressed from the data's fill (0.34), not the scene's 0.24, below the calibrated p_a table:
+# the first increment's mean density lies just above 0.34
+awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "density") c = i } NR == 2 { exit !(c && $c > 0.34 && $c < 0.345) }' \
+  out/press/die_single_action/die_single_action.csv || fail "die scene not filled at the data's density 0.34"
 
 $python "$src/scripts/check_report_browser.py" out/report/index.html > browser.log 2>&1
 rc=$?
