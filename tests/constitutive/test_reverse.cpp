@@ -226,6 +226,36 @@ TEST_CASE("reverse loading: the fit recovers the ratio and the memory strain of 
   CHECK(f.rms_rho_off > 0.003);
 }
 
+TEST_CASE("reverse loading: an outlier process does not drag the fitted ratio (robust loss in units of 2 SEM)",
+          "[reverse][calibration]") {
+  // four processes of one material, SEM 5e-4 in density on every row; the unloading of one of
+  // them moved by +0.01 (20 SEM, a springback no ratio gives with the others'). The Cauchy loss
+  // ln(1 + (d / 2 SEM)^2) keeps the ratio of the other three; least squares (the fit before
+  // session 20) moved it to raise all four unloaded densities towards the outlier
+  const ModelParameters truth = testing::paper_model_with(0.05, 0.3, 0.15, 0.1);
+  const NanopowderMaterial mat(truth);
+  std::vector<calibration::ProcessCurve> curves = point_curves(mat, {{0.0, 0.0}, {0.0, 1.0}, {0.5, 1.0}, {0.0, 0.5}});
+  for (calibration::ProcessCurve& c : curves) {
+    auto& cols = c.avg.columns;
+    cols["density_sem"] = std::vector<double>(c.avg.rows(), 5e-4);
+    if (c.kx == 0.0 && c.ky == 0.5)
+      for (std::size_t i = 0; i < c.avg.rows(); ++i)
+        if (cols.at("phase")[i] != 0.0) cols.at("density")[i] += 0.01;
+  }
+  ModelParameters start = truth;
+  start.reverse = ReverseParameters{};
+  const calibration::ReverseFit f = calibration::fit_reverse(curves, start, 0.001, 0.9);
+  REQUIRE(f.fitted);
+  REQUIRE(f.processes.size() == 4);
+  INFO("ratio " << f.ratio << " memory " << f.memory_strain);
+  CHECK(f.ratio == Approx(0.15).epsilon(0.05));
+  for (const auto& q : f.processes) {
+    INFO(q.name << ": unloaded model " << q.rho_unloaded_model << ", data " << q.rho_unloaded_dem);
+    if (q.name == "0:0.5") CHECK(q.rho_unloaded_dem - q.rho_unloaded_model > 0.008);  // left where it is
+    else CHECK(std::abs(q.rho_unloaded_model - q.rho_unloaded_dem) < 1e-3);
+  }
+}
+
 TEST_CASE("reverse loading, reference = loading: the reversed deviator is held at ratio x the deviator of the last "
           "forward plastic step, on every process", "[reverse]") {
   // the calibrated model with ratio 0.3; "0;0" ends its loading with a deviator 3x that of 0.5:1

@@ -803,9 +803,9 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
     // On "1;1" the FE path of either model must lie within the DEM error bars (measured: 9 of 194
     // points outside with paper.json, 0 of 193 with calibrated.json). On the sheared paths it
     // measures how far each model's surface is from our DEM (docs/fem.md): "0;0" 149 of 180
-    // (paper) and 56 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 23 of 190 (session 19's
-    // refit with the hardening floor 0.2; 96 and 30 with session 18's model, 122 and 68 before
-    // session 17's shear hardening). The calibrated model must not fall back past a quarter more
+    // (paper) and 52 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 21 of 190 (session 20's
+    // p_a table down to 10 kPa; 56 and 23 with session 19's refit, 96 and 30 with session 18's
+    // model, 122 and 68 before session 17's shear hardening). The calibrated model must not fall back past a quarter more
     // than that: a bound on a regression, not a claim of agreement.
     INFO(process << ", " << model << ": " << outside << " of " << n << " DEM points outside 2 SEM");
     if (process == "1;1") {
@@ -815,7 +815,7 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       WARN(process << ", " << model << ".json: " << outside << " of " << n << " DEM points outside 2 SEM");
       if (model == std::string("calibrated")) {
         CHECK(n > 150);
-        CHECK(outside <= (process == "0;0" ? 70 : 29));
+        CHECK(outside <= (process == "0;0" ? 65 : 26));
       }
     }
     }
