@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "nanopress/constitutive/calibration_data.hpp"
 #include "nanopress/dem/parameter_file.hpp"
 #include "nanopress/dem/process.hpp"
 #include "nanopress/version.hpp"
@@ -216,9 +217,10 @@ std::vector<std::string> averaged_curves(const std::string& data) {
   return out;
 }
 
-std::string format_density(double rho) {
+/// A number as the `--set` and option values of the stages write it.
+std::string number_text(double v) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", rho);
+  std::snprintf(buf, sizeof buf, "%.12g", v);
   return buf;
 }
 
@@ -229,20 +231,14 @@ std::string format_density(double rho) {
 double data_fill_density(const std::vector<std::string>& curves) {
   double fill = 0.0;
   for (const std::string& path : curves) {
-    std::ifstream in(path);
-    std::string header, row;
-    if (!std::getline(in, header) || !std::getline(in, row)) continue;
-    std::stringstream hs(header), rs(row);
-    std::string name, value;
-    while (std::getline(hs, name, ',') && std::getline(rs, value, ','))
-      if (name == "density") {
-        try {
-          const double rho = std::stod(value);
-          if (rho > 0.0 && rho < 1.0 && (fill == 0.0 || rho < fill)) fill = rho;
-        } catch (const std::exception&) {
-        }
-        break;
-      }
+    try {
+      const constitutive::calibration::Table t = constitutive::calibration::read_csv(path);
+      if (!t.has("density") || t.rows() == 0) continue;
+      const double rho = t.at("density").front();
+      if (rho > 0.0 && rho < 1.0 && (fill == 0.0 || rho < fill)) fill = rho;
+    } catch (const std::invalid_argument&) {
+      // a curve the calibration cannot read either: that stage reports it, with file and line
+    }
   }
   return fill;
 }
@@ -427,8 +423,7 @@ class Pipeline {
     Stage st{"point", dir, h.hex(), outputs, {}};
     st.work = [this, curves, model, dir](const std::string& log) {
       const auto t0 = std::chrono::steady_clock::now();
-      char step[32];
-      std::snprintf(step, sizeof step, "%.12g", spec_.point_strain_step);
+      const std::string step = number_text(spec_.point_strain_step);
       for (std::size_t i = 0; i < curves.size(); ++i) {
         const std::string tag = fs::path(curves[i]).stem().string();
         // each comparison's output is its own table (<tag>.txt, read by the report); log.txt lists them
@@ -456,7 +451,7 @@ class Pipeline {
       std::vector<std::string> sets = {"Material/Model=nanopowder", "Material/Model file=" + model, "Scene/Output directory=" + dir, "Scene/Output name=" + stem};
       // pressed from the powder the DEM poured (the scene's fill is the model's business only
       // within the calibrated range); `overrides` below can still set another
-      if (fill > 0.0) sets.push_back("Material/Initial density=" + format_density(fill));
+      if (fill > 0.0) sets.push_back("Material/Initial density=" + number_text(fill));
       const std::string mesh = scene_mesh_file(scene);
       if (!mesh.empty()) sets.push_back("Geometry/Mesh file=" + mesh);
       sets.insert(sets.end(), spec_.press_overrides.begin(), spec_.press_overrides.end());

@@ -53,7 +53,8 @@ struct Settings {
   /// comparisons with the DEM run. A sheared unloaded density moves by up to 0.001 between the
   /// steps 0.001 and 0.0005 (the loose start's first-order error carries through), as much as
   /// its 2 SEM: fitted at 0.001 and compared at 0.0005, session 20's model kept 8 of 14 unloaded
-  /// densities within 2 SEM, fitted at 0.0005 10 (calibrate 6 s longer on data/dem).
+  /// densities within 2 SEM, fitted at 0.0005 10 (`calibrate --bootstrap 0` on data/dem 21.9 s
+  /// instead of 18.2 s).
   double reverse_strain_step = 0.0005;
   /// weight of the unloaded densities in that fit's loss (the rest on the unloading rows):
   /// loss = (1 - w) mean over rows + w mean over processes of ln(1 + (d / 2 SEM)^2), d the rho
