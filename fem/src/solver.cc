@@ -1200,7 +1200,8 @@ void PressSolver<dim>::run_die() {
     // An increment shrunk to nothing that still lands above the target: the pressure jumps by
     // the geometry's lag (the forces of an increment are taken on its start's mesh, which the
     // last increment's wall penetration has moved since; 3e-5 relative on one cell of the
-    // calibrated model at 2 GPa), more than a tight Target tolerance. Accept it as landed.
+    // calibrated model at 2 GPa with the default Friction/Penalty 1e4; with 1e5 the same scene
+    // lands within 1e-6 of the target), more than a tight Target tolerance. Accept it as landed.
     const bool landed_on_lag = s.resize < 1e-6;
     if (by_pressure && !landed_on_lag && P > prm.target_pressure * (1 + prm.target_tolerance)) {
       // overshoot: resize this increment by secant interpolation and redo it
