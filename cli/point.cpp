@@ -85,6 +85,8 @@ void run(PointOptions& o, CLI::App* cmd) {
     s.control = PointControl::mixed;
     s.lateral_GPa = o.lateral;
   }
+  if (const std::string w = mat.fill_warning(s.density0, "--density0 (model " + o.model + ")"); !w.empty())
+    std::fprintf(stderr, "%s\n", w.c_str());
   const std::vector<PointRow> rows = run_point(mat, s);
   if (!o.csv.empty()) write_point_csv(o.csv, rows);
   double rho_max = 0;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <type_traits>
 
@@ -123,6 +124,25 @@ MaterialState NanopowderMaterial::initial_state(double density, double p) const 
   s.density_plast = density - density * p / bulk_modulus_GPa(params_.elastic, density);
   if (p > 0 && surface_.at(s.density_plast).p_a < p) s.density_plast = surface_.apex().rho_plast_at(p);
   return s;
+}
+
+std::string NanopowderMaterial::fill_warning(double density, const std::string& where) const {
+  // A fill a little below the table is the data's own: the DEM's 1:1 curve leaves p = 0 a few
+  // thousandths above its fill, and the table starts at 10 kPa. Warned is a fill so far below that
+  // the extrapolated p_a is more than a decade under the lowest calibrated one.
+  const ApexTable& table = surface_.apex();
+  const double rho_plast = initial_state(density).density_plast;
+  const double p_a = table.p_a_GPa(rho_plast);
+  if (!(p_a < 0.1 * table.first_p_a_GPa())) return {};
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "warning: %s = %.4g lies below the model's p_a table (which starts at rho_plast %.4f, p_a %.3g GPa):"
+                " p_a there is %.3g GPa, an extrapolation towards the floor %.3g GPa and no calibration, so the first"
+                " yield and hardening up to %.4f are not the DEM's; fill near or above %.4f, or calibrate from data"
+                " filled lower",
+                where.c_str(), density, table.first_rho_plast(), table.first_p_a_GPa(), p_a,
+                ApexTable::kBelowTableFloor * table.first_p_a_GPa(), table.first_rho_plast(), table.first_rho_plast());
+  return text;
 }
 
 UpdateResult NanopowderMaterial::update(const MaterialState& old, const Eigen::Matrix3d& de, MaterialState& updated,

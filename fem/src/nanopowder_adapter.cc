@@ -62,8 +62,11 @@ void from_material(const cm::MaterialState& m, MaterialState& s) {
 class NanopowderAdapter final : public Material {
  public:
   NanopowderAdapter(const std::string& file, cm::UpdateOptions options)
-      : law_(cm::read_model_file(file), options) {}
+      : law_(cm::read_model_file(file), options), file_(file) {}
   std::string name() const override { return "nanopowder"; }
+  std::string fill_warning(double density) const override {
+    return law_.fill_warning(density, "Material/Initial density (model " + file_ + ")");
+  }
   double unloading_factor(const MaterialState& s) const override { return law_.unloading_factor(to_material(s)); }
   MaterialState initial_state(double density) const override {
     const cm::MaterialState m = law_.initial_state(density, 0.0);
@@ -109,6 +112,7 @@ class NanopowderAdapter final : public Material {
 
  private:
   cm::NanopowderMaterial law_;
+  std::string file_;
 };
 
 }  // namespace

@@ -1694,6 +1694,8 @@ std::unique_ptr<Material> make_material(const SceneParameters& p) {
 
 SceneResult run_scene(const SceneParameters& p, MPI_Comm comm) {
   std::unique_ptr<Material> m = make_material(p);
+  if (const std::string w = m->fill_warning(p.initial_density); !w.empty() && Utilities::MPI::this_mpi_process(comm) == 0)
+    std::cerr << w << '\n';
   if (p.geometry == "axisymmetric") {
     PressSolver<2> s(p, *m, comm);
     return s.run();

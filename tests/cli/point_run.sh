@@ -48,4 +48,9 @@ grep -q "load   p_z" <<<"$out" || { echo "no p_z error line"; exit 1; }
 grep -Eq "rho 0\.30-0\.35: +[0-9]+ rows, [+-][0-9.]+ %" <<<"$out" || { echo "no density band line"; exit 1; }
 if grep -q " within, " <<<"$out"; then echo "a within-2-SEM count without SEM columns"; exit 1; fi
 [ -s cmp.csv ] || { echo "no comparison table"; exit 1; }
+# a fill far below the model's p_a table is run, and warned about on stderr; the data's own fill is not
+warn=$("$exe" point --model "$src/data/models/paper.json" --process "1:1" --pmax 0.01 --density0 0.2 --quiet 2>&1 >/dev/null)
+grep -q "density0 (model .*paper.json) = 0.2 lies below the model's p_a table" <<<"$warn" || { echo "no fill warning: $warn"; exit 1; }
+warn=$("$exe" point --model "$src/data/models/paper.json" --process "1:1" --pmax 0.01 --density0 0.24 --quiet 2>&1 >/dev/null)
+[ -z "$warn" ] || { echo "fill warning at the data's own fill 0.24: $warn"; exit 1; }
 echo "ok"

@@ -30,6 +30,9 @@ class ApexTable {
   double p_a_GPa(double rho_plast) const;
   /// rho_plast with p_a(rho_plast) = p (inverse, for initial states on the surface).
   double rho_plast_at(double p_a_GPa) const;
+  /// The first node: below it p_a is the floored extrapolation, backed by no DEM row.
+  double first_rho_plast() const { return x_.front(); }
+  double first_p_a_GPa() const { return p_a_first_; }
 
  private:
   void below_table();

@@ -55,6 +55,8 @@ class Material {
   /// it falls far is inaccurate; the solver shortens or splits such increments (Loading/Softening
   /// tolerance, Loading/Softening substeps).
   virtual double unloading_factor(const MaterialState& /*s*/) const { return 1.0; }
+  /// Empty, or why a fill at `density` lies outside what the law was calibrated on.
+  virtual std::string fill_warning(double /*density*/) const { return {}; }
 };
 
 /// Isotropic linear elasticity, sigma = sigma_old + C : deps; density = rho_old exp(-tr deps).
