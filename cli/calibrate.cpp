@@ -18,6 +18,9 @@ namespace cal = nanopress::constitutive::calibration;
 namespace fs = std::filesystem;
 
 struct CalibrateOptions {
+  /// The library's default is the sequential fit alone; the command refines. 1000 evaluations:
+  /// on data/dem the loss reaches 1396 (from 1705), as after 2478 (1395.6); 400 stop at 1415.
+  CalibrateOptions() { settings.refine_evaluations = 1000; }
   std::string data, out = "calibrated_model.json", report, figures, paper_model, paper_model_out;
   cal::Settings settings;
   int bootstrap = 200;
@@ -162,6 +165,16 @@ void add_calibrate_command(CLI::App& app) {
                   "weight of the unloaded densities in the reverse-loading fit's loss, the rest on the unloading "
                   "rows (docs/calibration.md)")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  cmd->add_option("--refine", o->settings.refine_evaluations,
+                  "joint refinement after the sequential fit: Nelder-Mead evaluations (each the point driver on every "
+                  "sheared process, 65 ms on data/dem with 2 threads) of tau1, tau2, ln k, eta, omega1, omega2 and the reverse ratio "
+                  "together against the DEM's loading p_z and unloaded densities; 0 = off (docs/calibration.md)")
+      ->check(CLI::Range(0, 100000))->capture_default_str();
+  cmd->add_option("--refine-strain-step", o->settings.refine_strain_step, "|d eps_zz| of the joint refinement's point runs")
+      ->check(CLI::Range(1e-5, 0.01))->capture_default_str();
+  cmd->add_option("--refine-unload-weight", o->settings.refine_unload_weight,
+                  "weight of each unloaded density against one loading row in the joint refinement's loss")
+      ->check(CLI::Range(0.0, 1000.0))->capture_default_str();
   cmd->add_flag("--no-apex-steepness", o->no_apex_steepness,
                 "fit Eq. (14) as the paper writes it (1 - x at the apex) instead of the cap phi(x; k), k(rho_plast) "
                 "fitted with tau1, tau2 (yield.apex_steepness, docs/material.md)");

@@ -77,6 +77,7 @@ add_executable(test_constitutive
   constitutive/test_robustness.cpp
   constitutive/test_unloading.cpp
   constitutive/test_reverse.cpp
+  constitutive/test_refine.cpp
   constitutive/test_apex.cpp
   constitutive/test_shear_hardening.cpp
   constitutive/test_local_jacobian.cpp

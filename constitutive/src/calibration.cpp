@@ -682,6 +682,19 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       r.warnings.push_back(std::string("reverse-loading fit skipped: ") + e.what());
     }
   }
+  if (s.refine_evaluations > 0) {
+    try {
+      ModelParameters m = r.model();
+      m.validate();
+      r.refine = refine_jointly(curves_in, m, s);
+      if (!r.refine.fitted)
+        r.warnings.push_back("joint refinement: no point of " + std::to_string(r.refine.evaluations) +
+                             " evaluations improved on the sequential fit; its numbers are kept");
+    } catch (const std::exception& e) {
+      r.refine.skipped = e.what();
+      r.warnings.push_back(std::string("joint refinement skipped: ") + e.what());
+    }
+  }
   return r;
 }
 
@@ -794,6 +807,15 @@ ModelParameters Result::model() const {
     m.reverse.ratio = reverse.ratio;
     m.reverse.memory_strain = reverse.memory_strain;
     m.reverse.reference = reverse.reference;
+  }
+  if (refine.fitted) {
+    m.yield.tau1 = refine.tau1;
+    m.yield.tau2 = refine.tau2;
+    m.yield.ln_apex_steepness = refine.ln_apex;
+    m.shear.eta = refine.eta;
+    m.flow.omega1 = refine.omega1;
+    m.flow.omega2 = refine.omega2;
+    m.reverse.ratio = refine.ratio;
   }
   return m;
 }

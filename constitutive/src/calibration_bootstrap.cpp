@@ -40,6 +40,7 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
   // has no interval (docs/calibration.md).
   Settings replicate_settings = s;
   replicate_settings.reverse_loading = false;
+  replicate_settings.refine_evaluations = 0;  // point runs again, hundreds of them
   replicate_settings.shear_hardening = false;  // the same: the point driver on every sheared process
   for (int b = 0; b < n; ++b) {
     // One stream per replicate and process, keyed by the process tag: the draw never depends

@@ -95,6 +95,17 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
       "of the loading path, v = unit (-tr d eps^p, |dev d eps^p|) with Eq. (15); omega = omega1 - omega2 tau_p by "
       "least squares. elastic.unloading: g(s) = g0 + (1 - g0) s^m scales both moduli inside the surface (s = apex of the scaled "
       "level through the stress / p_a), fitted in rho to the relaxed unloading branch of 1:1. nu (law nu_rho only): straight line through nu_x of 0:0 (Eq. 11-a) above rho = 0.45.";
+  if (r.refine.fitted)
+    p["joint_refinement"] = {{"evaluations", r.refine.evaluations},
+                             {"rounds", r.refine.rounds},
+                             {"unknowns", r.refine.unknowns},
+                             {"strain_step", r.refine.strain_step},
+                             {"unload_weight", r.refine.unload_weight},
+                             {"loss", {r.refine.loss_start, r.refine.loss}},
+                             {"loading_rows_within_2sem", {r.refine.within_start, r.refine.within}},
+                             {"unloaded_within_2sem", {r.refine.unloaded_within_start, r.refine.unloaded_within}},
+                             {"note", "tau1, tau2, apex_steepness, shear_hardening.eta, omega1, omega2 and reverse.ratio (those "
+                                      "the model has) moved together from the sequential fit's values (pairs: before, after)"}};
   p["data_directory"] = info.data_directory;
   p["campaign_version"] = info.campaign_version;
   p["processes"] = info.processes_realizations;

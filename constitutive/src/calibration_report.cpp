@@ -312,6 +312,40 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     }
   }
 
+  {
+    const RefineFit& v = r.refine;
+    o << "### Joint refinement\n\n";
+    if (!v.skipped.empty()) {
+      o << "Skipped: " << v.skipped << ". The numbers above are the model's.\n\n";
+    } else if (v.evaluations == 0) {
+      o << "Not run (`--refine 0`): the numbers above are the model's.\n\n";
+    } else {
+      o << "From the sequential fit above, τ1, τ2 and ln k at the ends of the range (ρ_plast " << num(r.model().yield.rho_plast_min)
+        << " and " << num(r.model().yield.rho_plast_max)
+        << ", the laws kept linear), ln η, ω1, ω2 and ln ratio, of these the " << v.unknowns
+        << " the model has, moved together by Nelder–Mead (" << v.evaluations
+        << " evaluations in " << v.rounds << " rounds, each restarted from the last one's best; " << v.refused
+        << " outside the model file's ranges and " << v.failed << " with a failed point run, both scored +∞), each evaluation the point driver (step " << num(v.strain_step) << ") on the " << v.processes
+        << " sheared processes, loading and unloading. Loss: ln(1 + (Δp_z / 2 SEM)²) per DEM loading row with p_z ≥ 1 MPa "
+           "at the row's density, plus "
+        << num(v.unload_weight)
+        << " × the same of each unloaded density (docs/calibration.md, \"Joint refinement\"). No bootstrap interval: "
+           "the replicates leave this fit out.\n\n"
+           "| | loss | loading rows within 2 SEM (mean over processes) | unloaded densities within 2 SEM |\n|---|---|---|---|\n"
+        << "| sequential fit | " << num(v.loss_start) << " | " << num(100 * v.within_start, "%.1f") << " % | "
+        << v.unloaded_within_start << " of " << v.processes << " |\n"
+        << "| refined | " << num(v.loss) << " | " << num(100 * v.within, "%.1f") << " % | " << v.unloaded_within << " of "
+        << v.processes << " |\n\n";
+      if (v.fitted)
+        o << "Refined: τ1 = " << num(v.tau1.c0) << " + (" << num(v.tau1.c1) << ") ρ_plast, τ2 = " << num(v.tau2.c0) << " + ("
+          << num(v.tau2.c1) << ") ρ_plast, ln k = " << num(v.ln_apex.c0) << " + (" << num(v.ln_apex.c1)
+          << ") ρ_plast, η = " << num(v.eta) << ", ω1 = " << num(v.omega1) << ", ω2 = " << num(v.omega2)
+          << ", ratio = " << num(v.ratio) << ".\n\n";
+      else
+        o << "No evaluated point improved on the sequential fit: its numbers are kept.\n\n";
+    }
+  }
+
   o << "## 5. The calibrated material against the DEM\n\n"
     << "The model file run by the material's own point driver (`nanopress point`) along each process, from the "
        "averaged curve's first density, stress free, to p_z = p_max and back, against the averaged DEM curve.\n\n";

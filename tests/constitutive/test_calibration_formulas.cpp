@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "nanopress/constitutive/calibration_formulas.hpp"
@@ -165,4 +166,40 @@ TEST_CASE("fits: line, K(rho) law, isotonic", "[calibration][formula]") {
   CHECK(b.k3 == Approx(5.744).epsilon(1e-4));
   const auto iso = isotonic_increasing({1, 3, 2, 4});
   CHECK(iso == std::vector<double>{1, 2.5, 2.5, 4});
+}
+
+TEST_CASE("Nelder-Mead finds the minimum of the Rosenbrock valley, of a shifted quadratic and on a bound",
+          "[calibration][formula]") {
+  int used = 0;
+  auto rosenbrock = [](const std::vector<double>& x) {
+    return 100 * std::pow(x[1] - x[0] * x[0], 2) + std::pow(1 - x[0], 2);
+  };
+  const auto [x, v] = nelder_mead_min(rosenbrock, {-1.2, 1.0}, {0.1, 0.1}, 2000, 1e-14, 1e-8, &used);
+  CHECK(x[0] == Approx(1.0).margin(1e-5));
+  CHECK(x[1] == Approx(1.0).margin(1e-5));
+  CHECK(v < 1e-10);
+  CHECK(used < 2000);  // stopped on its tolerances
+  // four unknowns, different scales; the budget is respected exactly
+  auto quadratic = [](const std::vector<double>& y) {
+    const double c[4] = {0.3, -2.0, 5.0, 0.01}, w[4] = {1, 10, 0.1, 1000};
+    double s = 0;
+    for (int i = 0; i < 4; ++i) s += w[i] * (y[i] - c[i]) * (y[i] - c[i]);
+    return s;
+  };
+  const auto [y, fy] = nelder_mead_min(quadratic, {0, 0, 0, 0}, {0.5, 0.5, 0.5, 0.05}, 3000, 1e-16, 1e-9, &used);
+  CHECK(y[0] == Approx(0.3).margin(1e-5));
+  CHECK(y[1] == Approx(-2.0).margin(1e-5));
+  CHECK(y[2] == Approx(5.0).margin(1e-4));
+  CHECK(y[3] == Approx(0.01).margin(1e-6));
+  CHECK(fy < 1e-9);
+  const auto [z, fz] = nelder_mead_min(quadratic, {0, 0, 0, 0}, {0.5, 0.5, 0.5, 0.05}, 37, 0, 0, &used);
+  CHECK(used == 37);
+  CHECK(fz < quadratic({0, 0, 0, 0}));
+  // +inf outside x0 >= 0.5: the minimum on the bound
+  auto bounded = [&](const std::vector<double>& p) {
+    return p[0] < 0.5 ? std::numeric_limits<double>::infinity() : quadratic({p[0], -2, 5, 0.01});
+  };
+  const auto [b, fb] = nelder_mead_min(bounded, {1.0, 0, 0, 0}, {0.2, 0, 0, 0}, 500, 1e-14, 1e-9, &used);
+  CHECK(b[0] == Approx(0.5).margin(1e-4));
+  CHECK(std::isfinite(fb));
 }

@@ -79,6 +79,12 @@ struct Settings {
   /// the thresholds tried (ShearHardening::threshold), eta fitted for each
   std::vector<double> shear_thresholds = {0.0, 0.5, 1.0, 1.5, 2.0, 3.0};
   double shear_strain_step = 0.001;   ///< |d eps_zz| of its point runs
+  /// Joint refinement (RefineFit): Nelder-Mead evaluations of its loss, 0 = off. Each runs every
+  /// sheared process at refine_strain_step, loading and unloading (65 ms on data/dem, 2 threads).
+  /// `nanopress calibrate` sets 1000.
+  int refine_evaluations = 0;
+  double refine_strain_step = 0.001;
+  double refine_unload_weight = 20.0;  ///< of each unloaded density against one loading row
 };
 
 /// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
@@ -120,6 +126,24 @@ struct ReverseFit {
 /// "1:1" with the point driver: least squares in rho at the DEM's loading p_z up to
 /// Settings::shear_fit_pz_max_GPa, eta by golden section in ln(eta) for each threshold of a grid,
 /// recovery and fade held.
+/// The joint refinement (calibration_refine.cpp): tau1, tau2, ln k at the ends of the levels'
+/// range, ln eta, omega1, omega2 and ln ratio (those the model has) moved together, from the sequential fit, by
+/// Nelder-Mead on point runs of every sheared process: a Cauchy loss of each loading row's p_z in
+/// 2 SEM (p_z >= 1 MPa) plus unload_weight x that of each unloaded density.
+struct RefineFit {
+  bool fitted = false;
+  int evaluations = 0, rounds = 0, processes = 0;  ///< rounds: Nelder-Mead restarts from the best point
+  int unknowns = 0;  ///< 6 (tau1, tau2 at both ends, omega1, omega2) + 2 (ln k) + 1 (ln eta) + 1 (ln ratio) where present
+  int refused = 0, failed = 0;  ///< evaluations outside the model file's ranges; with a point run that failed
+  std::string skipped;          ///< why calibrate() did not run it although asked to
+  double strain_step = 0.001, unload_weight = 20.0;
+  double loss_start = 0, loss = 0;
+  double within_start = 0, within = 0;  ///< loading rows within 2 SEM, mean share over the processes
+  int unloaded_within_start = 0, unloaded_within = 0;
+  LinearLaw tau1, tau2, ln_apex;
+  double eta = 0, omega1 = 0, omega2 = 0, ratio = 1;
+};
+
 struct ShearFit {
   bool fitted = false;
   ShearHardening shear;       ///< the fitted law (eta = 0 where not fitted)
@@ -193,6 +217,7 @@ struct Result {
   ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::stress;  ///< Settings::unload_level
   ReverseFit reverse;
   ShearFit shear;
+  RefineFit refine;  ///< where fitted, its numbers replace the sequential fit's in model()
   std::vector<std::string> K_processes, K_excluded;
   std::vector<ProcessAnalysis> processes;  ///< sorted by name
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"
@@ -226,6 +251,10 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
 
 /// See ShearFit. `model` is the calibrated model (its reverse loading does not act on loading).
 ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameters& model, const Settings& s);
+
+/// See RefineFit. `model` is the sequential fit; of eta, the ratio and ln k only those it has are
+/// moved. Returns unfitted where Settings::refine_evaluations is 0 or nothing improves.
+RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelParameters& model, const Settings& s);
 
 /// Runs sections 4-6 on averaged curves. Throws std::invalid_argument naming what is missing
 /// ("1:1" absent, a level "1:1" never reaches, too few points for a fit, ...).

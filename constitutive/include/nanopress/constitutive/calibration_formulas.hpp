@@ -4,8 +4,10 @@
 // Signs: pressures compression positive, strains logarithmic and compression negative,
 // volumetric plastic strain e^p = -tr(d eps^p) compaction positive (docs/calibration.md).
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <functional>
+#include <limits>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -115,6 +117,81 @@ std::pair<double, double> golden_section_min(F&& f, double a, double b, int iter
     else a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = f(x2);
   }
   return f1 < f2 ? std::pair{x1, f1} : std::pair{x2, f2};
+}
+
+/// Nelder-Mead simplex search for a minimum of f from x0, the first simplex x0 and x0 + steps_i e_i
+/// (reflection 1, expansion 2, contraction 1/2, shrink 1/2; Lagarias et al. 1998). Stops after
+/// `max_evaluations` evaluations of f, or when the simplex's values span less than `f_tolerance`
+/// and its vertices lie within `x_tolerance` of the best in every coordinate. f may return +inf
+/// for a point it refuses (a bound); such a point is never kept as best. Returns the best point and
+/// its value; `evaluations` (if given) the number of evaluations used.
+template <class F>
+std::pair<std::vector<double>, double> nelder_mead_min(F&& f, const std::vector<double>& x0,
+                                                       const std::vector<double>& steps, int max_evaluations,
+                                                       double f_tolerance, double x_tolerance,
+                                                       int* evaluations = nullptr) {
+  const std::size_t n = x0.size();
+  std::vector<std::vector<double>> x(n + 1, x0);
+  std::vector<double> v(n + 1);
+  int used = 0;
+  // past the budget a point scores +inf uncalled, which ends the search within it
+  auto eval = [&](const std::vector<double>& p) {
+    if (used >= max_evaluations) return std::numeric_limits<double>::infinity();
+    ++used;
+    return double(f(p));
+  };
+  v[0] = eval(x[0]);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i + 1][i] += steps[i];
+    v[i + 1] = eval(x[i + 1]);
+  }
+  std::vector<std::size_t> order(n + 1);
+  auto combine = [&](const std::vector<double>& c, const std::vector<double>& w, double t) {
+    std::vector<double> p(n);
+    for (std::size_t j = 0; j < n; ++j) p[j] = c[j] + t * (w[j] - c[j]);
+    return p;
+  };
+  while (used < max_evaluations) {
+    for (std::size_t i = 0; i <= n; ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+    const std::size_t best = order[0], worst = order[n], second = order[n - 1];
+    double spread_x = 0;
+    for (std::size_t i = 0; i <= n; ++i)
+      for (std::size_t j = 0; j < n; ++j) spread_x = std::max(spread_x, std::fabs(x[i][j] - x[best][j]));
+    if (v[worst] - v[best] <= f_tolerance && spread_x <= x_tolerance) break;
+    std::vector<double> centroid(n, 0.0);
+    for (std::size_t i = 0; i <= n; ++i)
+      if (i != worst)
+        for (std::size_t j = 0; j < n; ++j) centroid[j] += x[i][j] / double(n);
+    const std::vector<double> xr = combine(centroid, x[worst], -1.0);
+    const double vr = eval(xr);
+    if (vr < v[best]) {
+      const std::vector<double> xe = combine(centroid, x[worst], -2.0);
+      const double ve = eval(xe);
+      if (ve < vr) x[worst] = xe, v[worst] = ve;
+      else x[worst] = xr, v[worst] = vr;
+      continue;
+    }
+    if (vr < v[second]) {
+      x[worst] = xr, v[worst] = vr;
+      continue;
+    }
+    // contraction: outside if the reflection beat the worst, else inside
+    const bool outside = vr < v[worst];
+    const std::vector<double> xc = combine(centroid, outside ? xr : x[worst], 0.5);
+    const double vc = eval(xc);
+    if (vc < (outside ? vr : v[worst])) {
+      x[worst] = xc, v[worst] = vc;
+      continue;
+    }
+    for (std::size_t i = 0; i <= n && used < max_evaluations; ++i)
+      if (i != best) x[i] = combine(x[best], x[i], 0.5), v[i] = eval(x[i]);
+  }
+  std::size_t best = 0;
+  for (std::size_t i = 1; i <= n; ++i)
+    if (v[i] < v[best]) best = i;
+  if (evaluations) *evaluations = used;
+  return {x[best], v[best]};
 }
 
 /// Pool-adjacent-violators: the non-decreasing sequence nearest to y in least squares.

@@ -1,0 +1,103 @@
+// The joint refinement of a calibrated model (calibration_refine.cpp): from a perturbed start it
+// finds its way back to the material that made the curves, and it never leaves a start it cannot
+// improve on.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <string>
+
+#include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/material.hpp"
+#include "nanopress/constitutive/model_parameters.hpp"
+#include "test_helpers_curves.hpp"
+
+using namespace nanopress::constitutive;
+
+namespace {
+
+/// the shipped calibrated model's curves along four sheared processes and 1:1 (from its fill,
+/// to 1 GPa and back, d eps 0.002), with error bars of 1 % of p_z and 5e-4 in density
+std::vector<calibration::ProcessCurve> synthetic_campaign(const ModelParameters& truth) {
+  PointSettings st;
+  st.density0 = 0.30, st.p_max = 1.0, st.strain_step = 0.002;
+  std::vector<calibration::ProcessCurve> curves =
+      testing::point_curves(NanopowderMaterial(truth), {{0.0, 0.0}, {0.0, 1.0}, {0.5, 1.0}, {0.0, -0.2}, {1.0, 1.0}}, st);
+  for (calibration::ProcessCurve& c : curves) {
+    auto& cols = c.avg.columns;
+    std::vector<double> pz_sem;
+    for (double p : cols.at("p_z")) pz_sem.push_back(0.01 * std::fabs(p));
+    cols["p_z_sem"] = pz_sem;
+    cols["density_sem"] = std::vector<double>(c.avg.rows(), 5e-4);
+  }
+  return curves;
+}
+
+calibration::Settings refine_settings(int evaluations) {
+  calibration::Settings s;
+  s.refine_evaluations = evaluations;
+  s.refine_strain_step = 0.002;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("joint refinement: from a perturbed start back to the material that made the curves",
+          "[calibration][refine]") {
+  const ModelParameters truth = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json");
+  const std::vector<calibration::ProcessCurve> curves = synthetic_campaign(truth);
+  ModelParameters start = truth;
+  start.yield.tau1 = {1.1 * truth.yield.tau1.c0, 1.1 * truth.yield.tau1.c1};
+  start.yield.tau2 = {1.1 * truth.yield.tau2.c0, 1.1 * truth.yield.tau2.c1};
+  start.shear.eta *= 1.3;
+  start.flow.omega1 += 0.05;
+  start.reverse.ratio *= 1.2;
+  const calibration::RefineFit f = calibration::refine_jointly(curves, start, refine_settings(1500));
+  INFO("loss " << f.loss_start << " -> " << f.loss << " within " << f.within_start << " -> " << f.within
+               << ", unloaded " << f.unloaded_within_start << " -> " << f.unloaded_within << " of " << f.processes
+               << ", " << f.evaluations << " evaluations, " << f.rounds << " rounds; eta " << f.eta << " ratio " << f.ratio
+               << " omega1 " << f.omega1);
+  REQUIRE(f.fitted);
+  CHECK(f.unknowns == 10);
+  CHECK(f.processes == 4);  // 1:1 is no sheared process
+  CHECK(f.evaluations <= 1500);
+  CHECK(f.refused + f.failed < f.evaluations);
+  // the start misses most rows by several error bars; the refined model meets nearly all of them
+  CHECK(f.within_start < 0.5);
+  CHECK(f.within == 1.0);
+  CHECK(f.loss < 0.01 * f.loss_start);
+  CHECK(f.unloaded_within == 4);
+  // eta comes back; the ratio, omega1 and the split of the surface into tau1 and tau2 are
+  // determined only as far as the error bars go (measured: ratio 0.175 for 0.207, omega1 0.641
+  // for 0.596, the loss at 1.6 with every row and end within 2 SEM), so they are not checked
+  // against the truth
+  CHECK(f.eta == Approx(truth.shear.eta).epsilon(0.05));
+}
+
+TEST_CASE("joint refinement: the material's own model is kept, and off means off", "[calibration][refine]") {
+  const ModelParameters truth = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json");
+  const std::vector<calibration::ProcessCurve> curves = synthetic_campaign(truth);
+  // at the truth every row is met: the loss is that of less than one row one error bar off
+  // (measured 0.19), and the refinement can only lower it
+  const calibration::RefineFit at_truth = calibration::refine_jointly(curves, truth, refine_settings(60));
+  INFO("loss " << at_truth.loss_start << " -> " << at_truth.loss);
+  CHECK(at_truth.loss_start < 0.5);
+  CHECK(at_truth.within_start == 1.0);
+  CHECK(at_truth.unloaded_within_start == 4);
+  CHECK(at_truth.evaluations <= 60);
+  if (at_truth.fitted) CHECK(at_truth.loss <= at_truth.loss_start);
+  const calibration::RefineFit off = calibration::refine_jointly(curves, truth, refine_settings(0));
+  CHECK_FALSE(off.fitted);
+  CHECK(off.evaluations == 0);
+  // a model without shear hardening and reverse loading: only its surface and omega move
+  ModelParameters plain = truth;
+  plain.shear = ShearHardening{};
+  plain.reverse = ReverseParameters{};
+  const calibration::RefineFit p = calibration::refine_jointly(curves, plain, refine_settings(40));
+  CHECK(p.unknowns == 8);
+  CHECK(p.evaluations == 40);
+  if (p.fitted) {
+    CHECK(p.eta == 0.0);
+    CHECK(p.ratio == 1.0);
+    CHECK(p.loss < p.loss_start);
+  }
+}
