@@ -54,6 +54,9 @@ KEY_MEANINGS = {
     ("pipeline", "calibrate", "bootstrap"): "bootstrap replicates over realizations for the confidence "
                                             "intervals (`calibrate --bootstrap`; 0: none)",
     ("pipeline", "calibrate", "bootstrap seed"): "seed of the bootstrap (`calibrate --seed`)",
+    ("pipeline", "calibrate", "refine"): "Nelder-Mead evaluations of the joint refinement after the sequential "
+                                         "fit (`calibrate --refine`); empty: calibrate's default (1000); 0: the "
+                                         "sequential fit alone",
     ("pipeline", "calibrate", "levels"): "comma-separated rho_plast iso-lines of the yield surface "
                                          "(`calibrate --levels`); empty: calibrate's default, the paper's seven",
     ("pipeline", "point", "processes"): "comma-separated `kx:ky` to compare with the DEM; empty: every "

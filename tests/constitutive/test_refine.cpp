@@ -15,7 +15,8 @@ using namespace nanopress::constitutive;
 
 namespace {
 
-/// the shipped calibrated model's curves along four sheared processes and 1:1 (from its fill,
+/// the curves of a calibrated model (tests/data/model_refine_truth.json: data/models/calibrated.json
+/// of session 20, pinned) along four sheared processes and 1:1 (from its fill,
 /// to 1 GPa and back, d eps 0.002), with error bars of 1 % of p_z and 5e-4 in density
 std::vector<calibration::ProcessCurve> synthetic_campaign(const ModelParameters& truth) {
   PointSettings st;
@@ -43,7 +44,7 @@ calibration::Settings refine_settings(int evaluations) {
 
 TEST_CASE("joint refinement: from a perturbed start back to the material that made the curves",
           "[calibration][refine]") {
-  const ModelParameters truth = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json");
+  const ModelParameters truth = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/model_refine_truth.json");
   const std::vector<calibration::ProcessCurve> curves = synthetic_campaign(truth);
   ModelParameters start = truth;
   start.yield.tau1 = {1.1 * truth.yield.tau1.c0, 1.1 * truth.yield.tau1.c1};
@@ -74,7 +75,7 @@ TEST_CASE("joint refinement: from a perturbed start back to the material that ma
 }
 
 TEST_CASE("joint refinement: the material's own model is kept, and off means off", "[calibration][refine]") {
-  const ModelParameters truth = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json");
+  const ModelParameters truth = read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/tests/data/model_refine_truth.json");
   const std::vector<calibration::ProcessCurve> curves = synthetic_campaign(truth);
   // at the truth every row is met: the loss is that of less than one row one error bar off
   // (measured 0.19), and the refinement can only lower it
