@@ -261,11 +261,15 @@ TangentCheck check_tangent(const NanopowderMaterial& mat, long samples, std::uin
         e[j] = h;
         const UpdateResult rp = mat.update(s, Vector6(de + e), a, nullptr);
         const UpdateResult rm = mat.update(s, Vector6(de - e), b, nullptr);
-        // switching between the implicit and the lagged flow direction is a jump of the
-        // algorithm, not of the tangent: such samples are counted, not checked
+        // switching between the implicit and the lagged flow direction, or between one return and
+        // sub-stepping, is a jump of the algorithm, not of the tangent: such samples are counted,
+        // not checked (measured: session 21's calibrated model, secant rule, 1 of 2000 samples at
+        // p = 0.010 GPa whose single return took 37 iterations while neighbours within 1e-9
+        // failed it and sub-stepped in two, tau 1.3e-4 against 3.6e-4 GPa)
         switched |= rp.plastic != r.plastic || rm.plastic != r.plastic || rp.tension_cutoff != r.tension_cutoff ||
                     rm.tension_cutoff != r.tension_cutoff || rp.lagged_direction != r.lagged_direction ||
-                    rm.lagged_direction != r.lagged_direction;
+                    rm.lagged_direction != r.lagged_direction || rp.substeps != r.substeps ||
+                    rm.substeps != r.substeps;
         F.col(j) = (to_mandel(a.stress) - to_mandel(b.stress)) / (2 * h);
       }
       if (switched && refinements == 0) {
