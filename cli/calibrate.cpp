@@ -172,6 +172,9 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::Range(0, 100000))->capture_default_str();
   cmd->add_option("--refine-strain-step", o->settings.refine_strain_step, "|d eps_zz| of the joint refinement's point runs")
       ->check(CLI::Range(1e-5, 0.01))->capture_default_str();
+  cmd->add_flag("--refine-shear-shape", o->settings.refine_shear_shape,
+                "the joint refinement also moves the shear hardening's fade, recovery density and threshold "
+                "(held by the sequential fit)");
   cmd->add_option("--refine-unload-weight", o->settings.refine_unload_weight,
                   "weight of each unloaded density against one loading row in the joint refinement's loss")
       ->check(CLI::Range(0.0, 1000.0))->capture_default_str();

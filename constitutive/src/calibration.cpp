@@ -812,7 +812,7 @@ ModelParameters Result::model() const {
     m.yield.tau1 = refine.tau1;
     m.yield.tau2 = refine.tau2;
     m.yield.ln_apex_steepness = refine.ln_apex;
-    m.shear.eta = refine.eta;
+    if (m.shear.active()) m.shear = refine.shear;
     m.flow.omega1 = refine.omega1;
     m.flow.omega2 = refine.omega2;
     m.reverse.ratio = refine.ratio;

@@ -49,18 +49,21 @@ double cauchy(double d, double scale) {
 /// the unknowns have one scale; ln eta, ln ratio and ln k only where the model has those parts.
 struct Packing {
   double lo = 0.5, hi = 0.626;
-  bool apex = false, shear = false, reverse = false;
-  enum Slot { tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2, ln_k_lo, ln_k_hi, ln_eta, ln_ratio };
+  bool apex = false, shear = false, reverse = false, shear_shape = false;
+  enum Slot { tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2, ln_k_lo, ln_k_hi, ln_eta, ln_ratio,
+              fade_start, fade_end, ln_recovery, threshold };
   std::vector<Slot> slots;
-  explicit Packing(const ModelParameters& m)
+  Packing(const ModelParameters& m, bool with_shear_shape)
       : lo(m.yield.rho_plast_min),
         hi(m.yield.rho_plast_max),
         apex(m.yield.has_apex_steepness),
         shear(m.shear.active()),
-        reverse(m.reverse.active()) {
+        reverse(m.reverse.active()),
+        shear_shape(with_shear_shape && m.shear.active()) {
     slots = {tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2};
     if (apex) slots.insert(slots.end(), {ln_k_lo, ln_k_hi});
     if (shear) slots.push_back(ln_eta);
+    if (shear_shape) slots.insert(slots.end(), {fade_start, fade_end, ln_recovery, threshold});
     if (reverse) slots.push_back(ln_ratio);
   }
   /// first steps of the simplex: a few percent of the surface, omega by 0.1, ln k by 0.2, eta by
@@ -69,7 +72,8 @@ struct Packing {
     switch (k) {
       case tau1_lo: case tau1_hi: return 0.02;
       case tau2_lo: case tau2_hi: return 0.03;
-      case omega1: case omega2: case ln_ratio: return 0.1;
+      case omega1: case omega2: case ln_ratio: case threshold: return 0.1;
+      case fade_start: case fade_end: return 0.02;
       default: return 0.2;
     }
   }
@@ -85,6 +89,10 @@ struct Packing {
       case ln_k_hi: return m.yield.ln_apex_steepness.at(hi);
       case ln_eta: return std::log(m.shear.eta);
       case ln_ratio: return std::log(m.reverse.ratio);
+      case fade_start: return m.shear.fade_start;
+      case fade_end: return m.shear.fade_end;
+      case ln_recovery: return std::log(m.shear.recovery_density);
+      case threshold: return m.shear.threshold;
     }
     return 0.0;
   }
@@ -117,6 +125,12 @@ struct Packing {
     if (apex) m.yield.ln_apex_steepness = line(get(base, x, ln_k_lo), get(base, x, ln_k_hi));
     if (shear) m.shear.eta = std::exp(get(base, x, ln_eta));
     if (reverse) m.reverse.ratio = std::exp(get(base, x, ln_ratio));
+    if (shear_shape) {
+      m.shear.fade_start = get(base, x, fade_start);
+      m.shear.fade_end = get(base, x, fade_end);
+      m.shear.recovery_density = std::exp(get(base, x, ln_recovery));
+      m.shear.threshold = get(base, x, threshold);
+    }
     return m;
   }
   /// the box the model file's validation and the calibration's laws allow: the laws' values
@@ -221,7 +235,7 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
     return sc;
   };
 
-  const Packing packing(model);
+  const Packing packing(model, s.refine_shear_shape);
   const std::vector<double> x0 = packing.pack(model);
   fit.unknowns = int(x0.size());
   const Score start = score(model);
@@ -265,6 +279,7 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
   fit.omega1 = refined.flow.omega1;
   fit.omega2 = refined.flow.omega2;
   fit.ratio = refined.reverse.ratio;
+  fit.shear = refined.shear;
   return fit;
 }
 

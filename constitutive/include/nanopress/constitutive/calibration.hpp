@@ -85,6 +85,8 @@ struct Settings {
   int refine_evaluations = 0;
   double refine_strain_step = 0.001;
   double refine_unload_weight = 20.0;  ///< of each unloaded density against one loading row
+  /// also move the shear hardening's held numbers (fade, recovery density, threshold)
+  bool refine_shear_shape = false;
 };
 
 /// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
@@ -142,6 +144,7 @@ struct RefineFit {
   int unloaded_within_start = 0, unloaded_within = 0;
   LinearLaw tau1, tau2, ln_apex;
   double eta = 0, omega1 = 0, omega2 = 0, ratio = 1;
+  ShearHardening shear;  ///< the refined law (eta as above; fade, recovery, threshold moved with refine_shear_shape)
 };
 
 struct ShearFit {
