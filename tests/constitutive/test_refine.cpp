@@ -86,6 +86,13 @@ TEST_CASE("joint refinement: the material's own model is kept, and off means off
   CHECK(at_truth.unloaded_within_start == 4);
   CHECK(at_truth.evaluations <= 60);
   if (at_truth.fitted) CHECK(at_truth.loss <= at_truth.loss_start);
+  // with the shear hardening's held numbers as well: fourteen unknowns, the budget kept
+  calibration::Settings shape = refine_settings(30);
+  shape.refine_shear_shape = true;
+  const calibration::RefineFit with_shape = calibration::refine_jointly(curves, truth, shape);
+  CHECK(with_shape.unknowns == 14);
+  CHECK(with_shape.evaluations <= 30);
+  if (with_shape.fitted) CHECK(with_shape.loss <= with_shape.loss_start);
   const calibration::RefineFit off = calibration::refine_jointly(curves, truth, refine_settings(0));
   CHECK_FALSE(off.fitted);
   CHECK(off.evaluations == 0);
