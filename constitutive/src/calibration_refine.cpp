@@ -20,6 +20,7 @@
 #include "nanopress/constitutive/calibration_formulas.hpp"
 #include "nanopress/constitutive/curve_compare.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
+#include "calibration_point_runs.hpp"
 
 namespace nanopress::constitutive::calibration {
 
@@ -170,12 +171,7 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
     if (tg.rho.size() < 4 || ph.back() == 0.0) continue;
     tg.rho_unloaded = rho.back();
     tg.scale_unloaded = 2.0 * std::max(rho_sem.back(), kDensitySemFloor);
-    tg.settings.process.kappa_x = c.kx;
-    tg.settings.process.kappa_y = c.ky;
-    tg.settings.p_max = top;
-    tg.settings.density0 = rho.front();
-    tg.settings.strain_step = s.refine_strain_step;
-    tg.settings.unload = true;
+    tg.settings = point_run_of(c, top, s.refine_strain_step, true);
     targets.push_back(std::move(tg));
   }
   if (targets.empty()) return fit;

@@ -14,6 +14,7 @@
 #include "nanopress/constitutive/calibration.hpp"
 #include "nanopress/constitutive/curve_compare.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
+#include "calibration_point_runs.hpp"
 
 namespace nanopress::constitutive::calibration {
 
@@ -67,12 +68,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
       }
     }
     if (tg.p_z.size() < 4 || !(pmax > 0.0) || rho.empty()) continue;
-    tg.settings.process.kappa_x = c.kx;
-    tg.settings.process.kappa_y = c.ky;
-    tg.settings.p_max = pmax;
-    tg.settings.density0 = rho.front();
-    tg.settings.strain_step = strain_step;
-    tg.settings.unload = false;
+    tg.settings = point_run_of(c, pmax, strain_step, false);
     targets.push_back(std::move(tg));
   }
   if (targets.empty()) return fit;

@@ -12,6 +12,7 @@
 #include "nanopress/constitutive/calibration.hpp"
 #include "nanopress/constitutive/curve_compare.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
+#include "calibration_point_runs.hpp"
 
 namespace nanopress::constitutive::calibration {
 
@@ -47,12 +48,7 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
         top = std::max(top, pz[i]);
       }
     if (tg.p_z.size() < 4 || rho.empty()) continue;
-    tg.settings.process.kappa_x = c.kx;
-    tg.settings.process.kappa_y = c.ky;
-    tg.settings.p_max = top;
-    tg.settings.density0 = rho.front();
-    tg.settings.strain_step = s.shear_strain_step;
-    tg.settings.unload = false;
+    tg.settings = point_run_of(c, top, s.shear_strain_step, false);
     targets.push_back(std::move(tg));
   }
   if (targets.empty()) return fit;
