@@ -3,10 +3,11 @@
 // measurement: the surface laws to the iso-level points, omega to Eq. (21)'s angles, eta to the
 // loading below 1 GPa, the reverse ratio to the unloading. Each is a good fit of its own data, but
 // the loading curves they give together are what the point driver is judged by, and there the
-// parts trade against each other (a smaller surface and a larger eta give the same low-pressure
-// loading, a different one at 0.5 GPa). The refinement starts from the sequential fit and moves
-// ten of its numbers at once: tau1, tau2 and ln k at the two ends of the levels' range (so that the
-// laws stay linear in rho_plast), ln eta, omega1, omega2 and ln ratio, by Nelder-Mead on one loss:
+// parts trade against each other (session 20's model with tau1 and tau2 scaled by 0.97, nothing
+// refitted, met 67.5 % of the DEM's loading rows within 2 SEM instead of 65.1 %). The refinement
+// starts from the sequential fit and moves up to ten of its numbers at once: tau1, tau2 and ln k
+// at the two ends of the levels' range (so that the laws stay linear in rho_plast), omega1,
+// omega2, ln eta and ln ratio (fourteen with Settings::refine_shear_shape), by Nelder-Mead on one loss:
 // per DEM loading row with p_z >= 1 MPa, ln(1 + (dp_z / 2 SEM)^2) at the row's density, and per
 // process `refine_unload_weight` x the same of its unloaded density. A Cauchy loss, as in the
 // reverse fit: a row within its error bars costs little, one far out costs only logarithmically,
