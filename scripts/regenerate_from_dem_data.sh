@@ -4,7 +4,8 @@
 # the calibrated model (data/models/calibrated.json) with docs/calibration.md and its figures,
 # the p_a table of the paper's model file (data/models/paper.json, from our "1;1" curve), and
 # docs/dem_validation.md with its figures (including the to-zero bond data set, if present).
-# Run from the repository root after a campaign has completed (about 5 minutes on 2 cores).
+# Run from the repository root after a campaign has completed (2.1 min on 2 cores, session 21,
+# of which the joint refinement of calibrate takes about 1 min).
 set -euo pipefail
 np=${1:-build/cli/nanopress}
 py=/usr/bin/python3
