@@ -175,6 +175,9 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_flag("--refine-shear-shape", o->settings.refine_shear_shape,
                 "the joint refinement also moves the shear hardening's fade, recovery density and threshold "
                 "(held by the sequential fit)");
+  cmd->add_option("--refine-lateral-weight", o->settings.refine_lateral_weight,
+                  "weight of each loading row's p_x and p_y against its p_z in the joint refinement's loss (0: p_z alone)")
+      ->check(CLI::Range(0.0, 100.0))->capture_default_str();
   cmd->add_option("--refine-unload-weight", o->settings.refine_unload_weight,
                   "weight of each unloaded density against one loading row in the joint refinement's loss")
       ->check(CLI::Range(0.0, 1000.0))->capture_default_str();

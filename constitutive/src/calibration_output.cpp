@@ -101,6 +101,7 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                              {"unknowns", r.refine.unknowns},
                              {"strain_step", r.refine.strain_step},
                              {"unload_weight", r.refine.unload_weight},
+                             {"lateral_weight", r.refine.lateral_weight},
                              {"loss", {r.refine.loss_start, r.refine.loss}},
                              {"loading_rows_within_2sem", {r.refine.within_start, r.refine.within}},
                              {"unloaded_within_2sem", {r.refine.unloaded_within_start, r.refine.unloaded_within}},

@@ -38,6 +38,7 @@ struct Target {
   const ProcessCurve* curve = nullptr;
   PointSettings settings;
   std::vector<double> rho, p_z, scale;  ///< loading rows and 2 SEM of their p_z
+  std::vector<double> p_x, p_y, scale_x, scale_y;  ///< the same rows' lateral stresses (Settings::refine_lateral_weight)
   double rho_unloaded = 0, scale_unloaded = 0;
 };
 
@@ -150,12 +151,14 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
   RefineFit fit;
   fit.strain_step = s.refine_strain_step;
   fit.unload_weight = s.refine_unload_weight;
+  fit.lateral_weight = s.refine_lateral_weight;
   if (s.refine_evaluations <= 0) return fit;
   std::vector<Target> targets;
   for (const ProcessCurve& c : curves) {
     if (c.uniform()) continue;
     const Table& t = c.avg;
     if (!t.has("p_z_sem") || !t.has("density_sem")) continue;  // a single realization: no error bars to meet
+    const bool lateral = s.refine_lateral_weight > 0.0 && t.has("p_x_sem") && t.has("p_y_sem");
     const auto &ph = t.at("phase"), &pz = t.at("p_z"), &rho = t.at("density");
     const auto &pz_sem = t.at("p_z_sem"), &rho_sem = t.at("density_sem");
     Target tg;
@@ -168,6 +171,12 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
       tg.rho.push_back(rho[i]);
       tg.p_z.push_back(pz[i]);
       tg.scale.push_back(2.0 * std::max(pz_sem[i], kPzSemFloor));
+      if (lateral) {
+        tg.p_x.push_back(t.at("p_x")[i]);
+        tg.p_y.push_back(t.at("p_y")[i]);
+        tg.scale_x.push_back(2.0 * std::max(t.at("p_x_sem")[i], kPzSemFloor));
+        tg.scale_y.push_back(2.0 * std::max(t.at("p_y_sem")[i], kPzSemFloor));
+      }
     }
     if (tg.rho.size() < 4 || ph.back() == 0.0) continue;
     tg.rho_unloaded = rho.back();
@@ -204,10 +213,12 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
         failed[k] = 1;
         continue;
       }
-      std::vector<std::pair<double, double>> load;  // (density, p_z) of the loading branch
+      std::vector<std::pair<double, double>> load, load_x, load_y;  // (density, p_z / p_x / p_y) of the loading branch
       for (const PointRow& r : rows)
-        if (r.phase == 0) load.emplace_back(r.density, r.p_z);
+        if (r.phase == 0) load.emplace_back(r.density, r.p_z), load_x.emplace_back(r.density, r.p_x), load_y.emplace_back(r.density, r.p_y);
       std::sort(load.begin(), load.end());
+      std::sort(load_x.begin(), load_x.end());
+      std::sort(load_y.begin(), load_y.end());
       double l = 0;
       int in = 0;
       for (std::size_t i = 0; i < tg.rho.size(); ++i) {
@@ -216,6 +227,12 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
         const double d = std::isfinite(p) ? p - tg.p_z[i] : 5.0 * tg.scale[i];
         l += cauchy(d, tg.scale[i]);
         in += std::fabs(d) <= tg.scale[i];
+        if (!tg.p_x.empty()) {
+          const double px = interp(load_x, tg.rho[i]), py = interp(load_y, tg.rho[i]);
+          const double dx = std::isfinite(px) ? px - tg.p_x[i] : 5.0 * tg.scale_x[i];
+          const double dy = std::isfinite(py) ? py - tg.p_y[i] : 5.0 * tg.scale_y[i];
+          l += s.refine_lateral_weight * (cauchy(dx, tg.scale_x[i]) + cauchy(dy, tg.scale_y[i]));
+        }
       }
       const double d_end = rows.back().density - tg.rho_unloaded;
       loss[k] = l + s.refine_unload_weight * cauchy(d_end, tg.scale_unloaded);

@@ -328,8 +328,9 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << " outside the model file's ranges and " << v.failed << " with a failed point run, both scored +∞), each evaluation the point driver (step " << num(v.strain_step) << ") on the " << v.processes
         << " sheared processes, loading and unloading. Loss: ln(1 + (Δp_z / 2 SEM)²) per DEM loading row with p_z ≥ 1 MPa "
            "at the row's density, plus "
-        << num(v.unload_weight)
-        << " × the same of each unloaded density (docs/calibration.md, \"Joint refinement\"). No bootstrap interval: "
+        << num(v.unload_weight) << " × the same of each unloaded density"
+        << (v.lateral_weight > 0 ? ", plus " + num(v.lateral_weight) + " × the same of each row's p_x and p_y" : std::string())
+        << " (docs/material.md, \"Session 21, the joint refinement\"). No bootstrap interval: "
            "the replicates leave this fit out.\n\n"
            "| | loss | loading rows within 2 SEM (mean over processes) | unloaded densities within 2 SEM |\n|---|---|---|---|\n"
         << "| sequential fit | " << num(v.loss_start) << " | " << num(100 * v.within_start, "%.1f") << " % | "

@@ -5,11 +5,12 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "nanopress/constitutive/calibration.hpp"
 #include "nanopress/constitutive/material.hpp"
 #include "nanopress/constitutive/model_parameters.hpp"
-#include "test_helpers_curves.hpp"
+#include "nanopress/constitutive/point_driver.hpp"
 
 using namespace nanopress::constitutive;
 
@@ -21,14 +22,26 @@ namespace {
 std::vector<calibration::ProcessCurve> synthetic_campaign(const ModelParameters& truth) {
   PointSettings st;
   st.density0 = 0.30, st.p_max = 1.0, st.strain_step = 0.002;
-  std::vector<calibration::ProcessCurve> curves =
-      testing::point_curves(NanopowderMaterial(truth), {{0.0, 0.0}, {0.0, 1.0}, {0.5, 1.0}, {0.0, -0.2}, {1.0, 1.0}}, st);
-  for (calibration::ProcessCurve& c : curves) {
+  const NanopowderMaterial mat(truth);
+  std::vector<calibration::ProcessCurve> curves;
+  for (auto [kx, ky] : {std::pair{0.0, 0.0}, {0.0, 1.0}, {0.5, 1.0}, {0.0, -0.2}, {1.0, 1.0}}) {
+    st.process.kappa_x = kx, st.process.kappa_y = ky;
+    calibration::ProcessCurve c;
+    c.kx = kx, c.ky = ky;
+    c.name = st.process.name();
     auto& cols = c.avg.columns;
-    std::vector<double> pz_sem;
-    for (double p : cols.at("p_z")) pz_sem.push_back(0.01 * std::fabs(p));
-    cols["p_z_sem"] = pz_sem;
-    cols["density_sem"] = std::vector<double>(c.avg.rows(), 5e-4);
+    for (const char* n : {"phase", "density", "p_x", "p_y", "p_z", "density_sem", "p_x_sem", "p_y_sem", "p_z_sem"})
+      c.avg.add(n);
+    for (const PointRow& r : run_point(mat, st)) {
+      cols["phase"].push_back(r.phase);
+      cols["density"].push_back(r.density);
+      for (const auto& [name, v] : {std::pair{"p_x", r.p_x}, {"p_y", r.p_y}, {"p_z", r.p_z}}) {
+        cols[name].push_back(v);
+        cols[std::string(name) + "_sem"].push_back(0.01 * std::fabs(v));
+      }
+      cols["density_sem"].push_back(5e-4);
+    }
+    curves.push_back(c);
   }
   return curves;
 }
@@ -86,6 +99,17 @@ TEST_CASE("joint refinement: the material's own model is kept, and off means off
   CHECK(at_truth.unloaded_within_start == 4);
   CHECK(at_truth.evaluations <= 60);
   if (at_truth.fitted) CHECK(at_truth.loss <= at_truth.loss_start);
+  // the lateral stresses in the loss as well: at the truth they are met too
+  calibration::Settings lateral = refine_settings(20);
+  lateral.refine_lateral_weight = 1.0;
+  const calibration::RefineFit with_lateral = calibration::refine_jointly(curves, truth, lateral);
+  CHECK(with_lateral.loss_start < 1.5);
+  // and from a start whose surface is 10 % too large the lateral rows add to the loss
+  ModelParameters larger = truth;
+  larger.yield.tau1 = {1.1 * truth.yield.tau1.c0, 1.1 * truth.yield.tau1.c1};
+  larger.yield.tau2 = {1.1 * truth.yield.tau2.c0, 1.1 * truth.yield.tau2.c1};
+  const double only_pz = calibration::refine_jointly(curves, larger, refine_settings(1)).loss_start;
+  CHECK(calibration::refine_jointly(curves, larger, lateral).loss_start > 1.5 * only_pz);
   // with the shear hardening's held numbers as well: fourteen unknowns, the budget kept
   calibration::Settings shape = refine_settings(30);
   shape.refine_shear_shape = true;

@@ -87,6 +87,8 @@ struct Settings {
   double refine_unload_weight = 20.0;  ///< of each unloaded density against one loading row
   /// also move the shear hardening's held numbers (fade, recovery density, threshold)
   bool refine_shear_shape = false;
+  /// weight of each loading row's p_x and p_y (in their 2 SEM) against its p_z; 0: p_z alone
+  double refine_lateral_weight = 0.0;
 };
 
 /// Softening of the moduli inside the surface, g(s) = g0 + (1 - g0) s^m (ElasticParameters),
@@ -138,7 +140,7 @@ struct RefineFit {
   int unknowns = 0;  ///< 6 (tau1, tau2 at both ends, omega1, omega2) + 2 (ln k) + 1 (ln eta) + 1 (ln ratio) where present
   int refused = 0, failed = 0;  ///< evaluations outside the model file's ranges; with a point run that failed
   std::string skipped;          ///< why calibrate() did not run it although asked to
-  double strain_step = 0.001, unload_weight = 20.0;
+  double strain_step = 0.001, unload_weight = 20.0, lateral_weight = 0.0;
   double loss_start = 0, loss = 0;
   double within_start = 0, within = 0;  ///< loading rows within 2 SEM, mean share over the processes
   int unloaded_within_start = 0, unloaded_within = 0;
