@@ -126,18 +126,16 @@ struct ReverseFit {
   int points = 0;
 };
 
-/// Shear hardening (ModelParameters::ShearHardening) fitted to the loading of every process but
-/// "1:1" with the point driver: least squares in rho at the DEM's loading p_z up to
-/// Settings::shear_fit_pz_max_GPa, eta by golden section in ln(eta) for each threshold of a grid,
-/// recovery and fade held.
 /// The joint refinement (calibration_refine.cpp): tau1, tau2, ln k at the ends of the levels'
-/// range, ln eta, omega1, omega2 and ln ratio (those the model has) moved together, from the sequential fit, by
+/// range, ln eta, omega1, omega2 and ln ratio (those the model has; with refine_shear_shape the
+/// shear hardening's fade, recovery and threshold too) moved together, from the sequential fit, by
 /// Nelder-Mead on point runs of every sheared process: a Cauchy loss of each loading row's p_z in
-/// 2 SEM (p_z >= 1 MPa) plus unload_weight x that of each unloaded density.
+/// 2 SEM (p_z >= 1 MPa; p_x and p_y too with lateral_weight > 0) plus unload_weight x that of each
+/// unloaded density.
 struct RefineFit {
   bool fitted = false;
   int evaluations = 0, rounds = 0, processes = 0;  ///< rounds: Nelder-Mead restarts from the best point
-  int unknowns = 0;  ///< 6 (tau1, tau2 at both ends, omega1, omega2) + 2 (ln k) + 1 (ln eta) + 1 (ln ratio) where present
+  int unknowns = 0;  ///< 6 (tau1, tau2 at both ends, omega1, omega2) + 2 (ln k) + 1 (ln eta) + 1 (ln ratio) where present, + 4 (shear shape)
   int refused = 0, failed = 0;  ///< evaluations outside the model file's ranges; with a point run that failed
   std::string skipped;          ///< why calibrate() did not run it although asked to
   double strain_step = 0.001, unload_weight = 20.0, lateral_weight = 0.0;
@@ -149,6 +147,10 @@ struct RefineFit {
   ShearHardening shear;  ///< the refined law (eta as above; fade, recovery, threshold moved with refine_shear_shape)
 };
 
+/// Shear hardening (ModelParameters::ShearHardening) fitted to the loading of every process but
+/// "1:1" with the point driver: least squares in rho at the DEM's loading p_z up to
+/// Settings::shear_fit_pz_max_GPa, eta by golden section in ln(eta) for each threshold of a grid,
+/// recovery and fade held.
 struct ShearFit {
   bool fitted = false;
   ShearHardening shear;       ///< the fitted law (eta = 0 where not fitted)
