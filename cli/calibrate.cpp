@@ -210,8 +210,8 @@ void add_calibrate_command(CLI::App& app) {
                   "equally spaced in ln p; the same spacing below, down to --pa-p-min")
       ->check(CLI::Range(4, 1000))->capture_default_str();
   cmd->add_option("--pa-p-min", o->settings.pa_p_min_GPa,
-                  "lowest p [GPa] of the 1:1 curve that enters the p_a(rho_plast) table (below it p_a is extrapolated "
-                  "in ln p_a; the DEM's fill is at p < 0)")
+                  "lowest p [GPa] of the 1:1 curve that enters the p_a(rho_plast) table (below it p_a falls smoothly "
+                  "to a floor of 1e-3 x its first value; the DEM's fill is at p < 0)")
       ->check(CLI::Range(1e-7, 1.0))->capture_default_str();
   cmd->add_option("--pa-bandwidth", o->settings.pa_bandwidth, "smoothing half-width of the 1:1 curve for p_a [in ln p]")
       ->check(positive_number())->capture_default_str();

@@ -773,6 +773,7 @@ std::pair<double, double> Result::admissible_range() const {
 }
 
 ModelParameters Result::model() const {
+  if (refine.fitted) return refine.model;  // the sequential fit's model below, with the refined numbers
   ModelParameters m;
   m.elastic.law = ElasticLaw::k_rho_eq15;
   m.elastic.k1_GPa = K.k1_GPa;
@@ -807,15 +808,6 @@ ModelParameters Result::model() const {
     m.reverse.ratio = reverse.ratio;
     m.reverse.memory_strain = reverse.memory_strain;
     m.reverse.reference = reverse.reference;
-  }
-  if (refine.fitted) {
-    m.yield.tau1 = refine.tau1;
-    m.yield.tau2 = refine.tau2;
-    m.yield.ln_apex_steepness = refine.ln_apex;
-    if (m.shear.active()) m.shear = refine.shear;
-    m.flow.omega1 = refine.omega1;
-    m.flow.omega2 = refine.omega2;
-    m.reverse.ratio = refine.ratio;
   }
   return m;
 }

@@ -27,10 +27,6 @@ namespace nanopress::constitutive::calibration {
 
 namespace {
 
-/// The SEM floor of a p_z row [GPa] and of an unloaded density: rows whose realizations happen to
-/// agree must not weigh without bound.
-constexpr double kPzSemFloor = 1e-4;
-constexpr double kDensitySemFloor = 1e-4;
 /// Loading rows below this p_z stay out: the powder there sits at its fill (p ~ 0, adhesion).
 constexpr double kPzMin = 1e-3;
 
@@ -41,11 +37,6 @@ struct Target {
   std::vector<double> p_x, p_y, scale_x, scale_y;  ///< the same rows' lateral stresses (Settings::refine_lateral_weight)
   double rho_unloaded = 0, scale_unloaded = 0;
 };
-
-double cauchy(double d, double scale) {
-  const double z = d / scale;
-  return std::log1p(z * z);
-}
 
 /// The refined numbers as one vector (what Nelder-Mead moves) and back: the surface laws by their
 /// values at the ends of the levels' range (lo, hi), so that the laws stay linear in rho_plast and
@@ -170,17 +161,17 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
       if (pz[i] < kPzMin) continue;
       tg.rho.push_back(rho[i]);
       tg.p_z.push_back(pz[i]);
-      tg.scale.push_back(2.0 * std::max(pz_sem[i], kPzSemFloor));
+      tg.scale.push_back(2.0 * std::max(pz_sem[i], kSemFloor));
       if (lateral) {
         tg.p_x.push_back(t.at("p_x")[i]);
         tg.p_y.push_back(t.at("p_y")[i]);
-        tg.scale_x.push_back(2.0 * std::max(t.at("p_x_sem")[i], kPzSemFloor));
-        tg.scale_y.push_back(2.0 * std::max(t.at("p_y_sem")[i], kPzSemFloor));
+        tg.scale_x.push_back(2.0 * std::max(t.at("p_x_sem")[i], kSemFloor));
+        tg.scale_y.push_back(2.0 * std::max(t.at("p_y_sem")[i], kSemFloor));
       }
     }
     if (tg.rho.size() < 4 || ph.back() == 0.0) continue;
     tg.rho_unloaded = rho.back();
-    tg.scale_unloaded = 2.0 * std::max(rho_sem.back(), kDensitySemFloor);
+    tg.scale_unloaded = 2.0 * std::max(rho_sem.back(), kSemFloor);
     tg.settings = point_run_of(c, top, s.refine_strain_step, true);
     targets.push_back(std::move(tg));
   }
@@ -225,17 +216,17 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
         const double p = interp(load, tg.rho[i]);
         // a DEM row beyond the model's densities counts as far out (5 error bars)
         const double d = std::isfinite(p) ? p - tg.p_z[i] : 5.0 * tg.scale[i];
-        l += cauchy(d, tg.scale[i]);
+        l += cauchy_loss(d, tg.scale[i]);
         in += std::fabs(d) <= tg.scale[i];
         if (!tg.p_x.empty()) {
           const double px = interp(load_x, tg.rho[i]), py = interp(load_y, tg.rho[i]);
           const double dx = std::isfinite(px) ? px - tg.p_x[i] : 5.0 * tg.scale_x[i];
           const double dy = std::isfinite(py) ? py - tg.p_y[i] : 5.0 * tg.scale_y[i];
-          l += s.refine_lateral_weight * (cauchy(dx, tg.scale_x[i]) + cauchy(dy, tg.scale_y[i]));
+          l += s.refine_lateral_weight * (cauchy_loss(dx, tg.scale_x[i]) + cauchy_loss(dy, tg.scale_y[i]));
         }
       }
       const double d_end = rows.back().density - tg.rho_unloaded;
-      loss[k] = l + s.refine_unload_weight * cauchy(d_end, tg.scale_unloaded);
+      loss[k] = l + s.refine_unload_weight * cauchy_loss(d_end, tg.scale_unloaded);
       within[k] = double(in) / double(tg.rho.size());
       end_within[k] = std::fabs(d_end) <= tg.scale_unloaded;
     }
@@ -286,14 +277,7 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
   fit.loss = end.loss;
   fit.within = end.within;
   fit.unloaded_within = end.unloaded_within;
-  fit.tau1 = refined.yield.tau1;
-  fit.tau2 = refined.yield.tau2;
-  fit.ln_apex = refined.yield.ln_apex_steepness;
-  fit.eta = refined.shear.eta;
-  fit.omega1 = refined.flow.omega1;
-  fit.omega2 = refined.flow.omega2;
-  fit.ratio = refined.reverse.ratio;
-  fit.shear = refined.shear;
+  fit.model = refined;
   return fit;
 }
 

@@ -338,10 +338,11 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << "| refined | " << num(v.loss) << " | " << num(100 * v.within, "%.1f") << " % | " << v.unloaded_within << " of "
         << v.processes << " |\n\n";
       if (v.fitted)
-        o << "Refined: τ1 = " << num(v.tau1.c0) << " + (" << num(v.tau1.c1) << ") ρ_plast, τ2 = " << num(v.tau2.c0) << " + ("
-          << num(v.tau2.c1) << ") ρ_plast, ln k = " << num(v.ln_apex.c0) << " + (" << num(v.ln_apex.c1)
-          << ") ρ_plast, η = " << num(v.eta) << ", ω1 = " << num(v.omega1) << ", ω2 = " << num(v.omega2)
-          << ", ratio = " << num(v.ratio) << ".\n\n";
+        o << "Refined: τ1 = " << num(v.model.yield.tau1.c0) << " + (" << num(v.model.yield.tau1.c1) << ") ρ_plast, τ2 = "
+          << num(v.model.yield.tau2.c0) << " + (" << num(v.model.yield.tau2.c1) << ") ρ_plast, ln k = "
+          << num(v.model.yield.ln_apex_steepness.c0) << " + (" << num(v.model.yield.ln_apex_steepness.c1)
+          << ") ρ_plast, η = " << num(v.model.shear.eta) << ", ω1 = " << num(v.model.flow.omega1)
+          << ", ω2 = " << num(v.model.flow.omega2) << ", ratio = " << num(v.model.reverse.ratio) << ".\n\n";
       else
         o << "No evaluated point improved on the sequential fit: its numbers are kept.\n\n";
     }

@@ -34,13 +34,6 @@ struct Loaded {
 
 /// Without SEM columns (a single realization) the errors are scaled by this density difference.
 constexpr double kNoSemScale = 2e-3;
-/// The SEM floor: a row whose realizations happen to agree must not weigh without bound.
-constexpr double kSemFloor = 1e-4;
-
-double cauchy(double d, double scale) {
-  const double z = d / scale;
-  return std::log1p(z * z);
-}
 
 }  // namespace
 
@@ -91,10 +84,10 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
       for (std::size_t i = 0; i < tg.p_z.size(); ++i) {
         // the DEM's rows from p_max to about 0; the model's branch ends are held beyond its range
         const double d = interp(xy, std::clamp(tg.p_z[i], xy.front().first, xy.back().first)) - tg.rho[i];
-        ss += d * d, loss += cauchy(d, tg.scale[i]), ++n;
+        ss += d * d, loss += cauchy_loss(d, tg.scale[i]), ++n;
       }
       const double d_end = rows.back().density - tg.rho.back();
-      ss_end += d_end * d_end, loss_end += cauchy(d_end, tg.scale.back());
+      ss_end += d_end * d_end, loss_end += cauchy_loss(d_end, tg.scale.back());
       if (unloaded) unloaded->push_back(rows.back().density);
     }
     const double nt = double(targets.size());

@@ -68,8 +68,8 @@ TEST_CASE("joint refinement: from a perturbed start back to the material that ma
   const calibration::RefineFit f = calibration::refine_jointly(curves, start, refine_settings(1500));
   INFO("loss " << f.loss_start << " -> " << f.loss << " within " << f.within_start << " -> " << f.within
                << ", unloaded " << f.unloaded_within_start << " -> " << f.unloaded_within << " of " << f.processes
-               << ", " << f.evaluations << " evaluations, " << f.rounds << " rounds; eta " << f.eta << " ratio " << f.ratio
-               << " omega1 " << f.omega1);
+               << ", " << f.evaluations << " evaluations, " << f.rounds << " rounds; eta " << f.model.shear.eta << " ratio "
+               << f.model.reverse.ratio << " omega1 " << f.model.flow.omega1);
   REQUIRE(f.fitted);
   CHECK(f.unknowns == 10);
   CHECK(f.processes == 4);  // 1:1 is no sheared process
@@ -84,7 +84,7 @@ TEST_CASE("joint refinement: from a perturbed start back to the material that ma
   // determined only as far as the error bars go (measured: ratio 0.175 for 0.207, omega1 0.641
   // for 0.596, the loss at 1.6 with every row and end within 2 SEM), so they are not checked
   // against the truth
-  CHECK(f.eta == Approx(truth.shear.eta).epsilon(0.05));
+  CHECK(f.model.shear.eta == Approx(truth.shear.eta).epsilon(0.05));
 }
 
 TEST_CASE("joint refinement: the material's own model is kept, and off means off", "[calibration][refine]") {
@@ -128,8 +128,8 @@ TEST_CASE("joint refinement: the material's own model is kept, and off means off
   CHECK(p.unknowns == 8);
   CHECK(p.evaluations == 40);
   if (p.fitted) {
-    CHECK(p.eta == 0.0);
-    CHECK(p.ratio == 1.0);
+    CHECK(p.model.shear.eta == 0.0);
+    CHECK(p.model.reverse.ratio == 1.0);
     CHECK(p.loss < p.loss_start);
   }
 }

@@ -142,9 +142,7 @@ struct RefineFit {
   double loss_start = 0, loss = 0;
   double within_start = 0, within = 0;  ///< loading rows within 2 SEM, mean share over the processes
   int unloaded_within_start = 0, unloaded_within = 0;
-  LinearLaw tau1, tau2, ln_apex;
-  double eta = 0, omega1 = 0, omega2 = 0, ratio = 1;
-  ShearHardening shear;  ///< the refined law (eta as above; fade, recovery, threshold moved with refine_shear_shape)
+  ModelParameters model;  ///< the refined model (where fitted): the sequential fit's with the moved numbers
 };
 
 /// Shear hardening (ModelParameters::ShearHardening) fitted to the loading of every process but
@@ -224,7 +222,7 @@ struct Result {
   ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::stress;  ///< Settings::unload_level
   ReverseFit reverse;
   ShearFit shear;
-  RefineFit refine;  ///< where fitted, its numbers replace the sequential fit's in model()
+  RefineFit refine;  ///< where fitted, model() is its model
   std::vector<std::string> K_processes, K_excluded;
   std::vector<ProcessAnalysis> processes;  ///< sorted by name
   std::vector<double> pa_rho_plast, pa_GPa;  ///< the p_a table from "1:1"

@@ -113,9 +113,10 @@ class NanopowderMaterial {
   /// the density with the elastic part of the pressure removed; if p exceeds p_a there the
   /// state is put on the apex (rho_plast raised until p_a = p).
   MaterialState initial_state(double density, double pressure_GPa = 0.0) const;
-  /// Empty, or a warning for a fill whose stress-free rho_plast lies below the p_a table: its
-  /// first yield and early hardening are then the floored extrapolation
-  /// (ApexTable::kBelowTableFloor), not the calibration. `where` names the setting.
+  /// Empty, or a warning for a fill whose stress-free rho_plast lies so far below the p_a table
+  /// that p_a there is more than a decade under the table's first value: its first yield and
+  /// early hardening are then the floored extrapolation (ApexTable::kBelowTableFloor), not the
+  /// calibration. `where` names the setting.
   std::string fill_warning(double density, const std::string& where) const;
 
   /// f of the squared form at the state (<= 0 admissible, ignoring the tension cut-off).
