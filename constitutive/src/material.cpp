@@ -14,6 +14,18 @@ namespace nanopress::constitutive {
 
 namespace {
 
+// An implicit Newton (t and omega from the step's own path) that accepts its steps only after
+// many halvings of the line search is not converging: at a kink of the residual (omega's
+// clamps, the cone edges of the path angle) its direction is no descent direction of the merit,
+// and it crawls until max_iterations. On the calibrated model's bench states, 23 410 implicit
+// Newtons accepted a step only at alpha <= 2^-8 and none of them converged; they crawled 13
+// iterations of ~20 evaluations each before failing, 60 % of all the residual evaluations. Such
+// a Newton now fails after its fourth such step, and the fallback chain that followed its failure
+// follows sooner. The held return has one smooth root and keeps crawling where it must (42 held
+// Newtons converged after three such steps). docs/material.md, "Stress tests and speed".
+constexpr int kCrawlHalvings = 8;
+constexpr int kCrawlSteps = 3;
+
 // -J^-1 R of the local Newton: the adjugate for a well-conditioned 3x3 (a third of the cost of a
 // pivoted LU, which the profile showed), the pivoted LU when the determinant is small against
 // the product of the row norms.
@@ -497,6 +509,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     std::copy(xs, xs + 3, x);
     o = eval3(x);
     double phi = merit(o);
+    int crawled = 0;  // steps accepted only after kCrawlHalvings or more halvings
     for (int it = 0; it < max_iterations; ++it) {
       if (std::fabs(o.R[0]) < tol && std::fabs(o.R[1]) < tol && std::fabs(o.R[2]) < tol) return x[2] >= -1e-14;
       ++res.iterations;
@@ -518,10 +531,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
           o = ot;
           phi = phit;
           accepted = true;
+          crawled += ls >= kCrawlHalvings;
           break;
         }
       }
-      if (!accepted) return false;
+      if (!accepted || (c.direction == detail::Context::Direction::step && crawled > kCrawlSteps)) return false;
     }
     return false;
   };

@@ -66,8 +66,9 @@ done
 # the die stage reached its target and its log sits beside its results
 reached out/press/die_single_action/log.txt 0.3 || fail "die scene did not reach 0.3 GPa"
 # ... pressed from the data's fill (0.34), not the scene's 0.24, below the calibrated p_a table:
-# the first increment's mean density lies just above 0.34
-awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "density") c = i } NR == 2 { exit !(c && $c > 0.34 && $c < 0.345) }' \
+# the first increment's mean density lies above 0.34 by at most its strain increment (0.02:
+# 0.3469; one cut halves it), far from the 0.245 a fill at 0.24 would give
+awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "density") c = i } NR == 2 { exit !(c && $c > 0.34 && $c < 0.3475) }' \
   out/press/die_single_action/die_single_action.csv || fail "die scene not filled at the data's density 0.34"
 
 $python "$src/scripts/check_report_browser.py" out/report/index.html > browser.log 2>&1

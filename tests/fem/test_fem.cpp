@@ -802,10 +802,10 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       if (std::abs(pz - d[1]) > 2 * d[2] + 1e-3) ++outside;
     }
     // On "1;1" the FE path of either model must lie within the DEM error bars (measured: 9 of 194
-    // points outside with paper.json, 0 of 193 with calibrated.json). On the sheared paths it
+    // points outside with paper.json, 3 of 193 with calibrated.json). On the sheared paths it
     // measures how far each model's surface is from our DEM (docs/fem.md): "0;0" 149 of 180
-    // (paper) and 26 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 34 of 190 (session 21's
-    // joint refinement, fitted with the point driver's implicit rule while the scenes run the
+    // (paper) and 26 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 33 of 190 (session 22's
+    // model; 34 with session 21's joint refinement, fitted with the point driver's implicit rule while the scenes run the
     // secant one; 52 and 21 with session 20's p_a table down to 10 kPa, 56 and 23 with session
     // 19's refit, 96 and 30 with session 18's model, 122 and 68 before session 17's shear
     // hardening). The calibrated model must not fall back past a quarter more than that: a bound
