@@ -360,3 +360,36 @@ TEST_CASE("random small increments from soft low-density states: no failure, exa
   CHECK(checked > 100);
   CHECK(bad == 0);
 }
+
+TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continued loading stays cheap", "[robustness][implicit]") {
+  // The bench's kind of update: a state loaded along a process at d eps_zz = -0.001 to a p_z
+  // between 0.05 and 4 GPa, then one more such increment. On 0.5:1 below 0.12 GPa the implicit
+  // Newton from the held root crawls (steps accepted only after >= 8 halvings) and fails, and
+  // the angle search finds the root. Before the crawl limit (material.cpp, kCrawlSteps) the
+  // Newton crawled on to 40 iterations first: on this pinned model 1215 iterations over the 126
+  // updates, 98 at most; with it 1148 and 78. Iterations, not time: a cost that could regress.
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::implicit;
+  const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
+  const double kappas[][2] = {{1, 1}, {0.5, 1}, {0, 1}, {0, 0.5}, {0, 0}, {0, -0.3}};
+  long total = 0;
+  int worst = 0;
+  for (const auto& k : kappas)
+    for (int i = 0; i <= 20; ++i) {
+      const double pz = 0.05 * std::pow(80.0, i / 20.0);
+      MaterialState s = mat.initial_state(0.32), next;
+      const Vector6 de = testing::diagonal_increment(k[0], k[1], 1.0, -0.001);
+      for (int n = 0; n < 5000 && -s.stress(2, 2) < pz; ++n) {
+        REQUIRE(mat.update(s, de, next, nullptr).success);
+        s = next;
+      }
+      const UpdateResult r = mat.update(s, de, next, nullptr);
+      REQUIRE(r.success);
+      CHECK(r.plastic);
+      total += r.iterations;
+      worst = std::max(worst, r.iterations);
+    }
+  INFO("iterations: " << total << " in all, " << worst << " at most");
+  CHECK(total <= 1180);
+  CHECK(worst <= 88);
+}
