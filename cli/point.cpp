@@ -87,7 +87,8 @@ void run(PointOptions& o, CLI::App* cmd) {
   }
   if (const std::string w = mat.fill_warning(s.density0, "--density0 (model " + o.model + ")"); !w.empty())
     std::fprintf(stderr, "%s\n", w.c_str());
-  const std::vector<PointRow> rows = run_point(mat, s);
+  std::string stop_note;
+  const std::vector<PointRow> rows = run_point(mat, s, nullptr, &stop_note);
   if (!o.csv.empty()) write_point_csv(o.csv, rows);
   double rho_max = 0;
   long plastic = 0;
@@ -100,15 +101,20 @@ void run(PointOptions& o, CLI::App* cmd) {
   if (!o.quiet) {
     std::printf("nanopress point: model %s, %s %s, p_max %g GPa, rho0 %g\n", o.model.c_str(), control,
                 s.control == PointControl::strain ? s.process.name().c_str() : "", s.p_max, s.density0);
-    std::printf("done: %zu steps (%ld plastic); rho at p_max %.4f, unloaded rho %.4f (drho_u %.2f density points)%s%s\n",
-                rows.size() - 1, plastic, rho_max, rows.back().density, 100 * (rho_max - rows.back().density),
-                o.csv.empty() ? "" : "; wrote ", o.csv.c_str());
+    if (stop_note.empty())
+      std::printf("done: %zu steps (%ld plastic); rho at p_max %.4f, unloaded rho %.4f (drho_u %.2f density points)%s%s\n",
+                  rows.size() - 1, plastic, rho_max, rows.back().density, 100 * (rho_max - rows.back().density),
+                  o.csv.empty() ? "" : "; wrote ", o.csv.c_str());
+    else
+      std::printf("done: %zu steps (%ld plastic); largest rho %.4f, last rho %.4f%s%s\n", rows.size() - 1, plastic,
+                  rho_max, rows.back().density, o.csv.empty() ? "" : "; wrote ", o.csv.c_str());
   }
   double pz_top = 0;
   for (const PointRow& r : rows) pz_top = std::max(pz_top, r.p_z);
-  if (pz_top < s.p_max)
-    std::printf("note: stopped at --max-steps with p_z = %.4g GPa < p_max (e.g. a critical state under --lateral)\n",
-                pz_top);
+  if (!stop_note.empty())
+    std::printf("note: stopped at a %s; the rows up to it are written\n", stop_note.c_str());
+  else if (pz_top < s.p_max)
+    std::printf("note: stopped at --max-steps with p_z = %.4g GPa < p_max\n", pz_top);
   if (o.compare.empty()) return;
   const CurveComparison c = compare_curves(dem, rows);
   std::printf("comparison with %s (model - DEM, at equal density):\n", o.compare.c_str());
@@ -167,10 +173,11 @@ void add_point_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--stress-ratio", o->stress_ratio, "stress control: p_x = p_y = ratio p_z, p_z in equal steps");
   cmd->add_flag("--isostatic", o->isostatic, "stress control with p_x = p_y = p_z");
-  cmd->add_option("--lateral", o->lateral, "mixed control: p_x = p_y held at this [GPa], eps_zz driven");
+  cmd->add_option("--lateral", o->lateral,
+                  "mixed control (a triaxial test): isostatic consolidation to p = this [GPa] in --stress-steps steps, then eps_zz driven with p_x = p_y held");
   cmd->add_option("--pmax", s.p_max, "load until p_z reaches this [GPa]")->capture_default_str();
   cmd->add_option("--strain-step", s.strain_step, "|d eps_zz| per step (strain and mixed control)")->capture_default_str();
-  cmd->add_option("--stress-steps", s.stress_steps, "steps to p_max under stress control")->capture_default_str();
+  cmd->add_option("--stress-steps", s.stress_steps, "steps to p_max under stress control (to the lateral stress under --lateral)")->capture_default_str();
   cmd->add_option("--density0", s.density0, "initial solid fraction rho0 (stress free)")->capture_default_str();
   cmd->add_flag("--no-unload", o->no_unload, "stop at p_max without unloading");
   cmd->add_flag("!--overshoot-ends", s.land_on_ends,

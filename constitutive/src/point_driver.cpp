@@ -44,39 +44,98 @@ PointRow make_row(long step, int phase, const Eigen::Vector3d& eps, const Materi
   return row;
 }
 
+/// A stress-controlled increment whose strain grows beyond this without converging is a limit
+/// state of the material, not a failure of the solver.
+constexpr double kLimitStrain = 0.5;
+/// The residual, relative to the target stress, that a stress-controlled step accepts where no
+/// Newton step lowers it (a jump of the response); elsewhere it converges to 1e-11.
+constexpr double kJumpTolerance = 1e-3;
+constexpr const char* kLimitStateReason = "limit state: the material carries no state with the imposed stresses";
+
 /// One increment with the diagonal components i in `stress_controlled` set so that
 /// -sigma_ii = target[i]; the other diagonal strain increments are given in `de`.
-/// Newton on the unknown strain components with the consistent tangent.
+/// Newton on the unknown strain components with the consistent tangent, damped by a backtracking
+/// line search on |residual|^2. The response has a kink where the increment turns from plastic
+/// to elastic (soft on one side, stiff on the other), and the plain Newton cycled across it: on
+/// the calibrated model under `--lateral 0.01` the second step's iterates jumped between d eps_xx
+/// = +2e-4 (elastic, residual 3e-3 GPa) and -2e-2 (plastic, 5e-3) for all 50 iterations.
 UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState& s, Eigen::Vector3d& de,
                              const bool stress_controlled[3], const Eigen::Vector3d& target, MaterialState& out) {
   int free_idx[3], nf = 0;
   for (int i = 0; i < 3; ++i)
     if (stress_controlled[i]) free_idx[nf++] = i;
-  UpdateResult r;
+  double scale = 1e-3;
+  for (int a = 0; a < nf; ++a) scale = std::max(scale, std::fabs(target[free_idx[a]]));
   Matrix6 D;
-  for (int it = 0; it < 50; ++it) {
+  auto evaluate = [&](const Eigen::Vector3d& e, MaterialState& o, Matrix6& Dt, Eigen::VectorXd& res) {
     Vector6 v = Vector6::Zero();
-    v.head<3>() = de;
-    r = mat.update(s, v, out, &D);
-    if (!r.success) return r;
-    if (nf == 0) return r;
-    Eigen::VectorXd res(nf);
-    Eigen::MatrixXd J(nf, nf);
-    double scale = 1e-3;
-    for (int a = 0; a < nf; ++a) {
-      res[a] = out.stress(free_idx[a], free_idx[a]) + target[free_idx[a]];
-      scale = std::max(scale, std::fabs(target[free_idx[a]]));
-      for (int b = 0; b < nf; ++b) J(a, b) = D(free_idx[a], free_idx[b]);
-    }
+    v.head<3>() = e;
+    const UpdateResult r = mat.update(s, v, o, &Dt);
+    res.resize(nf);
+    for (int a = 0; a < nf; ++a) res[a] = o.stress(free_idx[a], free_idx[a]) + target[free_idx[a]];
+    return r;
+  };
+  Eigen::VectorXd res;
+  UpdateResult r = evaluate(de, out, D, res);
+  if (!r.success || nf == 0) return r;
+  for (int it = 0; it < 100; ++it) {
     if (res.cwiseAbs().maxCoeff() < 1e-11 * scale) return r;
+    Eigen::MatrixXd J(nf, nf);
+    for (int a = 0; a < nf; ++a)
+      for (int b = 0; b < nf; ++b) J(a, b) = D(free_idx[a], free_idx[b]);
     const Eigen::VectorXd d = J.fullPivLu().solve(-res);
     // a Newton step larger than 5 % strain is cut: the tangent of a far state is a poor guide
     const double big = d.cwiseAbs().maxCoeff();
-    const double cut = big > 0.05 ? 0.05 / big : 1.0;
-    for (int a = 0; a < nf; ++a) de[free_idx[a]] += cut * d[a];
+    double alpha = big > 0.05 ? 0.05 / big : 1.0;
+    const double merit = res.squaredNorm();
+    bool accepted = false;
+    for (int ls = 0; ls < 30 && d.allFinite(); ++ls, alpha *= 0.5) {
+      Eigen::Vector3d e = de;
+      for (int a = 0; a < nf; ++a) e[free_idx[a]] += alpha * d[a];
+      MaterialState o;
+      Matrix6 Dt;
+      Eigen::VectorXd rt;
+      const UpdateResult rr = evaluate(e, o, Dt, rt);
+      if (!rr.success || !(rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit)) continue;
+      de = e, out = o, D = Dt, res = rt, r = rr;
+      accepted = true;
+      break;
+    }
+    // No step along the Newton direction lowers the residual: the response jumps there (the
+    // implicit rule switching between its roots at soft states; 1e-6 ... 1.4e-5 GPa at p_z =
+    // 0.035 GPa under --stress-ratio 0.5, session 20's model). A residual that small is taken:
+    // the stress is as close to the target as the material's response lets any strain bring it.
+    if (!accepted && res.cwiseAbs().maxCoeff() < kJumpTolerance * scale) return r;
+    if (!accepted) break;
   }
   r.success = false;
-  r.reason = "stress-controlled increment did not converge";
+  // The iterates ran off to strains no increment of a path takes while the residual stalled:
+  // the material carries no state with these stresses (a critical or limit state: on the top of
+  // the iso-level a stress-controlled path flows without compacting, so nothing hardens).
+  double drift = 0.0;
+  for (int a = 0; a < nf; ++a) drift = std::max(drift, std::fabs(de[free_idx[a]]));
+  r.reason = drift > kLimitStrain ? kLimitStateReason : "stress-controlled increment did not converge";
+  return r;
+}
+
+/// One step of a stress- or mixed-controlled path from `s`: the targets go from `from` to `to`,
+/// the driven strain components of `de` are the step's. Where the lateral Newton stalls (the
+/// implicit rule at soft states: its response jumps between roots, or its lagged fallback is
+/// not smooth in the increment, e.g. the first deviatoric step from an isotropic state) the step
+/// goes in 2, 4, ... 64 equal parts, targets interpolated. On return `de` is the step's total.
+UpdateResult controlled_step(const NanopowderMaterial& mat, const MaterialState& s, Eigen::Vector3d& de,
+                             const bool stress_controlled[3], const Eigen::Vector3d& from, const Eigen::Vector3d& to,
+                             MaterialState& out) {
+  UpdateResult r = mixed_increment(mat, s, de, stress_controlled, to, out);
+  for (int parts = 2; !r.success && std::string(r.reason) != kLimitStateReason && parts <= 64; parts *= 2) {
+    MaterialState a = s, next;
+    Eigen::Vector3d d = de / parts, total = Eigen::Vector3d::Zero();
+    for (int k = 1; k <= parts && (r = mixed_increment(mat, a, d, stress_controlled, from + (to - from) * k / parts, next)).success; ++k) {
+      a = next;
+      total += d;
+    }
+    if (r.success) de = total, out = a;
+  }
   return r;
 }
 
@@ -142,7 +201,8 @@ std::vector<PointRow> run_point_unloading(const NanopowderMaterial& mat, const P
   return rows;
 }
 
-std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& st, MaterialState* final_state) {
+std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& st, MaterialState* final_state,
+                                std::string* stop_note) {
   if (!(st.p_max > 0)) throw std::invalid_argument("pmax must be > 0 GPa");
   if (!(st.strain_step > 0 && st.strain_step < 0.2)) throw std::invalid_argument("strain-step must lie in (0, 0.2)");
   if (!(st.density0 > 0 && st.density0 < 1)) throw std::invalid_argument("density0 must lie in (0, 1)");
@@ -156,6 +216,17 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   rows.push_back(make_row(0, 0, eps, s, UpdateResult{}));
   long step = 0;
   auto fail = [&](const UpdateResult& r) { throw_point_failure(step, s, r); };
+  // a stress-controlled path that meets a limit state ends there, with the rows so far
+  auto limit = [&](const UpdateResult& r) {
+    if (std::string(r.reason) != kLimitStateReason) return false;
+    if (stop_note) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s (step %ld, p_z = %.4g GPa)", kLimitStateReason, step, -s.stress(2, 2));
+      *stop_note = buf;
+    }
+    return true;
+  };
+  bool stopped = false;
   const double lateral_sign = 1.0;
   if (st.control == PointControl::strain) {
     for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) strain_branch(mat, st, phase, s, eps, rows, step);
@@ -163,12 +234,13 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
     const bool all[3] = {true, true, true};
     Eigen::Vector3d de(-1e-4, -1e-4, -1e-4);
     const int n = st.stress_steps;
-    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
+    for (int phase = 0; phase < (st.unload ? 2 : 1) && !stopped; ++phase) {
       for (int k = 1; k <= n && step < st.max_steps; ++k) {
         const double pz = phase == 0 ? st.p_max * k / n : st.p_max * (n - k) / n;
         const Eigen::Vector3d target(st.stress_ratio * pz, st.stress_ratio * pz, pz);
-        const UpdateResult r = mixed_increment(mat, s, de, all, target, next);
+        const UpdateResult r = controlled_step(mat, s, de, all, -s.stress.diagonal(), target, next);
         ++step;
+        if (!r.success && (stopped = limit(r))) break;
         if (!r.success) fail(r);
         s = next;
         eps += de;
@@ -179,9 +251,30 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   } else {
     const bool lateral[3] = {true, true, false};
     const double lat = lateral_sign * st.lateral_GPa;
-    // first bring the lateral stress up isostatically-free: the axial strain drives everything
-    Eigen::Vector3d de(0.0, 0.0, -st.strain_step);
-    for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) {
+    // The triaxial protocol: first consolidate isostatically to p = lateral (stress_steps equal
+    // steps, rows of the loading phase), then drive eps_zz with p_x = p_y held. Jumping to the
+    // lateral stress in the first axial step compacted the fill by 26 % laterally in one material
+    // increment (calibrated model, --lateral 0.01), and the next step's Newton met the implicit
+    // rule's jump between roots there.
+    const bool all[3] = {true, true, true};
+    Eigen::Vector3d de(-1e-4, -1e-4, -1e-4);
+    for (int k = 1; k <= st.stress_steps && lat > 0.0 && !stopped; ++k) {
+      const double p = lat * k / st.stress_steps;
+      const UpdateResult r = controlled_step(mat, s, de, all, -s.stress.diagonal(), Eigen::Vector3d(p, p, p), next);
+      ++step;
+      if (!r.success && (stopped = limit(r))) break;
+      if (!r.success) fail(r);
+      s = next;
+      eps += de;
+      rows.push_back(make_row(step, 0, eps, s, r));
+    }
+    de = Eigen::Vector3d(0.0, 0.0, -st.strain_step);
+    // A critical state under the lateral stress: p_z stays put while eps_zz grows (plastic flow
+    // without compaction). The path ends there instead of running to max_steps.
+    constexpr long kPlateauSteps = 200;
+    double pz_window = -s.stress(2, 2);
+    long window_start = step;
+    for (int phase = 0; phase < (st.unload ? 2 : 1) && !stopped; ++phase) {
       de[2] = phase == 0 ? -st.strain_step : st.strain_step;
       while (step < st.max_steps) {
         if (phase == 0 && -s.stress(2, 2) >= st.p_max) break;
@@ -189,12 +282,46 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
         // unloading may yield in extension first and never bring p_z down to the lateral stress)
         if (phase == 1 && (-s.stress(2, 2) <= std::max(lat, 0.0) || eps[2] >= 0.0)) break;
         const Eigen::Vector3d target(lat, lat, 0.0);
-        const UpdateResult r = mixed_increment(mat, s, de, lateral, target, next);
+        Eigen::Vector3d de_step = de;
+        const UpdateResult r = controlled_step(mat, s, de_step, lateral, target, target, next);
         ++step;
+        if (!r.success && (stopped = limit(r))) break;
         if (!r.success) fail(r);
+        de[0] = de_step[0], de[1] = de_step[1];  // the next step's lateral guess
         s = next;
-        eps += de;
+        eps += de_step;
         rows.push_back(make_row(step, phase, eps, s, r));
+        // on the dilatant side of the surface the flow opens the compact without end (dilation
+        // does not soften: rho_plast is held): looser than its fill it has flowed apart
+        if (phase == 0 && s.density < st.density0) {
+          stopped = true;
+          if (stop_note) {
+            char buf[200];
+            std::snprintf(buf, sizeof buf,
+                          "critical state on the dilatant side: the density fell below the fill's %.4g at p_z = %.4g "
+                          "GPa under the lateral stress %.4g GPa (step %ld)",
+                          st.density0, -s.stress(2, 2), lat, step);
+            *stop_note = buf;
+          }
+          break;
+        }
+        if (phase == 0 && step - window_start >= kPlateauSteps) {
+          const double pz = -s.stress(2, 2);
+          if (pz <= pz_window * (1.0 + 1e-6)) {
+            stopped = true;
+            if (stop_note) {
+              char buf[200];
+              std::snprintf(buf, sizeof buf,
+                            "critical state: p_z = %.4g GPa has not risen over the last %ld steps under the lateral "
+                            "stress %.4g GPa (step %ld)",
+                            pz, kPlateauSteps, lat, step);
+              *stop_note = buf;
+            }
+            break;
+          }
+          pz_window = pz;
+          window_start = step;
+        }
       }
     }
   }

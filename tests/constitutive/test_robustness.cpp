@@ -393,3 +393,68 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   CHECK(total <= 1180);
   CHECK(worst <= 88);
 }
+
+TEST_CASE("mixed control is a triaxial test: consolidation then the lateral stress held to a critical state", "[robustness][point]") {
+  // Before session 22 the lateral stress was imposed in the first axial step (26 % lateral
+  // compaction of the fill in one increment at 0.01 GPa), and with this model the next step's
+  // lateral Newton cycled across the elastic/plastic kink: every --lateral run failed at step 1 or 2.
+  for (FlowDirection d : {FlowDirection::implicit, FlowDirection::secant}) {
+    UpdateOptions o;
+    o.flow_direction = d;
+    const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
+    for (double lat : {0.05, 0.3}) {
+      INFO("flow direction " << int(d) << ", lateral " << lat << " GPa");
+      PointSettings s;
+      s.control = PointControl::mixed;
+      s.lateral_GPa = lat;
+      s.stress_steps = 50;
+      s.strain_step = 0.001;
+      std::string note;
+      const std::vector<PointRow> rows = run_point(mat, s, nullptr, &note);
+      REQUIRE(rows.size() > 60);
+      // consolidation: isostatic, p rising in equal steps to the lateral stress
+      for (int k = 1; k <= 50; ++k) {
+        CHECK(rows[k].p_x == Approx(lat * k / 50).epsilon(1e-9));
+        CHECK(rows[k].p_z == Approx(lat * k / 50).epsilon(1e-9));
+      }
+      // then the lateral stress held while p_z rises above it, to a critical state before p_max
+      for (std::size_t k = 51; k < rows.size(); ++k) {
+        CHECK(rows[k].p_x == Approx(lat).epsilon(1e-9));
+        CHECK(rows[k].p_y == Approx(lat).epsilon(1e-9));
+      }
+      CHECK(rows.back().p_z > 1.5 * lat);
+      CHECK(rows.back().p_z < s.p_max);
+      CHECK(note.find("critical state") != std::string::npos);
+    }
+  }
+}
+
+TEST_CASE("stress-ratio control stops at the limit state it cannot pass", "[robustness][point]") {
+  // p_x = p_y = 0.5 p_z: tau / p = 0.61 lies above the top of the iso-levels of this model's
+  // loose powder from p_z ~ 0.3 GPa on; no state carries it there, the path ends with a note
+  const NanopowderMaterial mat(fixture("model_refine_truth.json"));
+  PointSettings s;
+  s.control = PointControl::stress_ratio;
+  s.stress_ratio = 0.5;
+  s.p_max = 1.0;
+  std::string note;
+  const std::vector<PointRow> rows = run_point(mat, s, nullptr, &note);
+  INFO(note);
+  REQUIRE(rows.size() > 10);
+  CHECK(note.find("limit state") != std::string::npos);
+  CHECK(rows.back().p_z < s.p_max);
+  // every row on the imposed ratio: to 1e-11 where the Newton converges, to 1e-3 of the step's
+  // largest target where the implicit rule's response jumps between roots (p_z 0.02-0.05 GPa here)
+  int exact = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    CHECK(std::fabs(rows[k].p_x - 0.5 * rows[k].p_z) <= 2e-3 * std::max(rows[k].p_z, 1e-3));  // p_x and p_z each within 1e-3
+    exact += std::fabs(rows[k].p_x - 0.5 * rows[k].p_z) <= 1e-9 * rows[k].p_z;
+  }
+  CHECK(exact > int(rows.size()) / 2);
+  // the isostatic path of the same model has no such limit
+  s.stress_ratio = 1.0;
+  s.unload = false;
+  note.clear();
+  CHECK(run_point(mat, s, nullptr, &note).back().p_z == Approx(1.0).epsilon(1e-9));
+  CHECK(note.empty());
+}

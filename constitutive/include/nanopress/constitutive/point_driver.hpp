@@ -20,7 +20,7 @@ struct PointProcess {
 enum class PointControl {
   strain,        ///< d eps = d eps_zz (kx, ky, 1), |d eps_zz| = strain_step
   stress_ratio,  ///< p_x = p_y = ratio p_z, p_z in equal steps (ratio 1: isostatic)
-  mixed,         ///< p_x = p_y = lateral_GPa held, eps_zz driven by strain_step
+  mixed,         ///< isostatic to p = lateral_GPa (stress_steps steps), then p_x = p_y held, eps_zz driven by strain_step
 };
 
 struct PointSettings {
@@ -61,9 +61,14 @@ struct PointRow {
 
 /// Runs the path; throws std::runtime_error with the step and the reason if the material
 /// fails (after its own sub-stepping) or a stress-controlled step does not converge.
-/// `final_state`, if given, receives the state after the last step.
+/// `final_state`, if given, receives the state after the last step. Mixed control consolidates
+/// isostatically to p = lateral_GPa first (stress_steps steps, loading rows), then drives eps_zz.
+/// A stress-controlled path that reaches a limit state of the material (stress ratio control: no
+/// state carries the imposed stresses; mixed control: a critical state, p_z not rising over 200
+/// steps, or the density fallen below density0 on the dilatant side) ends there with the rows so
+/// far, and `stop_note`, if given, says so.
 std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettings& s,
-                                MaterialState* final_state = nullptr);
+                                MaterialState* final_state = nullptr, std::string* stop_note = nullptr);
 
 /// The unloading branch of the strain path of `s` from `at_pmax`, the state where its loading
 /// stopped (total strain `eps_at_pmax`): what run_point does after p_max, for a caller that
