@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <cstdarg>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -139,6 +140,16 @@ UpdateResult controlled_step(const NanopowderMaterial& mat, const MaterialState&
   return r;
 }
 
+std::string formatted(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string formatted(const char* fmt, ...) {
+  char buf[256];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(buf, sizeof buf, fmt, args);
+  va_end(args);
+  return buf;
+}
+
 [[noreturn]] void throw_point_failure(long step, const MaterialState& s, const UpdateResult& r) {
   throw std::runtime_error("material point failed at step " + std::to_string(step) + " (p_z = " +
                            std::to_string(-s.stress(2, 2)) + " GPa): " + r.reason);
@@ -217,16 +228,16 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
   long step = 0;
   auto fail = [&](const UpdateResult& r) { throw_point_failure(step, s, r); };
   // a stress-controlled path that meets a limit state ends there, with the rows so far
+  bool stopped = false;
+  auto stop = [&](const std::string& why) {
+    stopped = true;
+    if (stop_note) *stop_note = why;
+  };
   auto limit = [&](const UpdateResult& r) {
     if (std::string(r.reason) != kLimitStateReason) return false;
-    if (stop_note) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "%s (step %ld, p_z = %.4g GPa)", kLimitStateReason, step, -s.stress(2, 2));
-      *stop_note = buf;
-    }
+    stop(formatted("%s (step %ld, p_z = %.4g GPa)", kLimitStateReason, step, -s.stress(2, 2)));
     return true;
   };
-  bool stopped = false;
   const double lateral_sign = 1.0;
   if (st.control == PointControl::strain) {
     for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) strain_branch(mat, st, phase, s, eps, rows, step);
@@ -240,7 +251,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
         const Eigen::Vector3d target(st.stress_ratio * pz, st.stress_ratio * pz, pz);
         const UpdateResult r = controlled_step(mat, s, de, all, -s.stress.diagonal(), target, next);
         ++step;
-        if (!r.success && (stopped = limit(r))) break;
+        if (!r.success && limit(r)) break;
         if (!r.success) fail(r);
         s = next;
         eps += de;
@@ -262,7 +273,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
       const double p = lat * k / st.stress_steps;
       const UpdateResult r = controlled_step(mat, s, de, all, -s.stress.diagonal(), Eigen::Vector3d(p, p, p), next);
       ++step;
-      if (!r.success && (stopped = limit(r))) break;
+      if (!r.success && limit(r)) break;
       if (!r.success) fail(r);
       s = next;
       eps += de;
@@ -285,7 +296,7 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
         Eigen::Vector3d de_step = de;
         const UpdateResult r = controlled_step(mat, s, de_step, lateral, target, target, next);
         ++step;
-        if (!r.success && (stopped = limit(r))) break;
+        if (!r.success && limit(r)) break;
         if (!r.success) fail(r);
         de[0] = de_step[0], de[1] = de_step[1];  // the next step's lateral guess
         s = next;
@@ -294,29 +305,17 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
         // on the dilatant side of the surface the flow opens the compact without end (dilation
         // does not soften: rho_plast is held): looser than its fill it has flowed apart
         if (phase == 0 && s.density < st.density0) {
-          stopped = true;
-          if (stop_note) {
-            char buf[200];
-            std::snprintf(buf, sizeof buf,
-                          "critical state on the dilatant side: the density fell below the fill's %.4g at p_z = %.4g "
-                          "GPa under the lateral stress %.4g GPa (step %ld)",
-                          st.density0, -s.stress(2, 2), lat, step);
-            *stop_note = buf;
-          }
+          stop(formatted("critical state on the dilatant side: the density fell below the fill's %.4g at p_z = %.4g GPa "
+                         "under the lateral stress %.4g GPa (step %ld)",
+                         st.density0, -s.stress(2, 2), lat, step));
           break;
         }
         if (phase == 0 && step - window_start >= kPlateauSteps) {
           const double pz = -s.stress(2, 2);
           if (pz <= pz_window * (1.0 + 1e-6)) {
-            stopped = true;
-            if (stop_note) {
-              char buf[200];
-              std::snprintf(buf, sizeof buf,
-                            "critical state: p_z = %.4g GPa has not risen over the last %ld steps under the lateral "
-                            "stress %.4g GPa (step %ld)",
-                            pz, kPlateauSteps, lat, step);
-              *stop_note = buf;
-            }
+            stop(formatted("critical state: p_z = %.4g GPa has not risen over the last %ld steps under the lateral stress "
+                           "%.4g GPa (step %ld)",
+                           pz, kPlateauSteps, lat, step));
             break;
           }
           pz_window = pz;
