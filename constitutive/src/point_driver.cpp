@@ -52,6 +52,8 @@ constexpr double kLimitStrain = 0.5;
 /// Newton step lowers it (a jump of the response); elsewhere it converges to 1e-11.
 constexpr double kJumpTolerance = 1e-3;
 constexpr const char* kLimitStateReason = "limit state: the material carries no state with the imposed stresses";
+/// the reason is this very string, not a copy: mixed_increment sets the pointer
+bool is_limit_state(const UpdateResult& r) { return r.reason == kLimitStateReason; }
 
 /// One increment with the diagonal components i in `stress_controlled` set so that
 /// -sigma_ii = target[i]; the other diagonal strain increments are given in `de`.
@@ -128,7 +130,7 @@ UpdateResult controlled_step(const NanopowderMaterial& mat, const MaterialState&
                              const bool stress_controlled[3], const Eigen::Vector3d& from, const Eigen::Vector3d& to,
                              MaterialState& out) {
   UpdateResult r = mixed_increment(mat, s, de, stress_controlled, to, out);
-  for (int parts = 2; !r.success && std::string(r.reason) != kLimitStateReason && parts <= 64; parts *= 2) {
+  for (int parts = 2; !r.success && !is_limit_state(r) && parts <= 64; parts *= 2) {
     MaterialState a = s, next;
     Eigen::Vector3d d = de / parts, total = Eigen::Vector3d::Zero();
     for (int k = 1; k <= parts && (r = mixed_increment(mat, a, d, stress_controlled, from + (to - from) * k / parts, next)).success; ++k) {
@@ -234,30 +236,35 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
     if (stop_note) *stop_note = why;
   };
   auto limit = [&](const UpdateResult& r) {
-    if (std::string(r.reason) != kLimitStateReason) return false;
+    if (!is_limit_state(r)) return false;
     stop(formatted("%s (step %ld, p_z = %.4g GPa)", kLimitStateReason, step, -s.stress(2, 2)));
+    return true;
+  };
+  // one stress-controlled step to the pressures `target` (isostatic or stress ratio), recorded in
+  // `phase`; false where the path ends at a limit state
+  const bool all[3] = {true, true, true};
+  Eigen::Vector3d de_stress(-1e-4, -1e-4, -1e-4);  // each step's start: the last one's strain
+  auto stress_step = [&](const Eigen::Vector3d& target, int phase) {
+    const UpdateResult r = controlled_step(mat, s, de_stress, all, -s.stress.diagonal(), target, next);
+    ++step;
+    if (!r.success && limit(r)) return false;
+    if (!r.success) fail(r);
+    s = next;
+    eps += de_stress;
+    rows.push_back(make_row(step, phase, eps, s, r));
     return true;
   };
   const double lateral_sign = 1.0;
   if (st.control == PointControl::strain) {
     for (int phase = 0; phase < (st.unload ? 2 : 1); ++phase) strain_branch(mat, st, phase, s, eps, rows, step);
   } else if (st.control == PointControl::stress_ratio) {
-    const bool all[3] = {true, true, true};
-    Eigen::Vector3d de(-1e-4, -1e-4, -1e-4);
     const int n = st.stress_steps;
     for (int phase = 0; phase < (st.unload ? 2 : 1) && !stopped; ++phase) {
       for (int k = 1; k <= n && step < st.max_steps; ++k) {
         const double pz = phase == 0 ? st.p_max * k / n : st.p_max * (n - k) / n;
-        const Eigen::Vector3d target(st.stress_ratio * pz, st.stress_ratio * pz, pz);
-        const UpdateResult r = controlled_step(mat, s, de, all, -s.stress.diagonal(), target, next);
-        ++step;
-        if (!r.success && limit(r)) break;
-        if (!r.success) fail(r);
-        s = next;
-        eps += de;
-        rows.push_back(make_row(step, phase, eps, s, r));
+        if (!stress_step(Eigen::Vector3d(st.stress_ratio * pz, st.stress_ratio * pz, pz), phase)) break;
       }
-      de = -de;
+      de_stress = -de_stress;
     }
   } else {
     const bool lateral[3] = {true, true, false};
@@ -267,19 +274,9 @@ std::vector<PointRow> run_point(const NanopowderMaterial& mat, const PointSettin
     // lateral stress in the first axial step compacted the fill by 26 % laterally in one material
     // increment (calibrated model, --lateral 0.01), and the next step's Newton met the implicit
     // rule's jump between roots there.
-    const bool all[3] = {true, true, true};
-    Eigen::Vector3d de(-1e-4, -1e-4, -1e-4);
-    for (int k = 1; k <= st.stress_steps && lat > 0.0 && !stopped; ++k) {
-      const double p = lat * k / st.stress_steps;
-      const UpdateResult r = controlled_step(mat, s, de, all, -s.stress.diagonal(), Eigen::Vector3d(p, p, p), next);
-      ++step;
-      if (!r.success && limit(r)) break;
-      if (!r.success) fail(r);
-      s = next;
-      eps += de;
-      rows.push_back(make_row(step, 0, eps, s, r));
-    }
-    de = Eigen::Vector3d(0.0, 0.0, -st.strain_step);
+    for (int k = 1; k <= st.stress_steps && lat > 0.0; ++k)
+      if (!stress_step(Eigen::Vector3d::Constant(lat * k / st.stress_steps), 0)) break;
+    Eigen::Vector3d de(0.0, 0.0, -st.strain_step);
     // A critical state under the lateral stress: p_z stays put while eps_zz grows (plastic flow
     // without compaction). The path ends there instead of running to max_steps.
     constexpr long kPlateauSteps = 200;
