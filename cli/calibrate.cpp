@@ -34,6 +34,7 @@ struct CalibrateOptions {
   std::string unloading_level = "forward";
   std::string reverse_reference = "loading";
   std::vector<double> shear_fade = {settings.shear_fade_start, settings.shear_fade_end};
+  std::vector<std::string> hold_out;
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -63,7 +64,10 @@ std::string refresh_paper_model(const std::string& path, const cal::CampaignData
 }
 
 void run(CalibrateOptions& o, const std::string& command) {
-  const cal::CampaignData data = cal::read_campaign(o.data);
+  cal::CampaignData data = cal::read_campaign(o.data);
+  // Held-out processes leave the data before anything is fitted (the bootstrap resamples the
+  // rest): the model never sees them, and section 5 of the report runs it along them as well.
+  cal::CampaignData held{data.directory, data.version_line, cal::hold_out_processes(data, o.hold_out, "--hold-out")};
   o.settings.unloading_softening = !o.no_unloading_softening;
   o.settings.reverse_loading = !o.no_reverse_loading;
   o.settings.shear_hardening = !o.no_shear_hardening;
@@ -86,10 +90,18 @@ void run(CalibrateOptions& o, const std::string& command) {
   info.settings = o.settings;
   info.bootstrap_seed = o.seed;
   for (const auto& p : data.processes) info.processes_realizations.push_back(p.name() + " (" + std::to_string(p.runs.size()) + ")");
+  for (const auto& p : held.processes) info.held_out_realizations.push_back(p.name() + " (" + std::to_string(p.runs.size()) + ")");
   try {
     const constitutive::ModelParameters m = r.model();
     m.validate();
     info.validation = cal::validate_against_dem(m, curves, o.settings.average.p_max_GPa, o.validation_step);
+    if (!held.processes.empty()) {
+      const std::vector<cal::ProcessCurve> held_curves = cal::average_campaign(held, o.settings.average);
+      for (cal::ValidationRow v : cal::validate_against_dem(m, held_curves, o.settings.average.p_max_GPa, o.validation_step)) {
+        v.held_out = true;
+        info.validation.push_back(v);
+      }
+    }
   } catch (const std::exception& e) {
     info.validation_note = std::string("Not run: the calibrated model is not admissible (") + e.what() + ").";
   }
@@ -227,6 +239,10 @@ void add_calibrate_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--paper-model-out", o->paper_model_out,
                   "write the paper's coefficients with a p_a table from this data's 1:1 curve (Eq. 13 with the paper's K)");
+  cmd->add_option("--hold-out", o->hold_out,
+                  "processes (kx:ky, comma-separated) left out of every fit and only checked against the model in the "
+                  "report's section 5: a cross-validation (scripts/cross_validation.py); 1:1 cannot be held out")
+      ->delimiter(',');
   cmd->add_flag("--quiet", o->quiet, "no summary on stdout");
   cmd->callback([o, cmd]() {
     if (!o->paper_model_out.empty() && o->paper_model.empty())

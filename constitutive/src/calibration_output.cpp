@@ -110,6 +110,7 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
   p["data_directory"] = info.data_directory;
   p["campaign_version"] = info.campaign_version;
   p["processes"] = info.processes_realizations;
+  if (!info.held_out_realizations.empty()) p["held_out_processes"] = info.held_out_realizations;
   p["elastic_fit_processes"] = r.K_processes;
   p["elastic_fit_excluded"] = r.K_excluded;
   p["levels_rho_plast"] = info.settings.levels;

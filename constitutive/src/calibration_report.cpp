@@ -1,4 +1,5 @@
 // docs/calibration.md: generated from the numbers, never edited by hand.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -60,6 +61,11 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << (info.campaign_version.empty() ? "" : " — " + info.campaign_version) << "\n- Processes (realizations): ";
   for (std::size_t i = 0; i < info.processes_realizations.size(); ++i)
     o << (i ? ", " : "") << "`" << info.processes_realizations[i] << "`";
+  if (!info.held_out_realizations.empty()) {
+    o << "\n- Held out (`--hold-out`: left out of every fit, the bootstrap's included, and only checked in section 5): ";
+    for (std::size_t i = 0; i < info.held_out_realizations.size(); ++i)
+      o << (i ? ", " : "") << "`" << info.held_out_realizations[i] << "`";
+  }
   {
     const std::vector<double> paper_levels = Settings{}.levels;
     o << "\n- ρ_plast levels: ";
@@ -353,14 +359,20 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
        "averaged curve's first density, stress free, to p_z = p_max and back, against the averaged DEM curve.\n\n";
   if (info.validation.empty()) o << (info.validation_note.empty() ? "Not run." : info.validation_note) << "\n\n";
   else {
+    const bool any_held = std::any_of(info.validation.begin(), info.validation.end(),
+                                      [](const ValidationRow& v) { return v.held_out; });
+    if (any_held)
+      o << "Processes marked *held out* were not fitted: their rows are the model's prediction of a path it has not "
+           "seen.\n\n";
     o << "| process | ρ(p_max) DEM | model | τ(p_max) DEM [GPa] | model | ρ unloaded DEM | model |\n"
          "|---|---|---|---|---|---|---|\n";
     for (const ValidationRow& v : info.validation) {
+      const std::string name = v.held_out ? v.process + " (*held out*)" : v.process;
       if (!v.error.empty()) {
-        o << "| " << v.process << " | " << num(v.rho_pmax_dem) << " | failed: " << v.error << " | | | | |\n";
+        o << "| " << name << " | " << num(v.rho_pmax_dem) << " | failed: " << v.error << " | | | | |\n";
         continue;
       }
-      o << "| " << v.process << " | " << num(v.rho_pmax_dem) << " | " << num(v.rho_pmax_model) << " | "
+      o << "| " << name << " | " << num(v.rho_pmax_dem) << " | " << num(v.rho_pmax_model) << " | "
         << num(v.tau_pmax_dem) << " | " << num(v.tau_pmax_model) << " | " << num(v.rho_unloaded_dem) << " | "
         << num(v.rho_unloaded_model) << " |\n";
     }
@@ -413,7 +425,9 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     << "| `flow.clamp` | 1 | ω clamped to [0, 1] | model notes |\n"
     << "| `flow.tau_p_definition` | – | `implicit_step_angle`: τ_p = Δτ/Δp of the step (as Eq. 21 here) | material |\n"
     << "| `tension.cutoff_fraction_of_tip` | 1 | material default, not calibrated | material |\n"
-    << "| `provenance.data_directory`, `campaign_version`, `processes` | – | the data set | – |\n"
+    << "| `provenance.data_directory`, `campaign_version`, `processes` | – | the data set (the processes fitted) | – |\n"
+    << "| `provenance.held_out_processes` | – | processes of the data set left out of every fit (`--hold-out`); absent: "
+       "none | – |\n"
     << "| `provenance.fit_residuals` | GPa / 1 | RMS of every fit, residual of every yield point | – |\n"
     << "| `provenance.confidence_intervals.values.<name>` | as the value | value, bootstrap interval, sd, paper's value | – |\n"
     << "| `provenance.warnings` | – | points missing, levels not reached, ... | – |\n";

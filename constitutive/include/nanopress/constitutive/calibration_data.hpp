@@ -44,6 +44,14 @@ struct CampaignData {
   const ProcessRuns* find(double kx, double ky) const;
 };
 
+/// Takes the named processes out of `data` and returns them, for a calibration on the rest that
+/// is then checked on these (a cross-validation: how far the model is on a process it was not
+/// fitted to). Each name is "kx:ky", "kx;ky" or a file tag. Throws std::invalid_argument, naming
+/// `option`, where a name is no process of the campaign, is named twice, or is "1:1": the p_a
+/// table and the ρ_plast split come from the isotropic curve, so there is no model without it.
+std::vector<ProcessRuns> hold_out_processes(CampaignData& data, const std::vector<std::string>& names,
+                                            const std::string& option);
+
 /// Reads every runs/<tag>_seed<k>.csv(.gz) under `directory`. Adds, per run, the column
 /// `deps_vol_step` = -(d eps_xx + d eps_yy + d eps_zz) of each strain step (0 on the first row),
 /// which Eq. (9) needs and the averaged CSVs do not carry.

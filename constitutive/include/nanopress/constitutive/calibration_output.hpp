@@ -13,7 +13,8 @@ struct RunInfo {
   std::string data_directory;
   std::string campaign_version;  ///< README version line
   std::string command;           ///< the command line, for the report
-  std::vector<std::string> processes_realizations;  ///< "0:0 (3)"
+  std::vector<std::string> processes_realizations;  ///< "0:0 (3)", the processes fitted
+  std::vector<std::string> held_out_realizations;  ///< the processes left out of every fit, checked only
   Settings settings;
   int bootstrap_seed = 0;
   std::vector<ValidationRow> validation;  ///< the calibrated material along the DEM processes

@@ -14,6 +14,7 @@ struct ValidationRow {
   double rho_unloaded_dem = 0, rho_unloaded_model = 0;  ///< density after unloading to p_z = 0
   double tau_pmax_dem = 0, tau_pmax_model = 0;          ///< [GPa]
   std::string error;  ///< non-empty where the material failed along the path
+  bool held_out = false;  ///< a process the calibration left out (`calibrate --hold-out`)
 };
 
 /// Each process from the averaged curve's first density, stress free, strain step `strain_step`.
