@@ -12,6 +12,7 @@
 #include <random>
 
 #include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/calibration_validation.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
 #include "test_helpers_material.hpp"
@@ -346,4 +347,51 @@ TEST_CASE("the default-accuracy campaign calibrates: Eq. (22) from the flow dire
   // the two fits agree where the line is well posed
   CHECK(c.omega_directions.c0 == Approx(c.omega_line.c0).margin(0.05));
   CHECK(-c.omega_directions.c1 == Approx(-c.omega_line.c1).margin(0.1));
+}
+
+TEST_CASE("hold-out: a process left out of synthetic data from the model itself is predicted as the fitted ones are",
+          "[calibration][hold_out]") {
+  CampaignData data = campaign_from_files(exact_files());
+  const std::size_t n = data.processes.size();
+  {
+    CampaignData copy = data;
+    CHECK_THROWS_WITH(hold_out_processes(copy, {"1:1"}, "--hold-out"), Catch::Contains("1:1 cannot be held out"));
+    CHECK_THROWS_WITH(hold_out_processes(copy, {"0.3:0.3"}, "--hold-out"),
+                      Catch::Contains("0.3:0.3 is not a process of") && Catch::Contains("it has 0.5:1, 0:-0.1"));
+    CHECK_THROWS_WITH(hold_out_processes(copy, {"0:0", "0;0"}, "--hold-out"), Catch::Contains("0:0 is named twice"));
+    CHECK_THROWS_WITH(hold_out_processes(copy, {"zero"}, "--hold-out"), Catch::Contains("'zero' is not a process"));
+  }
+  CampaignData held{data.directory, data.version_line, hold_out_processes(data, {"0;-0.1", "kx0_ky0.5"}, "--hold-out")};
+  REQUIRE(held.processes.size() == 2);
+  CHECK(held.processes[0].name() == "0:-0.1");
+  CHECK(held.processes[1].name() == "0:0.5");
+  REQUIRE(data.processes.size() == n - 2);
+  for (const ProcessRuns& p : data.processes) CHECK((p.name() != "0:-0.1" && p.name() != "0:0.5"));
+
+  Settings s = synthetic_settings();
+  s.apex_steepness = false;
+  const Result r = calibrate(average_campaign(data, s.average), s);
+  const ModelParameters m = r.model();
+  REQUIRE_NOTHROW(m.validate());
+  const ModelParameters& truth = testing::paper_model();
+  CHECK(r.omega_law.c0 == Approx(truth.flow.omega1).margin(0.08));
+  CHECK(-r.omega_law.c1 == Approx(truth.flow.omega2).margin(0.15));
+  // the model fitted without them runs along the held-out processes as close to the synthetic
+  // truth as along the fitted neighbours 0:-0.2 and 0:1
+  const std::vector<ValidationRow> out = validate_against_dem(m, average_campaign(held, s.average), s.average.p_max_GPa, 0.0005);
+  const std::vector<ValidationRow> in = validate_against_dem(m, average_campaign(data, s.average), s.average.p_max_GPa, 0.0005);
+  double worst_in = 0;
+  for (const ValidationRow& v : in)
+    if (v.process == "0:-0.2" || v.process == "0:1") {
+      REQUIRE(v.error.empty());
+      worst_in = std::max({worst_in, std::abs(v.rho_pmax_model - v.rho_pmax_dem), std::abs(v.rho_unloaded_model - v.rho_unloaded_dem)});
+    }
+  for (const ValidationRow& v : out) {
+    INFO(v.process << ": rho(p_max) " << v.rho_pmax_model << " against " << v.rho_pmax_dem << ", unloaded "
+                   << v.rho_unloaded_model << " against " << v.rho_unloaded_dem << "; fitted neighbours within " << worst_in);
+    REQUIRE(v.error.empty());
+    // measured: 0:-0.1 -0.0013 / -0.0015, 0:0.5 -0.0009 / -0.0012, the neighbours within 0.0016
+    CHECK(std::abs(v.rho_pmax_model - v.rho_pmax_dem) <= worst_in + 5e-4);
+    CHECK(std::abs(v.rho_unloaded_model - v.rho_unloaded_dem) <= worst_in + 5e-4);
+  }
 }
