@@ -35,6 +35,7 @@ struct CalibrateOptions {
   std::string reverse_reference = "loading";
   std::vector<double> shear_fade = {settings.shear_fade_start, settings.shear_fade_end};
   std::vector<std::string> hold_out;
+  std::string flow_direction = "implicit";
 };
 
 void write_text(const std::string& path, const std::string& text) {
@@ -72,6 +73,8 @@ void run(CalibrateOptions& o, const std::string& command) {
   o.settings.reverse_loading = !o.no_reverse_loading;
   o.settings.shear_hardening = !o.no_shear_hardening;
   o.settings.apex_steepness = !o.no_apex_steepness;
+  o.settings.flow_direction = o.flow_direction == "secant" ? nanopress::constitutive::FlowDirection::secant
+                                                           : nanopress::constitutive::FlowDirection::implicit;
   o.settings.reverse_reference = o.reverse_reference == "loading"
                                      ? nanopress::constitutive::ReverseParameters::Reference::loading
                                      : nanopress::constitutive::ReverseParameters::Reference::surface;
@@ -94,10 +97,12 @@ void run(CalibrateOptions& o, const std::string& command) {
   try {
     const constitutive::ModelParameters m = r.model();
     m.validate();
-    info.validation = cal::validate_against_dem(m, curves, o.settings.average.p_max_GPa, o.validation_step);
+    info.validation = cal::validate_against_dem(m, curves, o.settings.average.p_max_GPa, o.validation_step,
+                                                o.settings.flow_direction);
     if (!held.processes.empty()) {
       const std::vector<cal::ProcessCurve> held_curves = cal::average_campaign(held, o.settings.average);
-      for (cal::ValidationRow v : cal::validate_against_dem(m, held_curves, o.settings.average.p_max_GPa, o.validation_step)) {
+      for (cal::ValidationRow v : cal::validate_against_dem(m, held_curves, o.settings.average.p_max_GPa, o.validation_step,
+                                                              o.settings.flow_direction)) {
         v.held_out = true;
         info.validation.push_back(v);
       }
@@ -243,6 +248,12 @@ void add_calibrate_command(CLI::App& app) {
                   "processes (kx:ky, comma-separated) left out of every fit and only checked against the model in the "
                   "report's section 5: a cross-validation (scripts/cross_validation.py); 1:1 cannot be held out")
       ->delimiter(',');
+  cmd->add_option("--flow-direction", o->flow_direction,
+                  "the flow rule the model is fitted for: every point run of the fit integrates it, and Eq. (21)'s "
+                  "omega takes t, tau_p as it does; implicit (the paper's, nanopress point's) or secant (the pressing "
+                  "scenes'); written as flow.tau_p_definition")
+      ->check(CLI::IsMember({"implicit", "secant"}))
+      ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "no summary on stdout");
   cmd->callback([o, cmd]() {
     if (!o->paper_model_out.empty() && o->paper_model.empty())

@@ -20,7 +20,7 @@ using namespace nanopress::constitutive;
 
 struct PointOptions {
   std::string model = "data/models/paper.json";
-  std::string flow_direction = "implicit";
+  std::string flow_direction = "model";
   std::string process = "1:1";
   double stress_ratio = NAN;
   bool isostatic = false;
@@ -53,8 +53,9 @@ fig.tight_layout(); fig.savefig(sys.argv[2], dpi=120)
 void run(PointOptions& o, CLI::App* cmd) {
   const ModelParameters params = read_model_file(o.model);
   UpdateOptions update_options;
-  update_options.flow_direction =
-      o.flow_direction == "secant" ? FlowDirection::secant : FlowDirection::implicit;
+  // "model": the rule the model file was fitted for (flow.tau_p_definition)
+  const bool secant = o.flow_direction == "secant" || (o.flow_direction == "model" && params.flow.fitted_for_secant);
+  update_options.flow_direction = secant ? FlowDirection::secant : FlowDirection::implicit;
   const NanopowderMaterial mat(params, update_options);
   PointSettings s = o.settings;
   CurveTable dem;
@@ -166,8 +167,9 @@ void add_point_command(CLI::App& app) {
   cmd->add_option("--model", o->model, "model file (JSON, docs/material.md)")->capture_default_str();
   cmd->add_option("--flow-direction", o->flow_direction,
                   "stress-path direction that sets t and omega: implicit (the step's own stress "
-                  "increment, the paper's) or secant (the state's p, tau; docs/material.md)")
-      ->check(CLI::IsMember({"implicit", "secant"}))
+                  "increment, the paper's), secant (the state's p, tau; docs/material.md), or model: the one "
+                  "the model file was fitted for (flow.tau_p_definition; implicit for the shipped models)")
+      ->check(CLI::IsMember({"model", "implicit", "secant"}))
       ->capture_default_str();
   cmd->add_option("--process", o->process, "strain path kx:ky (d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz)")
       ->capture_default_str();

@@ -93,6 +93,7 @@ catch_discover_tests(test_constitutive EXTRA_ARGS -w NoTests)
 # `nanopress press` (homogeneous block) against `nanopress point`, CSV against CSV
 add_test(NAME cli.press_vs_point COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/press_vs_point.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/press_vs_point ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.point_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/point_run.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/point_run ${PROJECT_SOURCE_DIR})
+add_test(NAME cli.point_model_flow_direction COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/point_model_flow_direction.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/point_model_flow_direction ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.point_bad_model_key COMMAND ${FAIL} "bad_model.json: yeild is not a known key" ${NP} point --model ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_model.json)
 add_test(NAME cli.point_missing_model COMMAND ${FAIL} "model file '/nonexistent.json' cannot be read" ${NP} point --model /nonexistent.json)
 add_test(NAME cli.point_bad_process COMMAND ${FAIL} "largest compression" ${NP} point --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --process 2:1)

@@ -299,6 +299,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
   std::sort(curves.begin(), curves.end(), [](auto* a, auto* b) { return a->name < b->name; });
   Result r;
   r.unload_level = s.unload_level;
+  r.flow_direction = s.flow_direction;
   const ProcessCurve* uniform = nullptr;
   for (const ProcessCurve* c : curves)
     if (is_uniform(c->kx, c->ky)) uniform = c;
@@ -600,8 +601,15 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
     const double tau_s = pt.p < pt.p_a ? yield_tau_GPa(pt.p, pt.p_a, t1L, t2L, kL) : pt.tau;
     pt.v = {e[0] / ne, e[1] / ne};
     pt.n = yield_normal(pt.p, tau_s, pt.p_a, t1L, t2L, kL);
-    pt.t = {sl[0] / nt, sl[1] / nt};
-    pt.tau_p = sl[1] / sl[0];
+    if (s.flow_direction == FlowDirection::secant) {
+      // the secant rule's t and tau_p: the state's own direction in (p, tau)
+      const double ns = std::hypot(pt.p, pt.tau);
+      pt.t = {pt.p / ns, pt.tau / ns};
+      pt.tau_p = pt.tau / pt.p;
+    } else {
+      pt.t = {sl[0] / nt, sl[1] / nt};
+      pt.tau_p = sl[1] / sl[0];
+    }
     pt.omega = omega_eq21(pt.v, pt.n, pt.t);
     // Near the apex n and t both point along p and Eq. (21) is 0/0: omega is not measurable there.
     const double angle_deg = std::acos(std::min(1.0, pt.n[0] * pt.t[0] + pt.n[1] * pt.t[1])) * 180.0 / 3.14159265358979;
@@ -674,7 +682,7 @@ Result calibrate(const std::vector<ProcessCurve>& curves_in, const Settings& s) 
       ModelParameters m = r.model();
       m.validate();
       m.reverse.reference = s.reverse_reference;
-      r.reverse = fit_reverse(curves_in, m, s.reverse_strain_step, s.reverse_end_weight);
+      r.reverse = fit_reverse(curves_in, m, s.reverse_strain_step, s.reverse_end_weight, s.flow_direction);
       if (!r.reverse.fitted)
         r.warnings.push_back("no sheared process with an unloading branch, or reverse loading fits no better than "
                              "without: no yield.reverse");
@@ -803,6 +811,7 @@ ModelParameters Result::model() const {
   m.yield.rho_plast_max = hi;
   m.flow.omega1 = omega_law.c0;
   m.flow.omega2 = -omega_law.c1;
+  m.flow.fitted_for_secant = flow_direction == FlowDirection::secant;
   if (shear.fitted) m.shear = shear.shear;
   if (reverse.fitted) {
     m.reverse.ratio = reverse.ratio;

@@ -84,7 +84,7 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
   j["flow"] = {{"omega1", m.flow.omega1},
                {"omega2", m.flow.omega2},
                {"clamp", {m.flow.omega_min, m.flow.omega_max}},
-               {"tau_p_definition", "implicit_step_angle"}};
+               {"tau_p_definition", m.flow.fitted_for_secant ? "secant_state" : "implicit_step_angle"}};
   j["tension"] = {{"cutoff_fraction_of_tip", m.tension.cutoff_fraction_of_tip}};
   json p;
   p["source"] = "nanopress calibrate (docs/calibration.md) from the DEM campaign in " + info.data_directory;

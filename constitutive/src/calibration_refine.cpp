@@ -190,7 +190,7 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
       ++fit.refused;
       return sc;
     }
-    const NanopowderMaterial mat(m);
+    const NanopowderMaterial mat(m, UpdateOptions{s.flow_direction});
     std::vector<double> loss(targets.size()), within(targets.size());
     std::vector<int> end_within(targets.size());
     std::vector<char> failed(targets.size(), 0);

@@ -38,7 +38,7 @@ constexpr double kNoSemScale = 2e-3;
 }  // namespace
 
 ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
-                       double end_weight) {
+                       double end_weight, FlowDirection flow) {
   if (!(end_weight >= 0.0 && end_weight <= 1.0)) throw std::invalid_argument("reverse end weight must lie in [0, 1]");
   ReverseFit fit;
   fit.strain_step = strain_step;
@@ -74,7 +74,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
     double loss = 0, rms = 0;
   };
   auto misfit = [&](const ModelParameters& m, const std::vector<Loaded>& loaded, std::vector<double>* unloaded) {
-    const NanopowderMaterial mat(m);
+    const NanopowderMaterial mat(m, UpdateOptions{flow});
     double ss = 0, ss_end = 0, loss = 0, loss_end = 0;
     long n = 0;
     for (std::size_t k = 0; k < targets.size(); ++k) {
@@ -95,7 +95,7 @@ ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParam
                   std::sqrt((1.0 - end_weight) * ss / double(n) + end_weight * ss_end / nt)};
   };
   auto load_all = [&](const ModelParameters& m) {
-    const NanopowderMaterial mat(m);
+    const NanopowderMaterial mat(m, UpdateOptions{flow});
     std::vector<Loaded> out(targets.size());
     for (std::size_t k = 0; k < targets.size(); ++k) {
       const std::vector<PointRow> rows = run_point(mat, targets[k].settings, &out[k].state);

@@ -55,7 +55,7 @@ ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameter
 
   // RMS over all rows (per process too, if asked); a material that fails on a path scores +inf
   auto misfit = [&](const ModelParameters& m, std::vector<double>* per_process) {
-    const NanopowderMaterial mat(m);
+    const NanopowderMaterial mat(m, UpdateOptions{s.flow_direction});
     double ss = 0;
     long n = 0;
     for (const LoadingTarget& tg : targets) {

@@ -8,8 +8,8 @@
 namespace nanopress::constitutive::calibration {
 
 std::vector<ValidationRow> validate_against_dem(const ModelParameters& model, const std::vector<ProcessCurve>& curves,
-                                                double p_max, double strain_step) {
-  const NanopowderMaterial mat(model);
+                                                double p_max, double strain_step, FlowDirection flow) {
+  const NanopowderMaterial mat(model, UpdateOptions{flow});
   std::vector<ValidationRow> out;
   for (const ProcessCurve& c : curves) {
     ValidationRow v;

@@ -229,8 +229,12 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
 
   const json& f = r.need(j, "", "flow");
   r.only_keys(f, "flow", {"omega1", "omega2", "clamp", "tau_p_definition"});
-  if (f.contains("tau_p_definition") && f.at("tau_p_definition") != "implicit_step_angle")
-    r.fail("flow.tau_p_definition", "must be \"implicit_step_angle\" (docs/material.md)");
+  if (f.contains("tau_p_definition")) {
+    const json& d = f.at("tau_p_definition");
+    if (d != "implicit_step_angle" && d != "secant_state")
+      r.fail("flow.tau_p_definition", "must be \"implicit_step_angle\" or \"secant_state\" (docs/material.md)");
+    m.flow.fitted_for_secant = d == "secant_state";
+  }
   m.flow.omega1 = r.number(f, "flow", "omega1", -10.0, 10.0);
   m.flow.omega2 = r.number(f, "flow", "omega2", -10.0, 10.0);
   if (f.contains("clamp")) {

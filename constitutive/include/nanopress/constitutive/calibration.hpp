@@ -9,6 +9,7 @@
 
 #include "nanopress/constitutive/calibration_data.hpp"
 #include "nanopress/constitutive/calibration_formulas.hpp"
+#include "nanopress/constitutive/material.hpp"
 #include "nanopress/constitutive/model_parameters.hpp"
 
 namespace nanopress::constitutive::calibration {
@@ -65,6 +66,12 @@ struct Settings {
   /// 0.210 GPa; 1.0 at 0.0010, 9 within: 0.9 since.
   double reverse_end_weight = 0.9;
   /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
+  /// the flow direction the model is fitted for: every point run of the fit (shear hardening,
+  /// reverse loading, joint refinement, the report's section 5) integrates the material with it,
+  /// and Eq. (21)'s omega column takes t and tau_p as that rule does (implicit: the path's (dp,
+  /// dtau); secant: the state's (p, tau), tau_p = tau / p). The model file records it
+  /// (flow.tau_p_definition). The pressing scenes run the secant rule (docs/fem.md).
+  FlowDirection flow_direction = FlowDirection::implicit;
   bool shear_hardening = true;
   /// its recovery density, fade and hardening floor, held (ModelParameters::ShearHardening). With
   /// the floor 0.5 of session 17 the saturation C bound the offset wherever the fade was narrow
@@ -220,6 +227,7 @@ struct Result {
   BulkLawFit K;
   UnloadingFit unloading;
   ElasticParameters::UnloadLevel unload_level = ElasticParameters::UnloadLevel::stress;  ///< Settings::unload_level
+  FlowDirection flow_direction = FlowDirection::implicit;  ///< Settings::flow_direction
   ReverseFit reverse;
   ShearFit shear;
   RefineFit refine;  ///< where fitted, model() is its model
@@ -252,7 +260,7 @@ struct ProcessCurve;
 /// See ReverseFit. `model` is the calibrated model without reverse loading.
 /// `strain_step` and `end_weight` as Settings::reverse_strain_step and reverse_end_weight.
 ReverseFit fit_reverse(const std::vector<ProcessCurve>& curves, const ModelParameters& model, double strain_step,
-                       double end_weight);
+                       double end_weight, FlowDirection flow = FlowDirection::implicit);
 
 /// See ShearFit. `model` is the calibrated model (its reverse loading does not act on loading).
 ShearFit fit_shear(const std::vector<ProcessCurve>& curves, const ModelParameters& model, const Settings& s);

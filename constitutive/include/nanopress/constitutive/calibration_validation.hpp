@@ -19,6 +19,7 @@ struct ValidationRow {
 
 /// Each process from the averaged curve's first density, stress free, strain step `strain_step`.
 std::vector<ValidationRow> validate_against_dem(const ModelParameters& model, const std::vector<ProcessCurve>& curves,
-                                                double p_max_GPa, double strain_step);
+                                                double p_max_GPa, double strain_step,
+                                                FlowDirection flow = FlowDirection::implicit);
 
 }  // namespace nanopress::constitutive::calibration

@@ -59,6 +59,11 @@ struct YieldParameters {
 struct FlowParameters {
   double omega1 = 0.9, omega2 = 1.0;  ///< omega = omega1 - omega2 tau_p, Eq. (22)
   double omega_min = 0.0, omega_max = 1.0;  ///< clamp
+  /// the rule the coefficients were fitted for (`flow.tau_p_definition`): false,
+  /// "implicit_step_angle", tau_p = dtau/dp of the step (the paper's); true, "secant_state",
+  /// tau_p = tau/p of the state (`calibrate --flow-direction secant`). `nanopress point` runs the
+  /// model's own rule unless told otherwise.
+  bool fitted_for_secant = false;
 };
 
 struct TensionParameters {
