@@ -44,6 +44,9 @@ struct PipelineSpec {
   int bootstrap_seed = 1;
   /// Nelder-Mead evaluations of the joint refinement (`calibrate --refine`; 0: the sequential fit)
   int refine = -1;  ///< -1: calibrate's own default
+  /// the flow rule the model is fitted for (`calibrate --flow-direction`): implicit, the paper's and
+  /// the point stage's; secant, the one the press stage's scenes integrate (docs/material.md)
+  std::string flow_direction = "implicit";
   /// The paper's seven iso-lines with the top one at 0.626 instead of 0.627 (the committed data
   /// set's "1;1" ends at rho_plast = 0.6267, and p_a must cover every level), and 0.50, 0.53 below
   /// them, where the apex steepness is calibrated (docs/material.md); as
@@ -99,7 +102,7 @@ PipelineSpec read_pipeline_file(const std::string& path) {
   const std::map<std::string, std::set<std::string>> allowed = {
       {"", {"output directory", "stages"}},
       {"dem", {"data directory", "campaign file", "campaign ranks"}},
-      {"calibrate", {"bootstrap", "bootstrap seed", "levels", "refine"}},
+      {"calibrate", {"bootstrap", "bootstrap seed", "levels", "refine", "flow direction"}},
       {"point", {"processes", "model", "strain step"}},
       {"press", {"scenes", "model", "overrides"}},
   };
@@ -136,6 +139,10 @@ PipelineSpec read_pipeline_file(const std::string& path) {
       s.bootstrap_seed = parse_int(where, e.key, e.value, 0, 1 << 30);
     } else if (id == "calibrate/refine") {
       s.refine = e.value.empty() ? -1 : parse_int(where, e.key, e.value, 0, 100000);
+    } else if (id == "calibrate/flow direction") {
+      if (e.value != "implicit" && e.value != "secant")
+        throw std::invalid_argument(where + "'flow direction' = '" + e.value + "' (allowed: implicit, secant)");
+      s.flow_direction = e.value;
     } else if (id == "calibrate/levels") {
       s.levels = e.value;
     } else if (id == "point/processes") {
@@ -389,7 +396,7 @@ class Pipeline {
     ContentHash h;
     h.add("calibrate").add(code_hash_).add(hash_of("dem")).add_tree(data).add_file(resource_path("scripts/calibration_figures.py"));
     h.add(std::to_string(spec_.bootstrap)).add(std::to_string(spec_.bootstrap_seed)).add(spec_.levels);
-    h.add(std::to_string(spec_.refine));
+    h.add(std::to_string(spec_.refine)).add(spec_.flow_direction);
     const std::string dir = out_ + "/calibrate";
     Stage st{"calibrate", dir, h.hex(), {dir + "/model.json", dir + "/calibration.md"}, {}};
     st.work = [this, data, dir](const std::string& log) {
@@ -397,6 +404,7 @@ class Pipeline {
                                        dir + "/calibration.md", "--figures", dir + "/figures", "--bootstrap",
                                        std::to_string(spec_.bootstrap), "--seed", std::to_string(spec_.bootstrap_seed)};
       if (spec_.refine >= 0) argv.insert(argv.end(), {"--refine", std::to_string(spec_.refine)});
+      argv.insert(argv.end(), {"--flow-direction", spec_.flow_direction});
       if (!spec_.levels.empty()) {
         argv.push_back("--levels");
         for (const std::string& l : split_list(spec_.levels, ',')) argv.push_back(l);

@@ -114,6 +114,7 @@ add_test(NAME cli.calibrate_bad_shear_fade COMMAND ${FAIL} "--shear-fade: needs 
 # the pipeline end to end on the small data set, with the report rendered in headless chromium
 add_test(NAME cli.pipeline COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/pipeline ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.pipeline PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+add_test(NAME cli.pipeline_bad_flow_direction COMMAND ${FAIL} "pipeline_bad_flow_direction.prm.*'flow direction' = 'lagged' \\(allowed: implicit, secant\\)" ${NP} pipeline ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_bad_flow_direction.prm)
 add_test(NAME cli.pipeline_missing_data COMMAND ${FAIL} "DEM data set '/nonexistent' has no averaged curves" ${NP} pipeline ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_missing_data.prm)
 # docs/input_reference.md is generated from the binary's own help: fail when it is out of date
 add_test(NAME docs.input_reference COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_input_reference.py $<TARGET_FILE:nanopress> --check ${PROJECT_SOURCE_DIR}/docs/input_reference.md)

@@ -715,9 +715,14 @@ TEST_CASE("FE with the calibrated model: unloaded densities of the DEM point-tes
   if (!nanopowder_material_available()) return;
   // the implicit flow rule, the one the calibration's point runs use (the pressing scenes' default,
   // the secant rule, unloads "0;0" and "0;0.5" 0.0034 and 0.0033 denser: docs/material.md)
+  // and data/models/calibrated_secant.json, the same fitted for the secant rule, with that rule
+  // (session 23: 0.6121, 0.6211, 0.6244 against the DEM's 0.6125, 0.6206, 0.6248; calibrated.json
+  // implicit 0.6121, 0.6208, 0.6241)
+  for (const auto& [model_file, flow] : std::vector<std::pair<std::string, std::string>>{
+           {"calibrated.json", "implicit"}, {"calibrated_secant.json", "secant"}}) {
   const KV model = {{"Material/Model", "nanopowder"},
-                    {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated.json"},
-                    {"Material/Flow direction", "implicit"}};
+                    {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/" + model_file},
+                    {"Material/Flow direction", flow}};
   for (const auto& [process, file] : std::vector<std::pair<std::string, std::string>>{
            {"1;1", "kx1_ky1.csv"}, {"0;0.5", "kx0_ky0.5.csv"}, {"0;0", "kx0_ky0.csv"}}) {
     std::ifstream in(std::string(NANOPRESS_SOURCE_DIR) + "/data/dem/" + file);
@@ -745,9 +750,10 @@ TEST_CASE("FE with the calibrated model: unloaded densities of the DEM point-tes
         {"Loading/Unload", "true"}, {"Mesh/Cells radial", "1"}, {"Mesh/Refinement", "0"}, {"Mesh/Degree", "1"}}));
     REQUIRE(r.success);
     const double rho_fe = r.curve.back().mean_density;
-    INFO(process << ": FE unloaded density " << rho_fe << ", DEM " << rho_dem);
+    INFO(model_file << ", " << flow << " rule, " << process << ": FE unloaded density " << rho_fe << ", DEM " << rho_dem);
     CHECK(r.curve.back().phase == "unload");
     CHECK(std::abs(rho_fe - rho_dem) < 0.002);
+  }
   }
 }
 
@@ -780,9 +786,10 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       if (ip < int(head.size()) && v[ip] != "load") continue;
       dem.push_back({std::stod(v[ir]), std::stod(v[iz]), std::stod(v[is])});
     }
-    for (const std::string model : {"paper", "calibrated"}) {
+    for (const std::string model : {"paper", "calibrated", "calibrated_secant"}) {
     // paper.json: the paper's surface with its p_a table from this data set's "1;1" curve;
-    // calibrated.json: the model calibrated on this data set (the pipeline's default)
+    // calibrated.json: the model calibrated on this data set (the pipeline's default);
+    // calibrated_secant.json: the same fitted for the secant rule that these scenes integrate
     const KV shipped = {{"Material/Model", "nanopowder"},
                         {"Material/Model file", std::string(NANOPRESS_SOURCE_DIR) + "/data/models/" + model + ".json"}};
     const SceneResult r = run_scene_text(prm(quiet() + shipped + KV{
@@ -819,6 +826,10 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       if (model == std::string("calibrated")) {
         CHECK(n > 150);
         CHECK(outside <= (process == "0;0" ? 33 : 43));
+      }
+      if (model == std::string("calibrated_secant")) {  // measured 22 of 189 and 35 of 190 (session 23)
+        CHECK(n > 150);
+        CHECK(outside <= (process == "0;0" ? 28 : 44));
       }
     }
     }
