@@ -106,6 +106,7 @@ add_test(NAME cli.calibrate_small COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/calibr
 add_test(NAME cli.calibrate_no_runs COMMAND ${FAIL} "runs' does not exist" ${NP} calibrate --data ${PROJECT_SOURCE_DIR}/tests/data --bootstrap 0 --out ${CMAKE_CURRENT_BINARY_DIR}/no_runs.json)
 add_test(NAME cli.calibrate_level_not_reached COMMAND ${FAIL} "level\\(s\\) 0.9 never reached by process 1:1" ${NP} calibrate --data ${CAL_DATA} --levels 0.6,0.9 --bootstrap 0 --out ${CMAKE_CURRENT_BINARY_DIR}/unreached.json)
 add_test(NAME cli.calibrate_bad_levels COMMAND ${FAIL} "--levels: 1.5" ${NP} calibrate --data ${CAL_DATA} --levels 0.6,1.5)
+add_test(NAME cli.calibrate_flow_direction COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/calibrate_flow_direction.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/calibrate_flow_direction ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.calibrate_hold_out COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/calibrate_hold_out.sh ${NP} ${CMAKE_CURRENT_BINARY_DIR}/calibrate_hold_out ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.calibrate_hold_out_isotropic COMMAND ${FAIL} "--hold-out: 1:1 cannot be held out" ${NP} calibrate --data ${CAL_DATA} --hold-out 1:1 --bootstrap 0 --out ${CMAKE_CURRENT_BINARY_DIR}/held_iso.json)
 add_test(NAME cli.calibrate_hold_out_unknown COMMAND ${FAIL} "--hold-out: 0.3:0.3 is not a process of .*calibration_small \\(it has 0.5:1, " ${NP} calibrate --data ${CAL_DATA} --hold-out 0.3:0.3 --bootstrap 0 --out ${CMAKE_CURRENT_BINARY_DIR}/held_unknown.json)

@@ -230,8 +230,12 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
   o << "\nω by Eq. (21) at every intersection of a loading curve with an iso-line, from unit vectors v = (e^p, γ^p), "
        "e^p = −tr dε^p, γ^p = |dev dε^p| (Eq. 15 split, slopes along the curve over ±"
     << num(info.settings.slope_window) << " in density), n = ∇f of the squared form of Eq. (14) with the linear laws, "
-       "t = unit (dp, dτ) of the loading path, τ_p = dτ/dp — the same v, n, t and τ_p as the material's return "
-       "(constitutive/src/local_problem.hpp, `implicit_step_angle`). \"1:1\" is left out (n = t there: Eq. 21 is 0/0).\n\n"
+    << (r.flow_direction == FlowDirection::secant
+            ? "t = unit (p, τ) of the state, τ_p = τ/p — the same v, n, t and τ_p as the material's secant rule, for "
+              "which this model is fitted (`--flow-direction secant`, `secant_state`). "
+            : "t = unit (dp, dτ) of the loading path, τ_p = dτ/dp — the same v, n, t and τ_p as the material's return "
+              "(constitutive/src/local_problem.hpp, `implicit_step_angle`). ")
+    << "\"1:1\" is left out (n = t there: Eq. 21 is 0/0).\n\n"
     << "| process | ρ_plast | τ_p | ω | interval | weight |\n|---|---|---|---|---|---|\n";
   for (const LevelPoint& q : r.points)
     if (q.has_flow)
