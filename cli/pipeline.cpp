@@ -44,9 +44,13 @@ struct PipelineSpec {
   int bootstrap_seed = 1;
   /// Nelder-Mead evaluations of the joint refinement (`calibrate --refine`; 0: the sequential fit)
   int refine = -1;  ///< -1: calibrate's own default
-  /// the flow rule the model is fitted for (`calibrate --flow-direction`): implicit, the paper's and
-  /// the point stage's; secant, the one the press stage's scenes integrate (docs/material.md)
-  std::string flow_direction = "implicit";
+  /// the flow rule the model is fitted for (`calibrate --flow-direction`): secant, the one the
+  /// press stage's scenes integrate, so that the parts spring back as the calibration does (the
+  /// point stage runs the model's own rule); implicit, the paper's, for a model the point driver
+  /// compares under the paper's definition (docs/material.md, "Flow direction": fitted for
+  /// itself, each rule meets the DEM alike; the scenes with an implicit-fitted model unload their
+  /// homogeneous "0;0" 0.003 denser)
+  std::string flow_direction = "secant";
   /// The paper's seven iso-lines with the top one at 0.626 instead of 0.627 (the committed data
   /// set's "1;1" ends at rho_plast = 0.6267, and p_a must cover every level), and 0.50, 0.53 below
   /// them, where the apex steepness is calibrated (docs/material.md); as

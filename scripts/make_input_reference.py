@@ -58,8 +58,8 @@ KEY_MEANINGS = {
                                          "fit (`calibrate --refine`); empty: calibrate's default (1000); 0: the "
                                          "sequential fit alone",
     ("pipeline", "calibrate", "flow direction"): "the flow rule the model is fitted for (`calibrate "
-                                                 "--flow-direction`): implicit (the paper's; default) or secant, "
-                                                 "the one the press stage's scenes integrate",
+                                                 "--flow-direction`): secant (default), the one the press stage's "
+                                                 "scenes integrate, or implicit, the paper's",
     ("pipeline", "calibrate", "levels"): "comma-separated rho_plast iso-lines of the yield surface "
                                          "(`calibrate --levels`); empty: calibrate's default, the paper's seven",
     ("pipeline", "point", "processes"): "comma-separated `kx:ky` to compare with the DEM; empty: every "
