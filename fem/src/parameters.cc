@@ -47,7 +47,9 @@ void declare_parameters(ParameterHandler& prm) {
                     "the step's own stress increment (the paper's literal definition; several "
                     "roots at soft states: each point's return continues the root of its "
                     "previous iterate, so the Newton converges, with a few cuts from the loose "
-                    "fill; costlier per update than secant).");
+                    "fill; costlier per update than secant). A model file records the rule it was "
+                    "fitted for (flow.tau_p_definition): data/models/calibrated_secant.json is "
+                    "calibrated.json fitted for the secant rule.");
   prm.declare_entry("Initial density", "0.24", P::Double(0.05, 0.9),
                     "Relative density (solid fraction) of the fill, in [0.05, 0.9].");
   prm.declare_entry("Bulk modulus", "3.0", P::Double(0), "elastic, cap: K [GPa].");
