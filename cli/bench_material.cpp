@@ -31,7 +31,7 @@ void add_bench_material_command(CLI::App& bench) {
   cmd->callback([o]() {
     using namespace nanopress::constitutive;
     UpdateOptions options;
-    options.flow_direction = o->flow_direction == "secant" ? FlowDirection::secant : FlowDirection::implicit;
+    options.flow_direction = parse_flow_direction(o->flow_direction, "--flow-direction");
     const NanopowderMaterial mat(read_model_file(o->model), options);
     const MaterialBenchmark b = run_material_benchmark(mat, o->updates, o->seed);
     std::printf("model: %s\nflow_direction: %s\nthreads: 1\nupdates_per_kind: %ld\nelastic_updates_per_second: %.4g\n"

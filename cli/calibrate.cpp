@@ -73,8 +73,7 @@ void run(CalibrateOptions& o, const std::string& command) {
   o.settings.reverse_loading = !o.no_reverse_loading;
   o.settings.shear_hardening = !o.no_shear_hardening;
   o.settings.apex_steepness = !o.no_apex_steepness;
-  o.settings.flow_direction = o.flow_direction == "secant" ? nanopress::constitutive::FlowDirection::secant
-                                                           : nanopress::constitutive::FlowDirection::implicit;
+  o.settings.flow_direction = nanopress::constitutive::parse_flow_direction(o.flow_direction, "--flow-direction");
   o.settings.reverse_reference = o.reverse_reference == "loading"
                                      ? nanopress::constitutive::ReverseParameters::Reference::loading
                                      : nanopress::constitutive::ReverseParameters::Reference::surface;

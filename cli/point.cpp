@@ -54,8 +54,10 @@ void run(PointOptions& o, CLI::App* cmd) {
   const ModelParameters params = read_model_file(o.model);
   UpdateOptions update_options;
   // "model": the rule the model file was fitted for (flow.tau_p_definition)
-  const bool secant = o.flow_direction == "secant" || (o.flow_direction == "model" && params.flow.fitted_for_secant);
-  update_options.flow_direction = secant ? FlowDirection::secant : FlowDirection::implicit;
+  update_options.flow_direction =
+      o.flow_direction != "model"      ? parse_flow_direction(o.flow_direction, "--flow-direction")
+      : params.flow.fitted_for_secant ? FlowDirection::secant
+                                       : FlowDirection::implicit;
   const NanopowderMaterial mat(params, update_options);
   PointSettings s = o.settings;
   CurveTable dem;

@@ -166,18 +166,15 @@ std::vector<ProcessRuns> hold_out_processes(CampaignData& data, const std::vecto
       throw std::invalid_argument(option + ": '" + name + "' is not a process (kx:ky, e.g. 0:-0.3)");
     if (std::abs(kx - 1.0) < 1e-9 && std::abs(ky - 1.0) < 1e-9)
       throw std::invalid_argument(option + ": 1:1 cannot be held out (the p_a table and the rho_plast split come from it)");
-    const auto it = std::find_if(data.processes.begin(), data.processes.end(), [&](const ProcessRuns& p) {
-      return std::abs(p.kx - kx) < 1e-9 && std::abs(p.ky - ky) < 1e-9;
-    });
-    if (it == data.processes.end()) {
-      const bool twice = std::any_of(held.begin(), held.end(), [&](const ProcessRuns& p) {
-        return std::abs(p.kx - kx) < 1e-9 && std::abs(p.ky - ky) < 1e-9;
-      });
+    const ProcessRuns* found = data.find(kx, ky);
+    if (!found) {
+      const bool twice = std::any_of(held.begin(), held.end(), [&](const ProcessRuns& p) { return p.name() == process_name(kx, ky); });
       std::string known;
       for (const ProcessRuns& p : data.processes) known += (known.empty() ? "" : ", ") + p.name();
       throw std::invalid_argument(option + ": " + process_name(kx, ky) +
                                   (twice ? " is named twice" : " is not a process of " + data.directory + " (it has " + known + ")"));
     }
+    const auto it = data.processes.begin() + (found - data.processes.data());
     held.push_back(std::move(*it));
     data.processes.erase(it);
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
 #include <type_traits>
 
 #include "local_jacobian.hpp"
@@ -101,6 +102,12 @@ Matrix6 trial_tangent(const Trial& t) {
 }
 
 }  // namespace
+
+FlowDirection parse_flow_direction(const std::string& name, const std::string& what) {
+  if (name == "implicit") return FlowDirection::implicit;
+  if (name == "secant") return FlowDirection::secant;
+  throw std::invalid_argument(what + " '" + name + "': allowed implicit, secant");
+}
 
 NanopowderMaterial::NanopowderMaterial(const ModelParameters& parameters, UpdateOptions options)
     : params_(parameters), surface_(parameters), options_(options) {

@@ -123,9 +123,7 @@ std::unique_ptr<Material> make_nanopowder_material(const std::string& model_file
   if (!(local_tolerance > 0.0 && local_tolerance < 1.0))
     throw std::invalid_argument("Local tolerance " + std::to_string(local_tolerance) + ": allowed (0, 1)");
   options.tolerance = local_tolerance;
-  if (flow_direction == "implicit") options.flow_direction = cm::FlowDirection::implicit;
-  else if (flow_direction == "secant") options.flow_direction = cm::FlowDirection::secant;
-  else throw std::invalid_argument("Flow direction '" + flow_direction + "': allowed implicit, secant");
+  options.flow_direction = cm::parse_flow_direction(flow_direction, "Flow direction");
   return std::make_unique<NanopowderAdapter>(model_file, options);
 }
 bool nanopowder_material_available() { return true; }

@@ -89,6 +89,10 @@ enum class FlowDirection {
   secant,
 };
 
+/// "implicit" or "secant", as the commands' options and the scenes' `Flow direction` name them;
+/// throws std::invalid_argument, "<what> '<name>': allowed implicit, secant", otherwise.
+FlowDirection parse_flow_direction(const std::string& name, const std::string& what);
+
 struct UpdateOptions {
   FlowDirection flow_direction = FlowDirection::implicit;
   int max_iterations = 40;
