@@ -609,6 +609,13 @@ def press_numbers(rows):
         ch = relative_change(at(k, imax), at(k, last))
         if ch is not None:
             table.append([f"springback: {name} change, max load → end", f"{100 * ch:+.3f} %"])
+    # pushed out of the die (Eject by = push): the bottom punch's largest force while ejecting
+    ej = [i for i, r in enumerate(rows) if r.get("phase") == "eject"]
+    if ej and ej[0] > 0 and imax is not None and None not in (at("bottom_displacement", last), at("radius", imax)) \
+            and at("bottom_displacement", last) > (at("bottom_displacement", ej[0] - 1) or 0.0):
+        force = [at("bottom_force", i) or 0.0 for i in ej]
+        bore = math.pi * at("radius", imax) ** 2
+        table.append(["ejection (push-out): largest bottom punch force / bore area [GPa]", fmt(max(force) / bore)])
     phases = []
     for r in rows:
         if r.get("phase") and (not phases or phases[-1] != r["phase"]):
@@ -677,6 +684,10 @@ def section_press(report, out):
                     report.figure(png, f"press-{scene}-{name}{suffix}", f"{caption} ({scene}).")
                 else:
                     report.note(f"No figure {name}{suffix}.png (scripts/plot_press.py not run?).")
+            png = os.path.join(scene_dir, name + "_ejection.png")
+            if os.path.isfile(png):  # a die pushed out
+                report.figure(png, f"press-{scene}-{name}_ejection",
+                              f"Ejection pressure (bottom punch force / bore area) and radial wall force against the bottom punch's travel ({scene}).")
 
 
 def section_errors(report):

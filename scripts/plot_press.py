@@ -8,6 +8,9 @@ fields) and writes
   <name>_pressure_density.png  punch (die) or applied (isostatic) pressure against mean density
   <name>_density_field.png     density field at maximum load and after unloading (r-z section,
                                or the quadrature points of a 3D part seen from the side)
+  <name>_ejection.png          die pushed out (Eject by = push): the ejection pressure (bottom
+                               punch force / bore area) and the part's radial wall force against
+                               the bottom punch's travel
 """
 import csv
 import sys
@@ -49,6 +52,8 @@ def main(base):
     fig.savefig(base + "_pressure_density.png", dpi=120)
     plt.close(fig)
 
+    ejection(c, base)
+
     fields = []
     for suffix, title in (("_maxload_field.csv", "at maximum load"), ("_field.csv", "final")):
         try:
@@ -79,6 +84,31 @@ def main(base):
         fig.colorbar(sc, ax=ax)
     fig.tight_layout()
     fig.savefig(base + "_density_field.png", dpi=120)
+    plt.close(fig)
+
+
+def ejection(c, base):
+    """The push-out's force curve, where the bottom punch moved while ejecting."""
+    phase = c["phase"]
+    idx = [i for i, p in enumerate(phase) if p == "eject"]
+    if not idx or idx[0] == 0:
+        return
+    travel = [float(c["bottom_displacement"][i]) for i in idx]
+    if not travel[-1] > float(c["bottom_displacement"][idx[0] - 1]):
+        return  # released by the opening wall: no ejection force
+    loads = [i for i, p in enumerate(phase) if p == "load"]
+    bore = 3.141592653589793 * float(c["radius"][loads[-1]]) ** 2 if loads else 1.0
+    fig, ax = plt.subplots(figsize=(5, 4))
+    ax.plot(travel, [float(c["bottom_force"][i]) / bore for i in idx], "-^", ms=3, label="ejection (bottom punch)")
+    ax.set_xlabel("bottom punch travel [length unit of the scene]")
+    ax.set_ylabel("ejection pressure [GPa]")
+    ax2 = ax.twinx()
+    ax2.plot(travel, [float(c["wall_force_r"][i]) for i in idx], ":", color="gray", label="radial wall force")
+    ax2.set_ylabel("radial wall force [GPa x length unit^2]", color="gray")
+    ax.legend(loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(base + "_ejection.png", dpi=120)
     plt.close(fig)
 
 

@@ -110,11 +110,28 @@ void declare_parameters(ParameterHandler& prm) {
                     "this many equal increments and recorded once, as nanopress point's "
                     "--softening-substeps does; 1: off.");
   prm.declare_entry("Eject", "true", P::Bool(),
-                    "die: after unloading, release the top punch and open the die wall until the "
-                    "part is free (quasi-static ejection; the springback follows).");
+                    "die: after unloading, release the top punch and free the part from the die wall "
+                    "(quasi-static ejection; the springback follows), as Eject by says.");
+  prm.declare_entry("Eject by", "push", P::Selection("push|opening"),
+                    "die: push: the bottom punch pushes the part up through the closed die and out "
+                    "over its top edge (Die height), against the wall friction: the bottom punch "
+                    "force of the eject rows is the ejection force. opening: the die wall opens "
+                    "radially until the part is free (the free springback, no ejection force).");
   prm.declare_entry("Eject increment", "0.0005", P::Double(0),
-                    "die: largest wall opening per increment / radius; the ejection starts at 1/16 of it and "
-                    "doubles per accepted increment (halved on a cut).");
+                    "die, Eject by = opening: largest wall opening per increment / radius; the ejection "
+                    "starts at 1/16 of it and doubles per accepted increment (halved on a cut).");
+  prm.declare_entry("Die height", "1", P::Double(1, 1000),
+                    "die, Eject by = push: height of the die's top edge above the bottom punch's "
+                    "starting face / Height (the fill column lies inside the die: at least 1).");
+  prm.declare_entry("Die exit radius", "0.1", P::Double(1e-4, 10),
+                    "die, Eject by = push: the die's top edge is rounded: above it the wall recedes "
+                    "as (z - z_edge)^2 / (2 rho_e), rho_e = this / radius; a part leaving the die "
+                    "springs back over that lip instead of at a corner of the wall.");
+  prm.declare_entry("Push increment", "0.02", P::Double(1e-5, 1),
+                    "die, Eject by = push: bottom punch travel per increment / the part's height "
+                    "while the part passes the die's top edge; inside the die, where it only slides, "
+                    "the travel doubles per easy increment up to the distance left to the edge. The "
+                    "first push is 1/16 of it.");
   prm.declare_entry("Process", "0;0", P::Anything(),
                     "homogeneous: DEM strain path kx;ky, d eps_xx = kx d eps_zz, d eps_yy = ky d eps_zz.");
   prm.declare_entry("Pressure surfaces", "all", P::Selection("all|outer"),
@@ -229,6 +246,10 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.softening_substeps = prm.get_integer("Softening substeps");
   s.eject = prm.get_bool("Eject");
   s.eject_increment = prm.get_double("Eject increment");
+  s.eject_by = prm.get("Eject by");
+  s.die_height = prm.get_double("Die height");
+  s.die_exit_radius = prm.get_double("Die exit radius");
+  s.push_increment = prm.get_double("Push increment");
   s.process = prm.get("Process");
   s.pressure_surfaces = prm.get("Pressure surfaces");
   s.plane_strain = prm.get_bool("Plane strain");

@@ -43,6 +43,10 @@ struct SceneParameters {
   int softening_substeps = 16;        ///< homogeneous: increments per step that starts softened
   bool eject = true;
   double eject_increment = 0.0005;     // die wall opening per increment / radius
+  std::string eject_by = "push";       // die: push (out over the top edge) | opening (the wall opens)
+  double die_height = 1.0;             // push: the die's top edge above the bottom punch's start / Height
+  double die_exit_radius = 0.1;        // push: the edge's rounding / radius
+  double push_increment = 0.02;        // push: bottom punch travel per increment at the edge / part height
   std::string process = "0;0";
   std::string pressure_surfaces = "all";  // isostatic: all | outer
   bool plane_strain = false;           // isostatic: top plane held (u_z = 0)         // homogeneous: kx;ky

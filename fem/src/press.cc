@@ -245,6 +245,19 @@ int run_press_command(int argc, char** argv, const std::string& prm_file,
                   << 100 * (last.volume / peak->volume - 1) << " %" << std::noshowpos
                   << "; mean density " << peak->mean_density << " -> " << last.mean_density << '\n';
       }
+      // pushed out (Eject by = push): the bottom punch moved during the ejection, and its force was
+      // the ejection force
+      std::size_t k0 = 0;
+      while (k0 < r.curve.size() && r.curve[k0].phase != "eject") ++k0;
+      if (peak && k0 > 0 && k0 < r.curve.size() && last.bottom_displacement > r.curve[k0 - 1].bottom_displacement) {
+        const IncrementRecord* strongest = &r.curve[k0];
+        for (std::size_t k = k0; k < r.curve.size(); ++k)
+          if (r.curve[k].bottom_force > strongest->bottom_force) strongest = &r.curve[k];
+        const double area = 3.14159265358979323846 * peak->radius * peak->radius;  // the die's bore
+        std::cout << "  ejection (push-out): largest force " << strongest->bottom_force << " ("
+                  << strongest->bottom_force / area << " GPa on the punch face) at bottom punch travel "
+                  << strongest->bottom_displacement << "; out of the die at travel " << last.bottom_displacement << '\n';
+      }
     }
   } catch (const std::exception& e) {
     if (root) std::cerr << "nanopress press: error: " << e.what() << '\n';

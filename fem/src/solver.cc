@@ -92,12 +92,14 @@ struct IncrementLoad {
   double top = 0, bottom = 0;      // die: punch displacement increments (positive = into powder)
   bool top_active = true;          // die: top punch in contact (u_z prescribed)
   double wall_gap = 0;             // die: wall opening (total, absolute)
+  bool die_edge_active = false;    // die, pushed out: the wall ends at die_edge (its rounded lip above)
+  double die_edge = 0;             // z of the die's top edge (the bottom punch starts at z = 0)
   double pressure = 0;             // isostatic: total applied pressure at the end of the increment
   Tensor<1, 3> strain;             // homogeneous: diagonal strain increment
 };
 
 void io(Archive& a, IncrementLoad& l) {
-  a & l.top & l.bottom & l.top_active & l.wall_gap & l.pressure;
+  a & l.top & l.bottom & l.top_active & l.wall_gap & l.die_edge_active & l.die_edge & l.pressure;
   for (unsigned d = 0; d < 3; ++d) a & l.strain[d];
 }
 
@@ -137,6 +139,20 @@ struct IsostaticProgram {
 void io(Archive& a, IsostaticProgram& s) {
   a & s.phase & s.load & s.cuts & s.p_acc & s.dp & s.last_dp & s.p_max & s.frac;
 }
+
+/// How far the die wall has receded from r = R at height z: 0 inside the die, (z - z_edge)^2 /
+/// (2 rho_e) above its top edge (a lip of radius rho_e, to second order), and d/dz of that. A part
+/// pushed out springs back over the lip; at a sharp corner the contact force of a wall point would
+/// jump to 0 as it passes the edge, and the Newton would meet that kink at every face point.
+struct WallLip {
+  bool active = false;
+  double edge = 0, radius = 1;
+  void at(double z, double& offset, double& slope) const {
+    const double a = active ? z - edge : 0.0;
+    offset = a > 0 ? 0.5 * a * a / radius : 0.0;
+    slope = a > 0 ? a / radius : 0.0;
+  }
+};
 
 struct HomogeneousProgram {
   int phase = 0;  // 0 load, 1 unload, then done
@@ -224,6 +240,10 @@ class PressSolver {
   double current_height() const;
   double volumetric_increment();
   double slip_regularisation_length(const IncrementLoad& load) const;
+  /// the die wall's lip above its top edge while the part is pushed out (inactive otherwise)
+  WallLip wall_lip(const IncrementLoad& load) const {
+    return {load.die_edge_active, load.die_edge, prm.die_exit_radius * R0};
+  }
 
   const SceneParameters& prm;
   const Material& material;
@@ -503,10 +523,11 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
   FullMatrix<double> cm(n, n);
   Vector<double> cr(n);
   std::vector<types::global_dof_index> dofs(n);
-  std::vector<Tensor<1, dim>> vals(nq), fvals(nfq), ftot(nfq);
+  std::vector<Tensor<1, dim>> vals(nq), fvals(nfq), ftot(nfq), fgeom(nfq);
   std::vector<Tensor<2, dim>> grads(nq);
   std::vector<SymmetricTensor<2, 3>> eps(n), Ceps(n);
   SymmetricTensor<4, 3> C;
+  const WallLip lip = wall_lip(load);
   double force2 = 0, top = 0, bottom = 0, wall_r = 0, wall_z = 0, stiff = 0;
   bool ok = true;
   std::string msg;
@@ -565,6 +586,7 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
       if (wall_face) {
         ffv[disp].get_function_values(du_ghost, fvals);
         ffv[disp].get_function_values(u_total_ghost, ftot);
+        if (lip.active) ffv[disp].get_function_values(u_geom_ghost, fgeom);
       }
       for (unsigned q = 0; q < nfq; ++q) {
         const Point<dim>& x = ffv.quadrature_point(q);
@@ -575,8 +597,12 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
           t = -load.pressure * ffv.normal_vector(q);
         } else {
           // penetration at the end of the increment from displacements only (the wall faces
-          // sit at r = R0 in the reference mesh): no round-off of the positions in the penalty
-          const double pen = ftot[q][0] + fvals[q][0] - load.wall_gap;
+          // sit at r = R0 in the reference mesh): no round-off of the positions in the penalty.
+          // Pushed out, the lip above the die's edge recedes with the point's height at the end of
+          // the increment (reference z = the increment's geometry less its displacement).
+          double lip_offset = 0, lip_slope = 0;
+          if (lip.active) lip.at(x[dim - 1] - fgeom[q][dim - 1] + ftot[q][dim - 1] + fvals[q][dim - 1], lip_offset, lip_slope);
+          const double pen = ftot[q][0] + fvals[q][0] - load.wall_gap - lip_offset;
           if (pen >= 0) {  // in contact (pen = 0: touching, active for the tangent)
             const double tn = kappa * pen;
             const double v = fvals[q][dim - 1];
@@ -586,8 +612,9 @@ AssemblyInfo PressSolver<dim>::assemble(const Vec& du_owned, const IncrementLoad
             t[0] = -tn;
             t[dim - 1] = -prm.friction * tn * s;
             dt[0][0] = -kappa;
+            dt[0][dim - 1] = kappa * lip_slope;  // d pen / d du_z = -lip_slope
             dt[dim - 1][0] = -prm.friction * kappa * s;
-            dt[dim - 1][dim - 1] = -prm.friction * tn * ds;
+            dt[dim - 1][dim - 1] = -prm.friction * tn * ds + prm.friction * kappa * s * lip_slope;
             wall_r += tn * w;
             wall_z += t[dim - 1] * w;
           }
@@ -1035,9 +1062,12 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
           ffv.reinit(cell, f);
           ffv[disp].get_function_values(du_ghost, dv);
           ffv[disp].get_function_values(u_total_ghost, ut);
+          const WallLip lip = wall_lip(load);
           for (unsigned q = 0; q < face_quadrature.size(); ++q) {
             const Point<dim>& x = ffv.quadrature_point(q);
-            const double pen = ut[q][0] - load.wall_gap;
+            double lip_offset = 0, lip_slope = 0;
+            lip.at(x[dim - 1], lip_offset, lip_slope);  // the current configuration: x is the end position
+            const double pen = ut[q][0] - load.wall_gap - lip_offset;
             const double tn = pen > 0 ? kappa * pen : 0.0;
             const double v = dv[q][dim - 1];
             const double s = slip_d > 0 ? v / std::sqrt(v * v + slip_d * slip_d) : 0.0;
@@ -1125,6 +1155,7 @@ void PressSolver<dim>::run_die() {
   DieProgram& s = die;
   const double area = kPi * R0 * R0;
   const bool dbl = prm.action == "double";
+  const bool pushed_out = prm.eject_by == "push";
   const double x = prm.strain_increment;
   auto log_inc = [&](const IncrementRecord& r) {
     pcout << std::setw(4) << r.step << " " << std::setw(6) << r.phase << " travel "
@@ -1166,11 +1197,17 @@ void PressSolver<dim>::run_die() {
         s.load.top_active = false;
         s.load.top = 0;
         s.load.bottom = 0;
-        // the first opening small, then x2 per increment up to `Eject increment` (below): the
-        // first one releases the top punch as well and takes the radial springback's first
+        // the first opening (push) small, then x2 per increment up to `Eject increment` (below):
+        // the first one releases the top punch as well and takes the radial springback's first
         // reverse yielding, where a full opening failed 6 times on a calibrated model with
         // reference = loading (an elastic predictor from the closed die)
-        s.dg = prm.eject_increment * R0 / 16;
+        if (pushed_out) {
+          s.load.die_edge_active = true;
+          s.load.die_edge = prm.die_height * H0;
+          s.dg = prm.push_increment * current_height() / 16;
+        } else {
+          s.dg = prm.eject_increment * R0 / 16;
+        }
         s.last_d = 0;
         s.n = 0;
         return;
@@ -1277,7 +1314,39 @@ void PressSolver<dim>::run_die() {
     }
     increment_done();
   }
-  // --- ejection: top punch released, the die wall opens until the part is free
+  // --- ejection by push-out: the top punch released, the bottom punch pushes the part up through
+  // the closed die and over its rounded top edge until no point touches the wall
+  while (s.phase == DieProgram::kEject && pushed_out) {
+    if (s.n >= 2000) {  // tries, cut ones included
+      next_phase();
+      break;
+    }
+    ++s.n;
+    s.load.bottom = s.dg;
+    AssemblyInfo info;
+    int it = 0;
+    const double scale = s.last_d != 0 ? s.dg / s.last_d : 0;
+    if (!do_increment(s.load, scale, info, it)) {
+      s.dg *= 0.5;
+      count_cut(s.cuts, "die ejection (push)");
+      continue;
+    }
+    bottom_travel += s.load.bottom;
+    accept_increment();
+    s.last_d = s.dg;
+    const IncrementRecord r = record("eject", info, it);
+    s.cuts = 0;
+    // Inside the die the part only slides (its stresses are those of the first pushes): the
+    // travel doubles per easy increment, but lands the part's top on the edge; over the edge,
+    // where each point springs back as it passes the lip, `Push increment` x the part's height.
+    const double edge = s.load.die_edge, top_z = bottom_travel + r.height;
+    const double near = prm.push_increment * r.height;
+    const double grown = it <= prm.max_newton / 3 ? 2.0 * s.dg : s.dg;
+    s.dg = std::min(grown, std::max(near, edge - top_z));
+    if (bottom_travel >= edge && r.wall_force_r <= 1e-12 * std::max(1.0, s.F_max)) next_phase();
+    increment_done();
+  }
+  // --- ejection by opening: top punch released, the die wall opens until the part is free
   while (s.phase == DieProgram::kEject) {
     if (s.n >= 2000) {  // tries, cut ones included
       next_phase();

@@ -19,4 +19,8 @@ done
 for f in "${name}_pressure_density.png" "${name}_density_field.png"; do
   [ -s "out/$f" ] || { echo "missing out/$f"; exit 1; }
 done
+# a die pushed out (the default ejection) has its ejection force curve
+if grep -q ",eject," "out/$name.csv" && ! grep -q "Eject by=opening" <<<"$*"; then
+  [ -s "out/${name}_ejection.png" ] || { echo "missing out/${name}_ejection.png"; exit 1; }
+fi
 echo "ok: $(($(wc -l < "out/$name.csv") - 1)) increments"

@@ -367,6 +367,68 @@ TEST_CASE("single action with wall friction: force balance, mass, densest at the
   CHECK(last.max_density > last.min_density * 1.01);
 }
 
+TEST_CASE("die ejection by push-out: the ejection force is the wall friction, and the part leaves the die", "[fem][friction][eject]") {
+  const double mu = 0.3;
+  KV scene = die_friction("single", mu, 1, 0.03, 0.5);
+  for (auto& kv : scene)
+    if (kv.first == "Loading/Unload") kv.second = "true";
+  scene = scene + KV{{"Loading/Eject", "true"}, {"Loading/Eject by", "push"}, {"Loading/Die height", "1.2"}};
+  const SceneResult r = run_scene_text(prm(scene));
+  REQUIRE(r.success);
+  const double edge = 1.2;  // Height 1
+  double peak = 0;
+  int sliding = 0;
+  for (std::size_t k = 1; k < r.curve.size(); ++k) {
+    const IncrementRecord& f = r.curve[k];
+    if (f.phase != "eject") continue;
+    CHECK(std::abs(f.top_force) < 1e-6 * std::max(1.0, peak));  // the top punch is released
+    // axial equilibrium: the bottom punch pushes against the wall friction alone
+    CHECK(std::abs(f.bottom_force + f.wall_force_z) < 1e-4 * std::max(1e-3, f.bottom_force));
+    peak = std::max(peak, f.bottom_force);
+    // Sliding wholly inside the die (the part's top below the edge), after the first pushes
+    // have turned the friction: every wall point slips by the push v, and the regularised
+    // Coulomb law gives mu t_n v / sqrt(v^2 + (0.05 v)^2).
+    const double push = f.bottom_displacement - r.curve[k - 1].bottom_displacement;
+    const bool inside = f.bottom_displacement + f.height < edge - 1e-9;
+    if (inside && f.bottom_displacement > 0.05) {
+      ++sliding;
+      INFO("step " << f.step << " push " << push);
+      CHECK_THAT(f.bottom_force, WithinRel(mu * f.wall_force_r / std::sqrt(1 + 0.05 * 0.05), 1e-4));
+    }
+  }
+  CHECK(sliding >= 1);
+  double pressed = 0;
+  for (const auto& f : r.curve) pressed = std::max(pressed, f.top_force);
+  CHECK(peak > 0.01 * pressed);  // the residual wall pressure resists
+  const IncrementRecord& last = r.curve.back();
+  CHECK(last.phase == "eject");
+  CHECK(last.bottom_displacement >= edge);  // the bottom face has passed the edge
+  CHECK(last.wall_force_r == 0.0);          // no point touches the die
+  CHECK(std::abs(last.bottom_force) < 1e-6 * peak);
+  CHECK(rel(last.mean_density, last.geometric_density) < 2e-3);  // mass
+}
+
+TEST_CASE("die ejection without friction: pushed out or released by the opening wall, the same springback density", "[fem][eject]") {
+  KV base = quiet() + nanopowder() + KV{{"Scene/Type", "die"}, {"Loading/Control", "displacement"},
+                                      {"Loading/Target displacement", "0.5"}, {"Loading/Strain increment", "0.03"},
+                                      {"Loading/Unload", "true"}, {"Loading/Eject", "true"},
+                                      {"Mesh/Cells radial", "2"}, {"Mesh/Cells axial", "2"}, {"Mesh/Refinement", "1"}};
+  const SceneResult push = run_scene_text(prm(base + KV{{"Loading/Eject by", "push"}}));
+  const SceneResult open = run_scene_text(prm(base + KV{{"Loading/Eject by", "opening"}}));
+  REQUIRE(push.success);
+  REQUIRE(open.success);
+  const IncrementRecord &a = push.curve.back(), &b = open.curve.back();
+  INFO("push " << a.mean_density << ", opening " << b.mean_density);
+  // the part leaves its lateral constraint gradually over the die's lip instead of all at once:
+  // the plastic springback differs a little in shape (docs/fem.md), not in volume
+  CHECK(std::abs(a.mean_density - b.mean_density) < 5e-4);
+  CHECK(a.wall_force_r == 0.0);
+  double pressed = 0;
+  for (const auto& f : push.curve) pressed = std::max(pressed, f.top_force);
+  for (const auto& f : push.curve)
+    if (f.phase == "eject") CHECK(std::abs(f.bottom_force) < 1e-4 * pressed);  // mu = 0: none (Newton tolerance 1e-5)
+}
+
 namespace {
 /// The default die from the loose fill (H = D = 10, 4 x 4 cells, Q2, mu = 0.2) with a nanopowder
 /// model file (relative to the source tree), single action to `target` GPa, no unloading.
