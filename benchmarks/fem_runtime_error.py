@@ -10,6 +10,7 @@ Errors are relative to the finest run of the same study (the reference rows):
   field   : largest error of the density averaged over 4 x 4 bins of (r/R, z/h) at maximum load
   F_bot   : bottom punch force at maximum load (what the wall friction lets through)
   rho_end : mean density after ejection (springback)
+  F_ej    : largest bottom punch force of the ejection (the push-out's ejection force)
 Run time: wall time of the command (start-up included) and the CPU time of its processes (all
 ranks together), on this machine; the machine is shared, so the CPU time is the steadier number.
 """
@@ -73,7 +74,9 @@ def run(exe, scene, sets, ranks, work):
     d1, d0 = float(load[-1]["density"]), float(load[-2]["density"])
     target = float(re.search(r"set Target pressure\s*=\s*(\S+)", open(scene).read()).group(1))
     rho_at = d0 + (d1 - d0) * (target - P0) / (P1 - P0) if P1 != P0 else d1
+    eject = [float(r["bottom_force"]) for r in c if r["phase"] == "eject"]
     return {"ok": True, "time": wall, "cpu": cpu, "rho_max": rho_at, "F_bot": float(load[-1]["bottom_force"]),
+            "F_ej": max(eject) if eject else float("nan"),
             "rho_end": float(c[-1]["density"]), "field": field, "incs": len(c), "its": its / len(c),
             "cuts": sum(int(r["cuts"]) for r in c), "P": float(load[-1]["punch_pressure"])}
 
@@ -100,6 +103,8 @@ def main():
         # at soft states, so the increments do not converge and cost cuts
         ("strain increment, implicit flow direction", "Loading/Strain increment", ["0.02", "0.01", "0.005", "0.0025"],
          ["Material/Flow direction=implicit"]),
+        # the push-out's travel per increment over the die's edge (inside it the part only slides)
+        ("push increment", "Loading/Push increment", ["0.05", "0.02", "0.01", "0.005"], []),
         ("Newton tolerance", "Solver/Newton tolerance", ["1e-3", "1e-4", "1e-5", "1e-7"], []),
         # each point's local return (the material's default 1e-11 on its scaled residuals)
         ("local tolerance", "Material/Local tolerance", ["1e-5", "1e-7", "1e-9", "1e-11", "1e-12"], []),
@@ -107,8 +112,8 @@ def main():
         ("strain increment, calibrated model", "Loading/Strain increment", ["0.02", "0.01", "0.005", "0.0025", "0.00125"],
          ["Material/Model file=data/models/calibrated.json"]),
     ]
-    lines = ["| study | setting | wall [s] | CPU [s] | increments | Newton it./incr. | cuts | rho at 5 GPa | err rho_max | err field | err F_bot | err rho_end |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| study | setting | wall [s] | CPU [s] | increments | Newton it./incr. | cuts | rho at 5 GPa | err rho_max | err field | err F_bot | err rho_end | err F_ej |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for title, key, values, extra in studies:
         res = []
         for v in values:
@@ -119,10 +124,10 @@ def main():
         ref = ok[-1][1] if ok else None
         for v, r in res:
             if not r["ok"]:
-                lines.append("| %s | %s = %s | %.1f | %.1f | failed: %s | | | | | | | |" % (title, key.split("/")[1], v, r["time"], r["cpu"], r["msg"][:70]))
+                lines.append("| %s | %s = %s | %.1f | %.1f | failed: %s | | | | | | | | |" % (title, key.split("/")[1], v, r["time"], r["cpu"], r["msg"][:70]))
                 continue
-            e = ["(reference)"] * 4 if r is ref else ["%.2e" % err(r, ref, k) for k in ("rho_max", "field", "F_bot", "rho_end")]
-            lines.append("| %s | %s = %s | %.1f | %.1f | %d | %.2f | %d | %.4f | %s | %s | %s | %s |" % (
+            e = ["(reference)"] * 5 if r is ref else ["%.2e" % err(r, ref, k) for k in ("rho_max", "field", "F_bot", "rho_end", "F_ej")]
+            lines.append("| %s | %s = %s | %.1f | %.1f | %d | %.2f | %d | %.4f | %s | %s | %s | %s | %s |" % (
                 title, key.split("/")[1], v, r["time"], r["cpu"], r["incs"], r["its"], r["cuts"], r["rho_max"], *e))
     # parallel: the default scene on 1 and 2 ranks, direct and GMRES + AMG
     par = ["", "| ranks | linear solver | run time [s] | speed-up | rho at 5 GPa |", "|---|---|---|---|---|"]
