@@ -18,9 +18,14 @@ namespace cal = nanopress::constitutive::calibration;
 namespace fs = std::filesystem;
 
 struct CalibrateOptions {
-  /// The library's default is the sequential fit alone; the command refines. 1000 evaluations:
-  /// on data/dem the loss reaches 1396 (from 1705), as after 2478 (1395.6); 400 stop at 1415.
-  CalibrateOptions() { settings.refine_evaluations = 1000; }
+  /// The library's default is the sequential fit alone; the command refines, the shear
+  /// hardening's shape included (session 24, docs/material.md "Joint refinement"). 3000
+  /// evaluations: on data/dem (secant rule) the loss reaches 1155 (from 1605; 1172 after 1500,
+  /// 1147 after 4994, converged), 78 % of the loading rows within 2 SEM at step 0.0005 (76 %).
+  CalibrateOptions() {
+    settings.refine_evaluations = 3000;
+    settings.refine_shear_shape = true;
+  }
   std::string data, out = "calibrated_model.json", report, figures, paper_model, paper_model_out;
   cal::Settings settings;
   int bootstrap = 200;
@@ -183,14 +188,16 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_option("--refine", o->settings.refine_evaluations,
                   "joint refinement after the sequential fit: Nelder-Mead evaluations (each the point driver on every "
-                  "sheared process, 65 ms on data/dem with 2 threads) of tau1, tau2, ln k, eta, omega1, omega2 and the reverse ratio "
-                  "together against the DEM's loading p_z and unloaded densities; 0 = off (docs/calibration.md)")
+                  "sheared process, 65 ms on data/dem with 2 threads) of tau1, tau2, ln k, eta, omega1, omega2, the reverse ratio "
+                  "and the shear hardening's shape together against the DEM's loading p_z and unloaded densities; 0 = off "
+                  "(docs/calibration.md)")
       ->check(CLI::Range(0, 100000))->capture_default_str();
   cmd->add_option("--refine-strain-step", o->settings.refine_strain_step, "|d eps_zz| of the joint refinement's point runs")
       ->check(CLI::Range(1e-5, 0.01))->capture_default_str();
-  cmd->add_flag("--refine-shear-shape", o->settings.refine_shear_shape,
+  cmd->add_flag("--refine-shear-shape,!--no-refine-shear-shape", o->settings.refine_shear_shape,
                 "the joint refinement also moves the shear hardening's fade, recovery density and threshold "
-                "(held by the sequential fit)");
+                "(held by the sequential fit; on by default, --no-refine-shear-shape holds them, and so does a given --shear-fade "
+                "or --shear-recovery-density)");
   cmd->add_option("--refine-lateral-weight", o->settings.refine_lateral_weight,
                   "weight of each loading row's p_x and p_y against its p_z in the joint refinement's loss (0: p_z alone)")
       ->check(CLI::Range(0.0, 100.0))->capture_default_str();
@@ -262,6 +269,9 @@ void add_calibrate_command(CLI::App& app) {
       throw std::invalid_argument("--shear-fade: needs two solid fractions start, end with 0 < start, start + 0.01 <= end < 1");
     o->settings.shear_fade_start = o->shear_fade[0];
     o->settings.shear_fade_end = o->shear_fade[1];
+    // a shape the user chose is the user's: the refinement holds it too, unless told to move it
+    const bool shape_given = cmd->get_option("--shear-fade")->count() > 0 || cmd->get_option("--shear-recovery-density")->count() > 0;
+    if (shape_given && cmd->get_option("--refine-shear-shape")->count() == 0) o->settings.refine_shear_shape = false;
     for (double L : o->settings.levels)
       if (!(L > 0 && L < 1)) throw std::invalid_argument("--levels: " + std::to_string(L) + " is not a solid fraction in (0, 1)");
     std::string command = "nanopress calibrate";
