@@ -18,12 +18,13 @@ density RMS at equal p_z, unloaded density against the DEM's error bar), the hel
 processes it was fitted to, and how far each coefficient moves between the folds.
 
 Each fold's model stays in --workdir with the command that made it; a rerun with the same command
-reuses it, so a killed run loses at most the fold it was in (about 1.5 min). The document is written
+(and the same calibrate defaults, by the hash of `calibrate --help`) reuses it, so a killed run loses at most the fold it was in (about 1.5 min). The document is written
 to a temporary name and renamed. Takes about 20 min on 2 cores for the 13 folds and 2 groups of data/dem
 (each fold's calibrate about 70 s, the point runs of a model about 17 s).
 """
 import argparse
 import glob
+import hashlib
 import json
 import math
 import os
@@ -95,15 +96,19 @@ def fold_model(np_bin, data, process, workdir, flow):
            "--hold-out", process, "--quiet"]
     if flow != "implicit":  # the implicit folds' commands as before, so their models are reused
         cmd += ["--flow-direction", flow]
+    # the command and calibrate's defaults (its --help prints them): a binary whose defaults
+    # changed does not reuse the folds of the old ones
+    defaults = subprocess.run([np_bin, "calibrate", "--help"], capture_output=True, text=True).stdout
+    key = " ".join(cmd) + "\n# calibrate --help sha256 " + hashlib.sha256(defaults.encode()).hexdigest()
     stamp = out + ".command"
-    if os.path.exists(out) and os.path.exists(stamp) and open(stamp).read() == " ".join(cmd):
+    if os.path.exists(out) and os.path.exists(stamp) and open(stamp).read() == key:
         return out, 0.0, True
     t0 = time.time()
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed:\n{r.stdout}\n{r.stderr}")
     with open(stamp, "w") as f:
-        f.write(" ".join(cmd))
+        f.write(key)
     return out, time.time() - t0, False
 
 
