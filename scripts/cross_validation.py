@@ -19,8 +19,10 @@ processes it was fitted to, and how far each coefficient moves between the folds
 
 Each fold's model stays in --workdir with the command that made it; a rerun with the same command
 (and the same calibrate defaults, by the hash of `calibrate --help`) reuses it, so a killed run loses at most the fold it was in (about 1.5 min). The document is written
-to a temporary name and renamed. Takes about 20 min on 2 cores for the 13 folds and 2 groups of data/dem
-(each fold's calibrate about 70 s, the point runs of a model about 17 s).
+to a temporary name and renamed. Takes about 29 min on 2 cores for the 13 folds and 2 groups of data/dem
+with --flow-direction secant (each fold's calibrate about 100 s, the point runs of a model about
+17 s; session 24's defaults, which refine the shear hardening's shape), and about twice that for
+the implicit rule (20 min with session 23's defaults).
 """
 import argparse
 import glob
