@@ -1174,6 +1174,15 @@ void PressSolver<dim>::run_die() {
     if (prm.vtu_every > 0 && step % prm.vtu_every == 0) write_output(phase);
     return r;
   };
+  // one increment of the phase's size `size` (predicted from the last accepted one, s.last_d);
+  // a failed one halves `size` and counts a cut
+  auto attempt = [&](double& size, const char* phase, AssemblyInfo& info, int& it) {
+    const double scale = s.last_d != 0 ? size / s.last_d : 0;
+    if (do_increment(s.load, scale, info, it)) return true;
+    size *= 0.5;
+    count_cut(s.cuts, phase);
+    return false;
+  };
   // ends the running phase (its outputs) and starts the next one that the scene has
   auto next_phase = [&]() {
     if (s.phase == DieProgram::kLoad) {
@@ -1278,12 +1287,7 @@ void PressSolver<dim>::run_die() {
     s.load.bottom = dbl ? s.d / 2 : 0;
     AssemblyInfo info;
     int it = 0;
-    const double scale = s.last_d != 0 ? s.d / s.last_d : 0;
-    if (!do_increment(s.load, scale, info, it)) {
-      s.d *= 0.5;
-      count_cut(s.cuts, "die unload");
-      continue;
-    }
+    if (!attempt(s.d, "die unload", info, it)) continue;
     const double Fn = info.top_force;
     if (Fn < -prm.target_tolerance * s.F_max) {  // punch would pull: interpolate back
       const double frac = s.F / std::max(1e-300, s.F - Fn);
@@ -1325,12 +1329,7 @@ void PressSolver<dim>::run_die() {
     s.load.bottom = s.dg;
     AssemblyInfo info;
     int it = 0;
-    const double scale = s.last_d != 0 ? s.dg / s.last_d : 0;
-    if (!do_increment(s.load, scale, info, it)) {
-      s.dg *= 0.5;
-      count_cut(s.cuts, "die ejection (push)");
-      continue;
-    }
+    if (!attempt(s.dg, "die ejection (push)", info, it)) continue;
     bottom_travel += s.load.bottom;
     accept_increment();
     s.last_d = s.dg;
@@ -1353,15 +1352,13 @@ void PressSolver<dim>::run_die() {
       break;
     }
     ++s.n;
-    s.load.wall_gap += s.dg;
+    const double opened = s.dg;
+    s.load.wall_gap += opened;
     AssemblyInfo info;
     int it = 0;
     // the predictor extrapolates the last accepted opening, scaled to this one (a cut halves it)
-    const double scale = s.last_d != 0 ? s.dg / s.last_d : 0;
-    if (!do_increment(s.load, scale, info, it)) {
-      s.load.wall_gap -= s.dg;
-      s.dg *= 0.5;
-      count_cut(s.cuts, "die ejection");
+    if (!attempt(s.dg, "die ejection", info, it)) {
+      s.load.wall_gap -= opened;
       continue;
     }
     accept_increment();
