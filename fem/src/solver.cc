@@ -1054,6 +1054,7 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
     const FEValuesExtractors::Vector disp(0);
     std::vector<Tensor<1, dim>> dv(face_quadrature.size()), ut(face_quadrature.size());
     du_ghost = du;
+    const WallLip lip = wall_lip(load);
     std::vector<double> flat;
     for (const auto& cell : dof_handler.active_cell_iterators()) {
       if (!cell->is_locally_owned()) continue;
@@ -1062,7 +1063,6 @@ IncrementRecord PressSolver<dim>::measure(const std::string& phase, double load_
           ffv.reinit(cell, f);
           ffv[disp].get_function_values(du_ghost, dv);
           ffv[disp].get_function_values(u_total_ghost, ut);
-          const WallLip lip = wall_lip(load);
           for (unsigned q = 0; q < face_quadrature.size(); ++q) {
             const Point<dim>& x = ffv.quadrature_point(q);
             double lip_offset = 0, lip_slope = 0;

@@ -65,13 +65,13 @@ struct Settings {
   /// with shear hardening (session 17) 0.75 at 0.0012, 7 within; 0.9 at 0.0011, 10 within,
   /// 0.210 GPa; 1.0 at 0.0010, 9 within: 0.9 since.
   double reverse_end_weight = 0.9;
-  /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
   /// the flow direction the model is fitted for: every point run of the fit (shear hardening,
   /// reverse loading, joint refinement, the report's section 5) integrates the material with it,
   /// and Eq. (21)'s omega column takes t and tau_p as that rule does (implicit: the path's (dp,
   /// dtau); secant: the state's (p, tau), tau_p = tau / p). The model file records it
   /// (flow.tau_p_definition). The pressing scenes run the secant rule (docs/fem.md).
   FlowDirection flow_direction = FlowDirection::implicit;
+  /// fit yield.shear_hardening (eta) to the loading of the sheared processes (ShearFit)
   bool shear_hardening = true;
   /// its recovery density, fade and hardening floor, held (ModelParameters::ShearHardening). With
   /// the floor 0.5 of session 17 the saturation C bound the offset wherever the fade was narrow
