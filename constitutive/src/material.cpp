@@ -496,6 +496,18 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     xs[1] = t.isotropic ? 0.0 : tau_s;
     xs[2] = 0.0;
   };
+  // The plastic multiplier that a start at the old stress carries: the whole increment taken as
+  // plastic, |((p_tr - p_n) / K, (tau_tr - tau_n) / 2G)| (the flow direction is a unit vector in
+  // (p, tau)). With lambda = 0 there, R0 and R1 are the trial's whole excess over the old stress,
+  // O(1) on a soft state where nearly all of the increment is plastic, and the first Newton steps,
+  // whose Jacobian then lacks every lambda-weighted curvature term, overshoot: "0;0" at
+  // rho = 0.35, strain step 0.001, took 7-8 iterations with line-search halvings, 4 from here (the
+  // same roots; bench material's cold plastic updates 4.45 -> 3.81 iterations on
+  // calibrated_secant.json). The Newton corrects lambda in its first step.
+  auto lambda_all_plastic = [&]() {
+    const double ev = (t.p - h.p_n) / K, gv = t.isotropic ? 0.0 : (tau_s - h.tau_n) / G2;
+    return std::sqrt(ev * ev + gv * gv);
+  };
   // the Newton correction at an evaluation (non-finite where the Jacobian is singular)
   auto newton_step = [&](const detail::LocalEval& r) -> Eigen::Vector3d {
     Eigen::Matrix3d J;
@@ -627,7 +639,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // 20's model), where the start-free return compacts to p = 0.0091. A started root there is
     // not taken: the old stress decides, as without a start.
     if (converged && x[0] < surface_.p_cut(o.rho_plast, o.p_a)) converged = false;
-    const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, 0.0};
+    const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, lambda_all_plastic()};
     if (!converged) converged = newton(x_old, std::min(15, options_.max_iterations));
   }
   // The implicit rule by continuation from the last step's direction: first the return with t and
@@ -642,7 +654,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // the implicit Newton fails from its root, the trial start below is tried as before.
   if (!converged && !secant_rule && !t.isotropic) {
     c.direction = detail::Context::Direction::held;
-    const double x_old[3] = {h.p_n, h.tau_n, 0.0};
+    const double x_old[3] = {h.p_n, h.tau_n, lambda_all_plastic()};
     bool held_ok = newton(x_old, std::min(15, options_.max_iterations));
     if (!held_ok) held_ok = newton(x_start, options_.max_iterations);
     c.direction = detail::Context::Direction::step;
