@@ -5,7 +5,8 @@
 # same fitted for the secant flow rule (data/models/calibrated_secant.json),
 # the p_a table of the paper's model file (data/models/paper.json, from our "1;1" curve), and
 # docs/dem_validation.md with its figures (including the to-zero bond data set, if present).
-# Run from the repository root after a campaign has completed (10.3 min on 2 cores, session 24:
+# Run from the repository root after a campaign has completed (3.9 min on 2 cores, session 25,
+# 10.3 min in session 24 before the plastic-multiplier start of the return; session 24:
 # the joint refinement with the shear hardening's shape, 3000 evaluations, takes about 4 min of
 # the implicit fit and 2 min of the secant one; 2.1 min in session 21 with 1000 and the shape held).
 set -euo pipefail
