@@ -367,7 +367,8 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   // Newton from the held root crawls (steps accepted only after >= 8 halvings) and fails, and
   // the angle search finds the root. Before the crawl limit (material.cpp, kCrawlSteps) the
   // Newton crawled on to 40 iterations first: on this pinned model 1215 iterations over the 126
-  // updates, 98 at most; with it 1148 and 78. Iterations, not time: a cost that could regress.
+  // updates, 98 at most; with it 1148 and 78 (1061 and 76 since session 25's plastic-multiplier
+  // start of the held return). Iterations, not time: a cost that could regress.
   UpdateOptions o;
   o.flow_direction = FlowDirection::implicit;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
@@ -392,6 +393,35 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   INFO("iterations: " << total << " in all, " << worst << " at most");
   CHECK(total <= 1180);
   CHECK(worst <= 88);
+}
+
+TEST_CASE("secant rule: a return from the old stress of a loose state converges in a few iterations", "[robustness][secant]") {
+  // The start at the old stress carries the whole increment as its plastic multiplier
+  // (material.cpp, lambda_all_plastic). With lambda = 0 there the first Newton steps overshot on
+  // soft states: on this pinned model along "0:0" from the fill to rho = 0.45 at d eps_zz =
+  // -0.001, 5490 iterations over the 629 plastic steps (8.7 each, 35 at most); with it 2579 (4.1
+  // each, 11 at most). Iterations, not time: a cost that could regress.
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::secant;
+  const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
+  MaterialState s = mat.initial_state(0.24), next;
+  const Vector6 de = testing::diagonal_increment(0.0, 0.0, 1.0, -0.001);
+  long total = 0;
+  int plastic = 0, worst = 0;
+  for (int n = 0; n < 5000 && s.density < 0.45; ++n) {
+    const UpdateResult r = mat.update(s, de, next, nullptr);
+    REQUIRE(r.success);
+    if (r.plastic) {
+      ++plastic;
+      total += r.iterations;
+      worst = std::max(worst, r.iterations);
+    }
+    s = next;
+  }
+  INFO("iterations: " << total << " over " << plastic << " plastic steps, " << worst << " at most");
+  REQUIRE(plastic > 150);
+  CHECK(double(total) / plastic <= 4.5);
+  CHECK(worst <= 16);
 }
 
 TEST_CASE("mixed control is a triaxial test: consolidation then the lateral stress held to a critical state", "[robustness][point]") {
