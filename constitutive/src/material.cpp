@@ -753,6 +753,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       std::copy(xa_in, xa_in + 3, xa);
       std::copy(xb_in, xb_in + 3, xb);
       int side = 0;
+      bool polished = false;
       for (int it = 0; it < 80 && std::fabs(b - a) > 1e-15; ++it) {
         double m = (a * gb - b * ga) / (gb - ga);
         if (!(std::fabs(m - a) > 0.0 && std::fabs(m - b) > 0.0)) m = 0.5 * (a + b);
@@ -763,6 +764,19 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
         if (implicit_converged(xm)) {
           std::copy(xm, xm + 3, x_found);
           return true;
+        }
+        // Near the root (|g| < 1e-3 rad) the implicit Newton from the held root converges where
+        // the residual is smooth there, in a few iterations, while regula falsi needs several
+        // more held returns, each with its own evaluation of the implicit residual. Tried once
+        // per bracket; where it fails (a kink of omega or of the cone at the root), the bracket
+        // goes on.
+        if (!polished && std::fabs(gm) < 1e-3) {
+          polished = true;
+          c.direction = detail::Context::Direction::step;
+          if (newton(xm, 6)) {
+            std::copy(x, x + 3, x_found);
+            return true;
+          }
         }
         if ((gm > 0) == (ga > 0)) {
           a = m, ga = gm;
