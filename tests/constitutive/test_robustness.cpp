@@ -367,8 +367,9 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   // Newton from the held root crawls (steps accepted only after >= 8 halvings) and fails, and
   // the angle search finds the root. Before the crawl limit (material.cpp, kCrawlSteps) the
   // Newton crawled on to 40 iterations first: on this pinned model 1215 iterations over the 126
-  // updates, 98 at most; with it 1148 and 78 (1061 and 76 since session 25's plastic-multiplier
-  // start of the held return). Iterations, not time: a cost that could regress.
+  // updates, 98 at most; with it 1148 and 78 (1061 and 76 with session 25's plastic-multiplier
+  // start of the held return, 1053 and 73 with its polish in the angle search). Iterations, not
+  // time: a cost that could regress.
   UpdateOptions o;
   o.flow_direction = FlowDirection::implicit;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
