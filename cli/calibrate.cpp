@@ -20,8 +20,9 @@ namespace fs = std::filesystem;
 struct CalibrateOptions {
   /// The library's default is the sequential fit alone; the command refines, the shear
   /// hardening's shape included (session 24, docs/material.md "Joint refinement"). 3000
-  /// evaluations: on data/dem (secant rule) the loss reaches 1155 (from 1605; 1172 after 1500,
-  /// 1147 after 4994, converged), 78 % of the loading rows within 2 SEM at step 0.0005 (76 %).
+  /// evaluations: on data/dem (secant rule) the loss reaches 1165 (from 1605; 1151 after 5000),
+  /// 77 % of the loading rows within 2 SEM at step 0.0005 (session 25; session 24's code: 1155,
+  /// 1172 after 1500, 1147 after 4994, converged).
   CalibrateOptions() {
     settings.refine_evaluations = 3000;
     settings.refine_shear_shape = true;

@@ -25,6 +25,7 @@ with --flow-direction secant (each fold's calibrate about 100 s, the point runs 
 the implicit rule (20 min with session 23's defaults).
 """
 import argparse
+import functools
 import glob
 import hashlib
 import json
@@ -90,6 +91,13 @@ def run_all(np_bin, model, curves, work, flow):
     return rows
 
 
+@functools.lru_cache(maxsize=None)
+def calibrate_defaults_hash(np_bin):
+    """sha256 of `calibrate --help` (it prints the defaults), once per binary"""
+    defaults = subprocess.run([np_bin, "calibrate", "--help"], capture_output=True, text=True).stdout
+    return hashlib.sha256(defaults.encode()).hexdigest()
+
+
 def fold_model(np_bin, data, process, workdir, flow):
     """calibrate without `process`, or reuse the fold's model made by the same command"""
     name = process.replace(":", "_").replace(",", "+")
@@ -100,8 +108,7 @@ def fold_model(np_bin, data, process, workdir, flow):
         cmd += ["--flow-direction", flow]
     # the command and calibrate's defaults (its --help prints them): a binary whose defaults
     # changed does not reuse the folds of the old ones
-    defaults = subprocess.run([np_bin, "calibrate", "--help"], capture_output=True, text=True).stdout
-    key = " ".join(cmd) + "\n# calibrate --help sha256 " + hashlib.sha256(defaults.encode()).hexdigest()
+    key = " ".join(cmd) + "\n# calibrate --help sha256 " + calibrate_defaults_hash(np_bin)
     stamp = out + ".command"
     if os.path.exists(out) and os.path.exists(stamp) and open(stamp).read() == key:
         return out, 0.0, True

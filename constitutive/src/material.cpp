@@ -502,8 +502,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // O(1) on a soft state where nearly all of the increment is plastic, and the first Newton steps,
   // whose Jacobian then lacks every lambda-weighted curvature term, overshoot: "0;0" at
   // rho = 0.35, strain step 0.001, took 7-8 iterations with line-search halvings, 4 from here (the
-  // same roots; bench material's cold plastic updates 4.45 -> 3.81 iterations on
-  // calibrated_secant.json). The Newton corrects lambda in its first step.
+  // same roots where the lambda = 0 start found one; bench material's cold plastic updates 4.45 ->
+  // 3.81 iterations on calibrated_secant.json). The Newton corrects lambda in its first step.
   auto lambda_all_plastic = [&]() {
     const double ev = (t.p - h.p_n) / K, gv = t.isotropic ? 0.0 : (tau_s - h.tau_n) / G2;
     return std::sqrt(ev * ev + gv * gv);
