@@ -96,6 +96,7 @@ inline SurfaceStage surface_stage(const Context& c, double rho, double p, const 
   st.pa_r = pa * dln_pa;
   cache.p_a = pa;
   double k = 0.0;
+  int held = -1;  // outside the range: the end whose shape is held
   if (rho >= c.rho_min && rho <= c.rho_max) {
     st.t1 = c.tau1.c0 + c.tau1.c1 * rho;
     st.t2 = c.tau2.c0 + c.tau2.c1 * rho;
@@ -107,10 +108,11 @@ inline SurfaceStage surface_stage(const Context& c, double rho, double p, const 
     }
   } else {
     st.outside = true;
-    const double r = rho < c.rho_min ? c.rho_min : c.rho_max;
+    held = rho < c.rho_min ? 0 : 1;
+    const double r = held == 0 ? c.rho_min : c.rho_max;
     st.t1 = c.tau1.at(r);
     st.t2 = c.tau2.at(r);
-    if (c.has_apex_steepness) k = same_rho ? prior->k : std::exp(c.ln_apex_steepness.at(r));
+    if (c.has_apex_steepness) k = c.k_held[held];
   }
   st.k = k;
   cache.k = k;
@@ -121,7 +123,7 @@ inline SurfaceStage surface_stage(const Context& c, double rho, double p, const 
     st.phi = 1.0 - x;
     st.dphi = st.phi_x = -1.0;
   } else {
-    const double E = same_rho ? prior->em_k : std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
+    const double E = held >= 0 ? c.em_k_held[held] : same_rho ? prior->em_k : std::expm1(-k), inv_em = 1.0 / E, inv_em_k = inv_em * inv_em * (E + 1.0);
     cache.em_k = E;
     const double u = x - 1.0;
     if (u > 0.0) {  // the tangent at the apex

@@ -113,10 +113,13 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
 /// tau the scaled tau (the actual deviator norm is h tau); tau_tr, G2 and tau_n unscaled.
 /// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B, h_p, h_t and h_y are left as
 /// they were), a third less work: the plain evaluation skips its inputs' rho_plast paths.
+/// `s` receives the evaluation (ReverseEval::e) and `out` h's gradient; with_inputs = false
+/// needs no `out` (nullptr): the return's Newton evaluates straight into its own LocalEval, one
+/// copy of it fewer per evaluation.
 template <bool with_inputs = true>
 inline void residual_jacobian_reverse(const Context& c, const History& hist, double p, double tau, double lam,
                                       double p_tr, double tau_tr, double K, double G2, double rho_new, double tau_n,
-                                      double rev_c, ReverseEval& out) {
+                                      double rev_c, LocalEval& s, ReverseEval* out) {
   const double ep = (p_tr - p) / K;
   const bool hardens = ep > 0;
   const double rho_c = hardens ? hist.rho_c_n() + rho_new * ep : hist.rho_c_n();
@@ -136,7 +139,6 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   }
   const double inv_h = 1.0 / h;
   const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
-  LocalEval& s = out.e;
   if (sheared && !at_root) {
     // H's partials at the final rho_plast (the bisection's root), formed as residual_jacobian()
     // forms it, so that the plain evaluation reuses the surface's transcendental values
@@ -162,15 +164,15 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   if constexpr (with_inputs) {
     // ... and along each input (from s.B before the rows are rescaled below)
     const double r_y[6] = {s.rho_y[0], s.rho_y[1] * inv_h, s.rho_y[2], s.rho_y[3] * inv_h * inv_h, s.rho_y[4], 0.0};
-    for (int j = 0; j < 6; ++j) out.h_y[j] = H.h_r * r_y[j] * inv_D;
-    out.h_y[5] = H.h_c * inv_D;
-    out.h_p = H_p;
-    out.h_t = H_t;
+    for (int j = 0; j < 6; ++j) out->h_y[j] = H.h_r * r_y[j] * inv_D;
+    out->h_y[5] = H.h_c * inv_D;
+    out->h_p = H_p;
+    out->h_t = H_t;
     double T_y[6], G_y[6], N_y[6];
     for (int j = 0; j < 6; ++j) {
-      T_y[j] = -T * out.h_y[j] * inv_h;
-      G_y[j] = -2.0 * G * out.h_y[j] * inv_h;
-      N_y[j] = -N * out.h_y[j] * inv_h;
+      T_y[j] = -T * out->h_y[j] * inv_h;
+      G_y[j] = -2.0 * G * out->h_y[j] * inv_h;
+      N_y[j] = -N * out->h_y[j] * inv_h;
     }
     T_y[1] += inv_h;
     G_y[3] += inv_h * inv_h;
@@ -190,11 +192,20 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   s.J[1][0] += R1s * H_p;
   s.J[1][1] += R1s * H_t;
   if constexpr (with_inputs) {
-    for (int j = 0; j < 6; ++j) B[1][j] = h * B[1][j] + R1s * out.h_y[j];
+    for (int j = 0; j < 6; ++j) B[1][j] = h * B[1][j] + R1s * out->h_y[j];
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 6; ++j) s.B[i][j] = B[i][j];
   }
   s.h = h;
+}
+
+/// The same into a ReverseEval (with_inputs = false leaves its gradient as it was).
+template <bool with_inputs = true>
+inline void residual_jacobian_reverse(const Context& c, const History& hist, double p, double tau, double lam,
+                                      double p_tr, double tau_tr, double K, double G2, double rho_new, double tau_n,
+                                      double rev_c, ReverseEval& out) {
+  residual_jacobian_reverse<with_inputs>(c, hist, p, tau, lam, p_tr, tau_tr, K, G2, rho_new, tau_n, rev_c, out.e,
+                                         with_inputs ? &out : nullptr);
 }
 
 }  // namespace nanopress::constitutive::detail

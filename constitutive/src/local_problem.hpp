@@ -60,6 +60,10 @@ struct Context {
   LinearLaw tau1, tau2;
   bool has_apex_steepness = false;
   LinearLaw ln_apex_steepness;  ///< ln k(rho_plast), apex_shape.hpp
+  /// k and expm1(-k) at rho_min and rho_max (make_context): outside the range the shape is held,
+  /// and the return's evaluations there (the loose states, a third of bench material's) took
+  /// both transcendentals anew each time
+  double k_held[2] = {0, 0}, em_k_held[2] = {0, 0};
   double rho_min = 0, rho_max = 1;
   ShearHardening shear;
   FlowParameters flow;
@@ -107,6 +111,13 @@ inline Context make_context(const ModelParameters& m, const YieldSurface& surfac
   c.tau2 = m.yield.tau2;
   c.has_apex_steepness = m.yield.has_apex_steepness;
   c.ln_apex_steepness = m.yield.ln_apex_steepness;
+  if (c.has_apex_steepness) {
+    const double ends[2] = {m.yield.rho_plast_min, m.yield.rho_plast_max};
+    for (int i = 0; i < 2; ++i) {
+      c.k_held[i] = std::exp(c.ln_apex_steepness.at(ends[i]));
+      c.em_k_held[i] = std::expm1(-c.k_held[i]);
+    }
+  }
   c.rho_min = m.yield.rho_plast_min;
   c.rho_max = m.yield.rho_plast_max;
   c.shear = m.shear;

@@ -126,11 +126,11 @@ double NanopowderMaterial::yield_function(const MaterialState& s, const Material
   return surface_.f(p, tau / h, s.density_plast);
 }
 
-double NanopowderMaterial::reverse_ratio(double p, double rho_plast, double tau_load) const {
+double NanopowderMaterial::reverse_ratio(double p, const YieldPoint& y, double tau_load) const {
   const ReverseParameters& rv = params_.reverse;
   if (!rv.active() || rv.reference == ReverseParameters::Reference::surface) return rv.ratio;
   // as the return's residual computes it (local_problem.hpp, Context::h_of_p)
-  const double limit = rv.ratio * tau_load, tau_f = surface_.tau_on_surface(p, rho_plast);
+  const double limit = rv.ratio * tau_load, tau_f = YieldSurface::tau_on_surface(p, y);
   if (!(tau_f > 0.0)) return 1.0;
   return std::max(limit / std::sqrt(tau_f * tau_f + limit * limit), 0.02);
 }
@@ -341,13 +341,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // test of the trial state on its own surface and as the scale of the Newton's start.
   const bool h_of_p = !t.isotropic && params_.reverse.active() &&
                       params_.reverse.reference == ReverseParameters::Reference::loading;
-  auto scale_at = [&](double p, double rho_plast) {
+  // (both uses are at the old rho_plast, whose surface y0 holds)
+  auto scale_at = [&](double p) {
     if (t.isotropic) return ReverseScale{};
     ReverseParameters rv = params_.reverse;
-    rv.ratio = reverse_ratio(p, rho_plast, old.tau_load);
+    rv.ratio = reverse_ratio(p, y0, old.tau_load);
     return reverse_scale(rv, t.s_hat, old.fabric);
   };
-  const ReverseScale rs = scale_at(t.p, rp_n);
+  const ReverseScale rs = scale_at(t.p);
   const double hs = rs.h, tau_s = t.tau / hs;
   // d h / d d_eps through the trial direction: dc = (m - c n) . d s_tr / tau_tr
   auto dc_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {
@@ -382,8 +383,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   auto tension = [&]() {
     res.tension_cutoff = true;
     res.plastic = false;
-    const ReverseScale rc = h_of_p ? scale_at(y0.p_cut, rp_n) : rs;
-    const double tau_max_s = surface_.tau_on_surface(y0.p_cut, rp_n), tau_max = rc.h * tau_max_s;
+    const ReverseScale rc = h_of_p ? scale_at(y0.p_cut) : rs;
+    const double tau_max_s = YieldSurface::tau_on_surface(y0.p_cut, y0), tau_max = rc.h * tau_max_s;
     const bool corner = t.tau > tau_max;
     const double tau = corner ? tau_max : t.tau;
     finish(y0.p_cut, tau, rp_n);
@@ -446,12 +447,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
                                       e);
   };
-  auto reverse_plain = [&](const double* xv) {
-    detail::ReverseEval plain;
-    detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old,
-                                             rs.c, plain);
-    return plain.e;
-  };
+  // every path returns `r` (one LocalEval, constructed in the caller's variable)
   auto eval3 = [&](const double* xv, bool inputs = false) {
     detail::LocalEval r;
     if (h_of_p) {
@@ -461,9 +457,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       if (inputs) {
         reverse_full(xv, reverse_eval);
         reverse_eval_at.set(xv, c.direction);
-        return reverse_eval.e;
+        r = reverse_eval.e;
+      } else {
+        detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new,
+                                                 tau_old, rs.c, r, nullptr);
       }
-      return reverse_plain(xv);
+      return r;
     }
     if (inputs) {
       detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
@@ -496,17 +495,40 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     xs[1] = t.isotropic ? 0.0 : tau_s;
     xs[2] = 0.0;
   };
-  // The plastic multiplier that a start at the old stress carries: the whole increment taken as
-  // plastic, |((p_tr - p_n) / K, (tau_tr - tau_n) / 2G)| (the flow direction is a unit vector in
-  // (p, tau)). With lambda = 0 there, R0 and R1 are the trial's whole excess over the old stress,
-  // O(1) on a soft state where nearly all of the increment is plastic, and the first Newton steps,
-  // whose Jacobian then lacks every lambda-weighted curvature term, overshoot: "0;0" at
-  // rho = 0.35, strain step 0.001, took 7-8 iterations with line-search halvings, 4 from here (the
-  // same roots where the lambda = 0 start found one; bench material's cold plastic updates 4.45 ->
-  // 3.81 iterations on calibrated_secant.json). The Newton corrects lambda in its first step.
-  auto lambda_all_plastic = [&]() {
-    const double ev = (t.p - h.p_n) / K, gv = t.isotropic ? 0.0 : (tau_s - h.tau_n) / G2;
-    return std::sqrt(ev * ev + gv * gv);
+  // The start at the old stress (the secant rule's, and the implicit rule's held return).
+  // Its stress is the old one scaled by the growth of p_a that the step's compaction gives,
+  // p = s p_n and tau = s tau_n with s = p_a(rho_plast_n + rho_new e^p) / p_a(rho_plast_n),
+  // e^p = (p_tr - s p_n) / K (the residual's own split; s = 1 where the trial does not compact).
+  // On a proportional path the stress moves along its ratio with the surface it lies on; from
+  // the unscaled old stress the first two Newton steps of a cold update only approached the root
+  // (max |R| 0.1 -> 0.02 -> 5e-4 on bench material's states) before converging quadratically.
+  // The fixed point in s contracts by (p_n / K) rho_new d ln p_a / d rho_plast: two passes (one
+  // left the paper's model at 3.32 iterations per cold update instead of 3.04, the calibrated
+  // one at 3.32 instead of 3.21). Bench material's cold updates on calibrated_secant.json 3.91
+  // -> 3.18 iterations, the 14 processes' point runs 23471 -> 14574 ("1:1" 2188 -> 337); the
+  // implicit rule's held return (one root, so only its iterations change) 8.69 -> 8.36, and
+  // calibrate reproduces calibrated.json (docs/material.md, "Stress tests and speed").
+  // Its plastic multiplier takes the whole rest of the increment as plastic,
+  // |((p_tr - p) / K, (tau_tr - tau) / 2G)| (the flow direction is a unit vector in (p, tau)).
+  // With lambda = 0 there, R0 and R1 are the trial's whole excess over the start, O(1) on a soft
+  // state where nearly all of the increment is plastic, and the first Newton steps, whose
+  // Jacobian then lacks every lambda-weighted curvature term, overshoot: "0;0" at rho = 0.35,
+  // strain step 0.001, took 7-8 iterations with line-search halvings, 4 with it (session 25: the
+  // same roots where the lambda = 0 start found one; bench material's cold plastic updates 4.45
+  // -> 3.81 iterations on calibrated_secant.json).
+  // A compacting root lies between p_n and p_tr (e^p > 0), so s is kept below p_tr / p_n (a large
+  // increment's first pass overshoots there); an old state in tension (p_n <= 0) is not scaled.
+  auto hardened_old_start = [&](double* xs) {
+    double scale = 1.0;
+    for (int pass = 0; pass < 2 && h.p_n > 0.0; ++pass) {
+      const double ep = (t.p - scale * h.p_n) / K;
+      if (!(ep > 0.0)) break;
+      scale = std::min(surface_.apex().p_a_GPa(rp_n + rho_new * ep) / y0.p_a, t.p / h.p_n);
+    }
+    xs[0] = scale * h.p_n;
+    xs[1] = t.isotropic ? 0.0 : scale * h.tau_n;
+    const double ev = (t.p - xs[0]) / K, gv = t.isotropic ? 0.0 : (tau_s - xs[1]) / G2;
+    xs[2] = std::sqrt(ev * ev + gv * gv);
   };
   // the Newton correction at an evaluation (non-finite where the Jacobian is singular)
   auto newton_step = [&](const detail::LocalEval& r) -> Eigen::Vector3d {
@@ -639,8 +661,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // 20's model), where the start-free return compacts to p = 0.0091. A started root there is
     // not taken: the old stress decides, as without a start.
     if (converged && x[0] < surface_.p_cut(o.rho_plast, o.p_a)) converged = false;
-    const double x_old[3] = {h.p_n, t.isotropic ? 0.0 : h.tau_n, lambda_all_plastic()};
-    if (!converged) converged = newton(x_old, std::min(15, options_.max_iterations));
+    if (!converged) {
+      double x_old[3];
+      hardened_old_start(x_old);
+      converged = newton(x_old, std::min(15, options_.max_iterations));
+    }
   }
   // The implicit rule by continuation from the last step's direction: first the return with t and
   // omega held at that direction (one smooth root, no clamp of omega switching between iterates),
@@ -654,7 +679,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // the implicit Newton fails from its root, the trial start below is tried as before.
   if (!converged && !secant_rule && !t.isotropic) {
     c.direction = detail::Context::Direction::held;
-    const double x_old[3] = {h.p_n, h.tau_n, lambda_all_plastic()};
+    double x_old[3];
+    hardened_old_start(x_old);
     bool held_ok = newton(x_old, std::min(15, options_.max_iterations));
     if (!held_ok) held_ok = newton(x_start, options_.max_iterations);
     c.direction = detail::Context::Direction::step;

@@ -144,8 +144,7 @@ double YieldSurface::f(double p, double tau, const YieldPoint& y) {
   return q * q - g * g * detail::apex_phi(x, y.k, dphi);
 }
 
-double YieldSurface::tau_on_surface(double p, double r) const {
-  const YieldPoint y = at(r);
+double YieldSurface::tau_on_surface(double p, const YieldPoint& y) {
   if (p <= y.p_tip || p >= y.p_a) return 0.0;
   double dphi;
   return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(detail::apex_phi(p / y.p_a, y.k, dphi));

@@ -368,8 +368,9 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   // the angle search finds the root. Before the crawl limit (material.cpp, kCrawlSteps) the
   // Newton crawled on to 40 iterations first: on this pinned model 1215 iterations over the 126
   // updates, 98 at most; with it 1148 and 78 (1061 and 76 with session 25's plastic-multiplier
-  // start of the held return, 1053 and 73 with its polish in the angle search). Iterations, not
-  // time: a cost that could regress.
+  // start of the held return, 1053 and 73 with its polish in the angle search, 1006 and 71 with
+  // session 26's start scaled by the compaction's growth of p_a). Iterations, not time: a cost
+  // that could regress.
   UpdateOptions o;
   o.flow_direction = FlowDirection::implicit;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
@@ -392,16 +393,17 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
       worst = std::max(worst, r.iterations);
     }
   INFO("iterations: " << total << " in all, " << worst << " at most");
-  CHECK(total <= 1180);
-  CHECK(worst <= 88);
+  CHECK(total <= 1110);
+  CHECK(worst <= 80);
 }
 
 TEST_CASE("secant rule: a return from the old stress of a loose state converges in a few iterations", "[robustness][secant]") {
   // The start at the old stress carries the whole increment as its plastic multiplier
-  // (material.cpp, lambda_all_plastic). With lambda = 0 there the first Newton steps overshot on
+  // (material.cpp, hardened_old_start). With lambda = 0 there the first Newton steps overshot on
   // soft states: on this pinned model along "0:0" from the fill to rho = 0.45 at d eps_zz =
   // -0.001, 5490 iterations over the 629 plastic steps (8.7 each, 35 at most); with it 2579 (4.1
-  // each, 11 at most). Iterations, not time: a cost that could regress.
+  // each, 11 at most); with the old stress also scaled by the compaction's growth of p_a
+  // (session 26) 1959 (3.1 each, 11 at most). Iterations, not time: a cost that could regress.
   UpdateOptions o;
   o.flow_direction = FlowDirection::secant;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
@@ -421,8 +423,8 @@ TEST_CASE("secant rule: a return from the old stress of a loose state converges 
   }
   INFO("iterations: " << total << " over " << plastic << " plastic steps, " << worst << " at most");
   REQUIRE(plastic > 150);
-  CHECK(double(total) / plastic <= 4.5);
-  CHECK(worst <= 16);
+  CHECK(double(total) / plastic <= 3.5);
+  CHECK(worst <= 14);
 }
 
 TEST_CASE("mixed control is a triaxial test: consolidation then the lateral stress held to a critical state", "[robustness][point]") {

@@ -132,7 +132,11 @@ class NanopowderMaterial {
   double yield_function(const MaterialState& s, const MaterialState& history) const;
   /// h at full reversal for a state at (p, rho_plast) with tau_load: the model's ratio, or with
   /// `yield.reverse.reference = loading` ratio x tau_load / tau_f(p) clamped to [0.02, 1].
-  double reverse_ratio(double p, double rho_plast, double tau_load) const;
+  double reverse_ratio(double p, double rho_plast, double tau_load) const {
+    return reverse_ratio(p, surface_.at(rho_plast), tau_load);
+  }
+  /// ... with the surface at rho_plast already evaluated
+  double reverse_ratio(double p, const YieldPoint& surface_at_rho_plast, double tau_load) const;
 
   /// The factor g(s) of `elastic.unloading` by which the moduli of an increment from `s` are
   /// scaled (1 on the surface and without the softening).

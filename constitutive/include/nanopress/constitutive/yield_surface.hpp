@@ -69,7 +69,8 @@ class YieldSurface {
   /// Same at a surface already evaluated (one p_a lookup for several stresses).
   static double f(double p, double tau, const YieldPoint& y);
   /// tau on the surface at p (0 outside [p_tip, p_a]).
-  double tau_on_surface(double p, double rho_plast) const;
+  double tau_on_surface(double p, double rho_plast) const { return tau_on_surface(p, at(rho_plast)); }
+  static double tau_on_surface(double p, const YieldPoint& y);
   /// How far inside the surface a stress lies: s = P / p_a, where P is the apex of the surface
   /// scaled about the origin (same tau1, tau2, k) that passes through (p, tau). The scaled family
   /// is self-similar, so s(c p, c tau) = c s(p, tau); s = p / p_a at tau = 0, 1 on Eq. (14) (its
