@@ -46,6 +46,10 @@ add_subdirectory(dem)
 add_subdirectory(constitutive)
 add_subdirectory(fem)   # deal.II pressing solver; deal.II's setup applies to fem targets only
 add_subdirectory(cli)
+# benchmarks/material_instructions.py builds its own copy of this driver without -march=native;
+# this one keeps it compiling and lets CTest bound its iterations
+add_executable(material_cold_updates benchmarks/material_cold_updates.cpp)
+target_link_libraries(material_cold_updates PRIVATE nanopress_constitutive)
 if(NANOPRESS_FUZZ)
   add_subdirectory(fuzz)   # libFuzzer targets, clang only (fuzz/CMakeLists.txt)
 endif()

@@ -18,6 +18,7 @@ packages=(
   libdeal.ii-dev           # fem/: deal.II 9.4 (MPI, p4est, Trilinos) for nanopress press
   chromium                 # headless check that the pipeline report renders (tests)
   clang libclang-rt-14-dev # fuzz/: libFuzzer targets and their sanitizers (scripts/fuzz.sh; not needed to build or test)
+  valgrind                 # benchmarks/material_instructions.py: instruction counts (not needed to build or test)
 )
 
 if [ "$(id -u)" -ne 0 ]; then
