@@ -889,7 +889,7 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
         CHECK(n > 150);
         CHECK(outside <= (process == "0;0" ? 24 : 17));
       }
-      if (model == std::string("calibrated_secant")) {  // measured 7 of 189 and 14 of 190 (session 25; 13 and 11 in session 24, 22 and 35 in session 23)
+      if (model == std::string("calibrated_secant")) {  // measured 5 of 189 and 13 of 190 (session 26; 7 and 14 in session 25, 13 and 11 in session 24, 22 and 35 in session 23)
         CHECK(n > 150);
         CHECK(outside <= (process == "0;0" ? 17 : 14));
       }
