@@ -123,8 +123,11 @@ void run(PointOptions& o, CLI::App* cmd) {
   std::printf("comparison with %s (model - DEM, at equal density):\n", o.compare.c_str());
   std::printf("  %-6s %-6s %6s %10s %10s %s\n", "phase", "qty", "points", "rms_GPa", "max_GPa", "within 2 SEM");
   for (const QuantityError& e : c.errors) {
-    char sem[32] = "n/a (no _sem column)";
+    char sem[64] = "n/a (no _sem column)";
     if (e.within_2sem >= 0) std::snprintf(sem, sizeof sem, "%.0f %%", 100 * e.within_2sem);
+    // what the DEM's own exact mean would meet: the SEM of a few realizations is itself uncertain
+    if (e.within_2sem >= 0 && e.within_2sem_exact_mean >= 0)
+      std::snprintf(sem, sizeof sem, "%.0f %% (exact mean: %.0f %%)", 100 * e.within_2sem, 100 * e.within_2sem_exact_mean);
     std::printf("  %-6s %-6s %6zu %10.4g %10.4g %s\n", e.phase == 0 ? "load" : "unload", e.name.c_str(), e.points,
                 e.rms, e.max_abs, sem);
   }

@@ -51,6 +51,9 @@ def run_point(np_bin, model, curve, step, flow, workdir):
     within = re.search(r"^\s*load\s+p_z\s+\d+\s+\S+\s+\S+\s+([0-9.]+) %", text, re.M)
     load_rms = re.search(r"loading density at equal p_z: rms ([0-9.eE+-]+)", text)
     at["within"] = float(within.group(1)) if within else math.nan
+    # the share a curve equal to the DEM's exact mean would meet (Student's t of its realizations)
+    exact = re.search(r"^\s*load\s+p_z\s+\d+\s+\S+\s+\S+\s+[0-9.]+ % \(exact mean: ([0-9.]+) %\)", text, re.M)
+    at["exact_mean"] = float(exact.group(1)) if exact else math.nan
     at["rms"] = float(load_rms.group(1)) if load_rms else math.nan
     if not unload:
         sys.exit(f"no unloaded density in the output of {' '.join(cmd)}")
@@ -111,6 +114,10 @@ def main():
     if shares:
         print(f"loading p_z within 2 SEM of the DEM at the DEM's densities: {min(shares):.0f} … {max(shares):.0f} % "
               f"of the rows per process, mean {sum(shares) / len(shares):.0f} %")
+        exact = [r[5]["exact_mean"] for r in rows if math.isfinite(r[5]["exact_mean"])]
+        if exact:
+            print(f"a curve equal to the DEM's exact mean would meet {sum(exact) / len(exact):.0f} % of them in expectation "
+                  "(the SEM of a few realizations is itself uncertain: Student's t, `point --compare`)")
     bands = sorted({b for r in rows for b in r[5]["bands"]})
     if bands:
         print("\nloading by density band (`point --compare`): the DEM's rows met within 2 SEM, and the mean relative "

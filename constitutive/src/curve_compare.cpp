@@ -11,6 +11,21 @@
 
 namespace nanopress::constitutive {
 
+double student_t_within(double x, int dof) {
+  if (dof < 1) throw std::invalid_argument("student_t_within: dof " + std::to_string(dof) + " < 1");
+  constexpr double pi = 3.14159265358979323846;
+  const double theta = std::atan(std::fabs(x) / std::sqrt(double(dof)));
+  const double s = std::sin(theta), c2 = std::cos(theta) * std::cos(theta);
+  double sum = 1.0, term = 1.0;
+  if (dof % 2 == 0) {  // sin(theta) (1 + 1/2 c^2 + 1.3/(2.4) c^4 + ... up to c^(dof-2))
+    for (int k = 2; k <= dof - 2; k += 2) sum += term *= c2 * double(k - 1) / double(k);
+    return s * sum;
+  }
+  // 2/pi (theta + sin cos (1 + 2/3 c^2 + 2.4/(3.5) c^4 + ... up to c^(dof-3))); dof = 1: 2 theta / pi
+  for (int k = 2; k <= dof - 3; k += 2) sum += term *= c2 * double(k) / double(k + 1);
+  return 2.0 / pi * (theta + (dof > 1 ? s * std::cos(theta) * sum : 0.0));
+}
+
 CurveTable read_curve_csv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::invalid_argument("curve file '" + path + "' cannot be read");
@@ -126,6 +141,9 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
       e.name = q;
       e.phase = phase;
       const bool sem = dem.has(q + "_sem");
+      const std::vector<double>* realizations = sem && dem.has("realizations") ? &dem.values.at("realizations") : nullptr;
+      double expected = 0;  // sum of P(|t| <= 2) over the rows (QuantityError::within_2sem_exact_mean)
+      bool expected_known = realizations != nullptr;
       const bool bands = phase == 0 && q == "p_z";
       std::map<long, std::pair<DensityBand, std::size_t>> by_band;  // the band, its rows with a relative error
       std::size_t inside = 0;
@@ -140,6 +158,11 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
         e.max_abs = std::max(e.max_abs, std::fabs(err));
         const bool in = sem && std::fabs(err) <= 2 * dem.values.at(q + "_sem")[i];
         if (in) ++inside;
+        if (expected_known) {
+          const double n = (*realizations)[i];
+          if (n >= 2 && n == std::floor(n)) expected += student_t_within(2.0, int(n) - 1);
+          else expected_known = false;
+        }
         if (bands) {
           const long k = long(std::floor(rho[i] / CurveComparison::band_width));
           auto& [b, relative_rows] = by_band[k];
@@ -161,6 +184,7 @@ CurveComparison compare_curves(const CurveTable& dem, const std::vector<PointRow
       if (e.points == 0) continue;
       e.rms = std::sqrt(s2 / double(e.points));
       if (sem) e.within_2sem = double(inside) / double(e.points);
+      if (expected_known) e.within_2sem_exact_mean = expected / double(e.points);
       c.errors.push_back(e);
     }
   }

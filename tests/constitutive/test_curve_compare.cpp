@@ -78,3 +78,53 @@ TEST_CASE("curve comparison: the loading p_z by density band counts each row onc
   CHECK(b3.within_2sem == b3.points);
   CHECK(std::fabs(b3.mean_relative) < 1e-5);
 }
+
+TEST_CASE("Student's t share within 2: the closed forms and a quadrature of the density", "[compare]") {
+  constexpr double pi = 3.14159265358979323846;
+  // hand values: dof 1 (Cauchy) 2/pi atan 2; dof 2 x / sqrt(2 + x^2); dof 3 2/pi (theta + sin cos),
+  // theta = atan(2 / sqrt 3)
+  CHECK(student_t_within(2.0, 1) == Approx(2.0 / pi * std::atan(2.0)).epsilon(1e-12));
+  CHECK(student_t_within(2.0, 2) == Approx(2.0 / std::sqrt(6.0)).epsilon(1e-12));
+  CHECK(student_t_within(2.0, 3) == Approx(0.8606738).epsilon(1e-6));
+  CHECK(student_t_within(2.0, 5) == Approx(0.8980605).epsilon(1e-6));  // 6 realizations, data/dem
+  // towards the normal distribution's 0.9544997 (dof 1000: 0.95422)
+  CHECK(student_t_within(2.0, 1000) == Approx(0.95422).epsilon(2e-5));
+  CHECK(student_t_within(-2.0, 4) == student_t_within(2.0, 4));
+  CHECK_THROWS(student_t_within(2.0, 0));
+  // every dof up to 40, at several x, against Simpson's rule on the density
+  for (int dof = 1; dof <= 40; ++dof)
+    for (const double x : {0.5, 1.0, 2.0, 3.0}) {
+      const double c = std::exp(std::lgamma(0.5 * (dof + 1)) - std::lgamma(0.5 * dof)) / std::sqrt(dof * pi);
+      const int n = 2000;
+      double sum = 0;
+      for (int i = 0; i <= n; ++i) {
+        const double t = x * i / n, w = (i == 0 || i == n) ? 1 : (i % 2 ? 4 : 2);
+        sum += w * c * std::pow(1.0 + t * t / dof, -0.5 * (dof + 1));
+      }
+      INFO("dof " << dof << ", x " << x);
+      CHECK(student_t_within(x, dof) == Approx(2.0 * sum * x / (3.0 * n)).epsilon(1e-9));
+    }
+}
+
+TEST_CASE("curve comparison: the share an exact mean would meet follows the rows' realizations", "[compare]") {
+  CurveTable dem = dem_table();
+  // 14 rows averaged over 6 realizations (5 degrees of freedom), 15 over 4 (3)
+  for (int i = 0; i < 29; ++i) dem.values["realizations"].push_back(i < 14 ? 6.0 : 4.0);
+  std::vector<PointRow> model;
+  for (int i = 0; i <= 3200; ++i) {
+    PointRow r;
+    r.density = 0.30 + 1e-4 * i;
+    r.p_z = r.p_x = r.p_y = r.p = r.tau = 2e-4 * std::exp(20.0 * (r.density - 0.3));
+    model.push_back(r);
+  }
+  const CurveComparison c = compare_curves(dem, model);
+  const QuantityError* pz = nullptr;
+  for (const QuantityError& e : c.errors)
+    if (e.phase == 0 && e.name == "p_z") pz = &e;
+  REQUIRE(pz != nullptr);
+  CHECK(pz->within_2sem == Approx(1.0));
+  CHECK(pz->within_2sem_exact_mean == Approx((14 * 0.8980605 + 15 * 0.8606738) / 29).epsilon(1e-6));
+  // without the column (a single run, or an older data set): unknown
+  dem.values.erase("realizations");
+  for (const QuantityError& e : compare_curves(dem, model).errors) CHECK(e.within_2sem_exact_mean == -1);
+}

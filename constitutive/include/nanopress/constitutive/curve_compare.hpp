@@ -29,7 +29,17 @@ struct QuantityError {
   std::size_t points = 0;
   double rms = 0, max_abs = 0;     ///< model - DEM [GPa]
   double within_2sem = -1;         ///< fraction of points with |error| <= 2 SEM (-1: no SEM column)
+  /// The share within 2 SEM that a curve equal to the DEM's exact mean (infinitely many
+  /// realizations) would reach in expectation: the mean over the same rows of P(|t| <= 2), t
+  /// Student's with n - 1 degrees of freedom for a row averaged over n realizations (the SEM is
+  /// estimated from those n). 0.898 for 6 realizations, 0.955 in the limit. -1 without a
+  /// `realizations` column (or with fewer than 2).
+  double within_2sem_exact_mean = -1;
 };
+
+/// P(|T| <= x) for Student's t with `dof` >= 1 degrees of freedom (Abramowitz & Stegun 26.7.3-4,
+/// the finite series for integer dof).
+double student_t_within(double x, int dof);
 
 /// The loading p_z against density within one density band [lo, hi): where along the curve the
 /// misses lie (docs/material.md, "Against the DEM").
