@@ -546,11 +546,20 @@ def point_tables(report, tag, data, source):
         report.para("; ".join(data["header"]))
     rows = [[e["phase"], e["qty"], e["points"], fmt(e["rms"]), fmt(e["max"]), e["sem"]] for e in data["errors"]]
     report.table(["phase", "quantity", "points", "rms [GPa]", "max [GPa]", "within 2 SEM"], rows,
-                 f"Model − DEM at equal density ({source}).")
+                 f"Model − DEM at equal density ({source}). \"Exact mean\": the share a curve equal to the DEM's "
+                 "mean over infinitely many realizations would meet in expectation (the SEM is that of the few "
+                 "realizations averaged: Student's t).")
     for e in data["errors"]:
         if e["qty"] == "p_z":
+            # "76 % (exact mean: 90 %)": the share, and what the DEM's exact mean would meet
+            m = re.match(r"([0-9.]+ %)(?: \(exact mean: ([0-9.]+ %)\))?", e["sem"])
+            share = "–"
+            if m:
+                share = m.group(1) + " within 2 SEM"
+                if m.group(2):
+                    share += f" (the DEM's exact mean would meet {m.group(2)})"
             report.error(f"Point {tag}", f"point-{tag}", f"p_z {e['phase']}: rms / max [GPa]",
-                         f"{fmt(e['rms'])} / {fmt(e['max'])}", "–", e["sem"] + " within 2 SEM" if "%" in e["sem"] else "–")
+                         f"{fmt(e['rms'])} / {fmt(e['max'])}", "–", share)
     rows = []
     if data["density"]:
         rows.append(["loading, rms / max over the curve", f"{fmt(data['density'][0])} / {fmt(data['density'][1])}"])
