@@ -215,8 +215,11 @@ def main():
     rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v))  # noqa: E731
     inside_held = sum(abs(results[p][p][2] - results[p][p][0]) <= results[p][p][1] for p in folds)
     inside_fit = sum(abs(shipped[p][2] - shipped[p][0]) <= shipped[p][1] for p in folds)
+    exact = [shipped[p][3]["exact_mean"] for p in folds if math.isfinite(shipped[p][3].get("exact_mean", math.nan))]
+    ceiling = (f" (a curve equal to the DEM's exact mean would meet {sum(exact) / len(exact):.0f} % in expectation: "
+               "the SEM is that of the realizations averaged, `point --compare`)") if exact else ""
     lines += ["", f"Over the {n} folds: loading rows within 2 SEM {sum(sums['held']) / n:.0f} % held out against "
-              f"{sum(sums['fit']) / n:.0f} % fitted (least {min(sums['held']):.0f} % and {min(sums['fit']):.0f} %); "
+              f"{sum(sums['fit']) / n:.0f} % fitted (least {min(sums['held']):.0f} % and {min(sums['fit']):.0f} %){ceiling}; "
               f"loading density RMS {rms(sums['rms_held']):.4f} against {rms(sums['rms_fit']):.4f}; unloaded densities "
               f"RMS {rms(sums['unl_held']):.4f} against {rms(sums['unl_fit']):.4f}, {inside_held} against "
               f"{inside_fit} of {n} within 2 SEM.", ""]
