@@ -28,6 +28,22 @@ import sys
 import tempfile
 
 
+def t_within(x, dof):
+    """P(|T| <= x), Student's t with dof >= 1 (constitutive/src/curve_compare.cpp's student_t_within)."""
+    theta = math.atan(abs(x) / math.sqrt(dof))
+    s, c2 = math.sin(theta), math.cos(theta) ** 2
+    total, term = 1.0, 1.0
+    if dof % 2 == 0:
+        for k in range(2, dof - 1, 2):
+            term *= c2 * (k - 1) / k
+            total += term
+        return s * total
+    for k in range(2, dof - 2, 2):
+        term *= c2 * k / (k + 1)
+        total += term
+    return 2.0 / math.pi * (theta + (s * math.cos(theta) * total if dof > 1 else 0.0))
+
+
 def last_row(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -77,9 +93,13 @@ def main():
     if not curves:
         sys.exit(f"{a.data}: no averaged curves kx*_ky*.csv")
     rows = []
+    expected_inside = []  # P(|t| <= 2) of each unloaded density: what the DEM's exact mean would meet
     with tempfile.TemporaryDirectory() as work:
         for c in curves:
-            sem = float(last_row(c)["density_sem"])
+            last = last_row(c)
+            sem = float(last["density_sem"])
+            n_real = int(float(last.get("realizations") or 0))
+            expected_inside.append(t_within(2.0, n_real - 1) if n_real >= 2 else math.nan)
             # the process as the file names it: kx0_ky-0.1.csv -> 0:-0.1
             m = re.match(r"kx(.+)_ky(.+)\.csv$", os.path.basename(c))
             process = f"{m.group(1)}:{m.group(2)}"
@@ -99,8 +119,10 @@ def main():
               f"| {at['rms']:.4f} | {at['within']:.0f} % |")
     rms = math.sqrt(sum(d * d for d in misses) / len(misses))
     worst = max(misses, key=abs)
+    expected = sum(expected_inside)
+    ceiling = f"; the DEM's exact mean: {expected:.1f} in expectation" if math.isfinite(expected) else ""
     print(f"\nunloaded density: RMS {rms:.4f}, largest miss {worst:+.4f}, {inside} of {len(rows)} within 2 SEM "
-          f"({a.model}, strain step {a.strain_step}, {a.flow_direction} flow direction)")
+          f"({a.model}, strain step {a.strain_step}, {a.flow_direction} flow direction{ceiling})")
     # the numbers docs/material.md compares models and fit settings by
     sheared = [r[4] for r in rows if r[0] != "1:1" and math.isfinite(r[4])]
     branch = math.sqrt(sum(x * x for x in sheared) / len(sheared)) if sheared else math.nan
