@@ -3,7 +3,7 @@
 
 usage: scripts/point_vs_dem_table.py [--nanopress build/cli/nanopress] [--model data/models/calibrated.json]
                                      [--data data/dem] [--strain-step 0.0005]
-                                     [--flow-direction implicit|secant]
+                                     [--flow-direction implicit|secant] [--floor GPa]
 
 Runs `nanopress point --compare data/dem/<process>.csv` for every averaged curve and prints the
 markdown table of docs/material.md, "Against the DEM": the unloaded density against the DEM's
@@ -15,7 +15,10 @@ unloading branches (RMS of their p_z RMS), the loading (RMS at 0.1 GPa, largest 
 and the range of the within-2-SEM shares. Last, the loading by density band as `point --compare`
 prints it: per process and band of 0.05 in density, the DEM's loading rows met within 2 SEM and the
 mean relative p_z error (model - DEM) / DEM at equal density where p_z >= 1 MPa, which shows where
-along the curve the misses lie. Only the standard library; nothing is written but stdout.
+along the curve the misses lie. With --floor F, also the shares within 2 SEM + F (the criterion of
+the FE test on the DEM paths, tests/fem/test_fem.cpp, F = 1e-3 GPa) and what the DEM's exact mean
+would meet with it, P(|t| <= 2 + F / SEM) averaged over the rows. Only the standard library;
+nothing is written but stdout.
 """
 import argparse
 import csv
@@ -42,6 +45,32 @@ def t_within(x, dof):
         term *= c2 * k / (k + 1)
         total += term
     return 2.0 / math.pi * (theta + (s * math.cos(theta) * total if dof > 1 else 0.0))
+
+
+def floor_shares(curve, point_csv, floor):
+    """(rows, met within 2 SEM + floor, expected of the DEM's exact mean) over the DEM's loading rows
+    that the model's loading covers, p_z at equal density interpolated linearly as `point --compare` does."""
+    with open(point_csv, newline="") as f:
+        model = [(float(r["density"]), float(r["p_z"])) for r in csv.DictReader(f) if r["phase"] == "load"]
+    model.sort()
+    with open(curve, newline="") as f:
+        dem = [r for r in csv.DictReader(f) if r["phase"] == "load"]
+    rows, met, expected = 0, 0, 0.0
+    for r in dem:
+        rho, pz, sem = float(r["density"]), float(r["p_z"]), float(r["p_z_sem"])
+        if not model or rho < model[0][0] or rho > model[-1][0]:
+            continue
+        k = next(i for i in range(1, len(model)) if model[i][0] >= rho) if rho > model[0][0] else 1
+        (x0, y0), (x1, y1) = model[k - 1], model[k]
+        mv = y1 if x1 == x0 else y0 + (y1 - y0) * (rho - x0) / (x1 - x0)
+        rows += 1
+        met += abs(mv - pz) <= 2 * sem + floor
+        n_real = int(float(r.get("realizations") or 0))
+        if n_real < 2:
+            expected = math.nan
+        else:  # realizations that agree (SEM 0) lie within the floor of their exact mean
+            expected += t_within(2.0 + floor / sem, n_real - 1) if sem > 0 else 1.0
+    return rows, met, expected
 
 
 def last_row(path):
@@ -88,6 +117,8 @@ def main():
     ap.add_argument("--data", default="data/dem")
     ap.add_argument("--strain-step", type=float, default=0.0005)
     ap.add_argument("--flow-direction", choices=["implicit", "secant"], default="implicit")
+    ap.add_argument("--floor", type=float, default=0.0,
+                    help="also count loading rows within 2 SEM + this [GPa] (the FE test's 1e-3)")
     a = ap.parse_args()
     curves = sorted(glob.glob(os.path.join(a.data, "kx*_ky*.csv")))
     if not curves:
@@ -104,6 +135,8 @@ def main():
             m = re.match(r"kx(.+)_ky(.+)\.csv$", os.path.basename(c))
             process = f"{m.group(1)}:{m.group(2)}"
             dem, model, pz_rms, at = run_point(a.nanopress, a.model, c, a.strain_step, a.flow_direction, work)
+            if a.floor > 0:
+                at["floor"] = floor_shares(c, os.path.join(work, os.path.basename(c) + ".point.csv"), a.floor)
             rows.append((process, dem, 2 * sem, model, pz_rms, at))
     print("| process | ρ unloaded, DEM ± 2 SEM | model | model − DEM | error bars apart | unloading p_z at equal ρ, RMS [GPa] "
           "| loading ρ, model − DEM, at p_z = 0.1 / 1 / 5 GPa | loading ρ RMS at equal p_z | loading p_z within 2 SEM |")
@@ -140,6 +173,15 @@ def main():
         if exact:
             print(f"a curve equal to the DEM's exact mean would meet {sum(exact) / len(exact):.0f} % of them in expectation "
                   "(the SEM of a few realizations is itself uncertain: Student's t, `point --compare`)")
+    if a.floor > 0:
+        print(f"\nloading p_z within 2 SEM + {a.floor:g} GPa: per process met / what the DEM's exact mean would meet")
+        print("\n| process | rows | met | exact mean |\n|---|---|---|---|")
+        tot = [0, 0, 0.0]
+        for r in rows:
+            n, met, exp = r[5]["floor"]
+            tot = [tot[0] + n, tot[1] + met, tot[2] + exp]
+            print(f"| {r[0]} | {n} | {100 * met / n:.1f} % | {100 * exp / n:.1f} % |")
+        print(f"| all | {tot[0]} | {100 * tot[1] / tot[0]:.1f} % | {100 * tot[2] / tot[0]:.1f} % |")
     bands = sorted({b for r in rows for b in r[5]["bands"]})
     if bands:
         print("\nloading by density band (`point --compare`): the DEM's rows met within 2 SEM, and the mean relative "

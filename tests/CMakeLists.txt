@@ -135,3 +135,7 @@ add_test(NAME cli.press_kill_and_resume_implicit COMMAND ${CMAKE_CURRENT_SOURCE_
 # every Catch2 test case reaches CTest under its full name (a ";" cut the name: never run; and
 # -w NoTests above makes a name that matches no test case fail instead of pass)
 add_test(NAME tests.names_run_in_ctest COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.sh ${CMAKE_CURRENT_SOURCE_DIR})
+# scripts/point_vs_dem_table.py's Student's t share (its --floor ceiling) against the hand values
+# that test_curve_compare.cpp checks for constitutive's student_t_within
+add_test(NAME scripts.point_vs_dem_t_within COMMAND /usr/bin/python3 -c
+  "import sys, math; sys.path.insert(0, '${PROJECT_SOURCE_DIR}/scripts'); from point_vs_dem_table import t_within as t; assert abs(t(2, 1) - 2 / math.pi * math.atan(2)) < 1e-12; assert abs(t(2, 2) - 2 / math.sqrt(6)) < 1e-12; assert abs(t(2, 3) - 0.8606738) < 1e-6; assert abs(t(2, 5) - 0.8980605) < 1e-6; assert abs(t(2, 1000) - 0.95422) < 2e-5")
