@@ -82,6 +82,7 @@ add_executable(test_constitutive
   constitutive/test_shear_hardening.cpp
   constitutive/test_local_jacobian.cpp
   constitutive/test_curve_compare.cpp
+  constitutive/test_return_start.cpp
 )
 target_link_libraries(test_constitutive PRIVATE nanopress_constitutive nlohmann_json::nlohmann_json Catch2::Catch2)
 # the local problem's internal headers (test_local_jacobian.cpp)

@@ -34,23 +34,25 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
   // the started updates: each increment changed by up to 1 % (as between the iterates of a
   // global Newton), from the root of the unchanged one where it has one
   std::vector<Vector6> changed(cases.size());
-  std::vector<ReturnStart> starts(cases.size());
+  // (`starts`: the root alone; `predicted`: with its sensitivity, as the finite-element solver
+  // passes it, whose every evaluation computes the tangent)
+  std::vector<ReturnStart> starts(cases.size()), predicted(cases.size());
   std::vector<char> has_start(cases.size(), 0);
   for (std::size_t k = 0; k < cases.size(); ++k) {
     Vector6 factor;
     for (int j = 0; j < 6; ++j) factor[j] = 1.0 + 0.01 * (2.0 * u(rng) - 1.0);
     changed[k] = cases[k].load.cwiseProduct(factor);
     MaterialState out;
-    const UpdateResult r = mat.update(cases[k].s, cases[k].load, out, nullptr);
-    if (r.has_root) {
-      std::copy(r.root, r.root + 3, starts[k].root);
-      has_start[k] = 1;
-    }
+    Matrix6 D;
+    const UpdateResult r = mat.update(cases[k].s, cases[k].load, out, &D);
+    has_start[k] = predicted[k].set_from(r, cases[k].load);
+    if (has_start[k]) std::copy(r.root, r.root + 3, starts[k].root);
   }
   MaterialBenchmark b;
   b.updates = updates;
   using clock = std::chrono::steady_clock;
-  auto time = [&](bool plastic, bool tangent, long& iterations, bool started = false) {
+  auto time = [&](bool plastic, bool tangent, long& iterations, const std::vector<ReturnStart>* from = nullptr) {
+    const bool started = from != nullptr;
     Matrix6 D;
     MaterialState out;
     double sink = 0;
@@ -60,7 +62,7 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
       const std::size_t k = std::size_t(n) & 255;
       const Case& c = cases[k];
       const UpdateResult r =
-          started ? mat.update(c.s, changed[k], out, tangent ? &D : nullptr, has_start[k] ? &starts[k] : nullptr)
+          started ? mat.update(c.s, changed[k], out, tangent ? &D : nullptr, has_start[k] ? &(*from)[k] : nullptr)
                   : mat.update(c.s, plastic ? c.load : c.unload, out, tangent ? &D : nullptr);
       iterations += r.iterations;
       sink += out.stress(2, 2) + (tangent ? D(2, 2) : 0.0);
@@ -75,9 +77,12 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
   b.plastic_per_second = time(true, false, it);
   b.plastic_tangent_per_second = time(true, true, it);
   b.mean_plastic_iterations = double(it) / double(updates);
-  b.plastic_started_per_second = time(true, false, it, true);
-  b.plastic_started_tangent_per_second = time(true, true, it, true);
+  b.plastic_started_per_second = time(true, false, it, &starts);
+  b.plastic_started_tangent_per_second = time(true, true, it, &starts);
   b.mean_plastic_started_iterations = double(it) / double(updates);
+  b.plastic_predicted_per_second = time(true, false, it, &predicted);
+  b.plastic_predicted_tangent_per_second = time(true, true, it, &predicted);
+  b.mean_plastic_predicted_iterations = double(it) / double(updates);
   return b;
 }
 

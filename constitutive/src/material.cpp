@@ -109,6 +109,31 @@ FlowDirection parse_flow_direction(const std::string& name, const std::string& w
   throw std::invalid_argument(what + " '" + name + "': allowed implicit, secant");
 }
 
+void ReturnStart::predicted(const Vector6& d_eps, double* x) const {
+  std::copy(root, root + 3, x);
+  if (!has_sensitivity) return;
+  double change[6];
+  for (int j = 0; j < 6; ++j) change[j] = d_eps[j] - strain_increment[j];
+  double y[3];
+  for (int i = 0; i < 3; ++i) {
+    y[i] = root[i];
+    for (int j = 0; j < 6; ++j) y[i] += sensitivity[i][j] * change[j];
+  }
+  // a prediction that is no start (a far increment) leaves the root itself
+  if (std::isfinite(y[0]) && std::isfinite(y[1]) && std::isfinite(y[2])) std::copy(y, y + 3, x);
+}
+
+bool ReturnStart::set_from(const UpdateResult& r, const Vector6& d_eps) {
+  if (!r.has_root) return false;
+  std::copy(r.root, r.root + 3, root);
+  has_sensitivity = r.has_root_sensitivity;
+  if (has_sensitivity) {
+    for (int i = 0; i < 3; ++i) std::copy(r.root_sensitivity[i], r.root_sensitivity[i] + 6, sensitivity[i]);
+    for (int j = 0; j < 6; ++j) strain_increment[j] = d_eps[j];
+  }
+  return true;
+}
+
 NanopowderMaterial::NanopowderMaterial(const ModelParameters& parameters, UpdateOptions options)
     : params_(parameters), surface_(parameters), options_(options) {
   params_.validate();
@@ -644,18 +669,20 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // A root of this step's implicit return near `start` (ReturnStart): taken as it is, before
   // the rules below choose among the roots.
   bool from_start = false;
+  double x_from_start[3] = {0.0, 0.0, 0.0};
+  if (start) start->predicted(de, x_from_start);
   if (start && !secant_rule && !t.isotropic) {
     c.direction = detail::Context::Direction::step;
     // a root across the hydrostatic axis (tau < 0) is no usable return: the rules below then
     // choose as if there were no start
-    from_start = newton(start->root, options_.max_iterations) && x[1] >= -1e-10 * c.scale;
+    from_start = newton(x_from_start, options_.max_iterations) && x[1] >= -1e-10 * c.scale;
     converged = from_start;
   }
   if (secant_rule) {
     // The secant return has one root, so a nearby update's root (ReturnStart: the FE Newton's
     // previous iterate at this point) only saves iterations; where its Newton fails (at most 15
     // iterations) the old stress is the start as without one.
-    if (start && !t.isotropic) converged = newton(start->root, std::min(15, options_.max_iterations));
+    if (start && !t.isotropic) converged = newton(x_from_start, std::min(15, options_.max_iterations));
     // Beyond the tension cut-off the secant return has a second root: from a start perturbed
     // by 10 % the Newton found it once in 44349 fuzz returns (rho 0.365, p 0.0054 GPa, session
     // 20's model), where the start-free return compacts to p = 0.0091. A started root there is
@@ -1038,11 +1065,27 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new / (hs * hs), 0, 0} + dh * (-2.0 * G2 / hs);
       Y[5] = dh * (-h.tau_n / hs);  // tau_n = tau_old / h
     }
-    Row dp, dtau_s, dh_y;
+    Row dp, dtau_s, dh_y, dlam;
     for (int k = 0; k < 6; ++k) {
       dp = dp + Y[k] * dxdy(0, k);
       dtau_s = dtau_s + Y[k] * dxdy(1, k);
+      dlam = dlam + Y[k] * dxdy(2, k);
       if (h_of_p) dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
+    }
+    const Vector6 fabric_across = deviator(old.fabric) - rs.c * t.s_hat;  // d of the rows
+    if (res.has_root) {
+      // the root's own linearisation: a ReturnStart's prediction for a nearby increment
+      // (x[1] is the return's scaled tau, whose row dtau_s is)
+      const Row rows[3] = {dp, dtau_s, dlam};
+      for (int i = 0; i < 3; ++i) {
+        Vector6 g = rows[i].i * I1() + rows[i].s * t.s_hat;
+        if (rows[i].d != 0.0) g.noalias() += rows[i].d * fabric_across;
+        for (int j = 0; j < 6; ++j) res.root_sensitivity[i][j] = g[j];
+      }
+      // lambda's row where lambda is clamped at 0 (a root at x[2] < 0 by rounding) is 0
+      if (x[2] < 0.0)
+        for (int j = 0; j < 6; ++j) res.root_sensitivity[2][j] = 0.0;
+      res.has_root_sensitivity = true;
     }
     const Row dtau = h_of_p ? dtau_s * h_end + (dp * reverse_eval.h_p + dtau_s * reverse_eval.h_t + dh_y) * x[1]
                             : dtau_s * hs + dh * x[1];
@@ -1065,10 +1108,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     T.noalias() += u_i * I1().transpose();
     if (!t.isotropic) {
       T.noalias() += (-dp.s * I1() + dtau.s * t.s_hat) * t.s_hat.transpose();
-      if (dp.d != 0.0 || dtau.d != 0.0) {  // reverse loading only
-        const Vector6 d = deviator(old.fabric) - rs.c * t.s_hat;
-        T.noalias() += (-dp.d * I1() + dtau.d * t.s_hat) * d.transpose();
-      }
+      if (dp.d != 0.0 || dtau.d != 0.0)  // reverse loading only
+        T.noalias() += (-dp.d * I1() + dtau.d * t.s_hat) * fabric_across.transpose();
     }
   }
   return res;

@@ -81,14 +81,30 @@ class NanopowderAdapter final : public Material {
     cm::Matrix6 D;
     cm::ReturnStart start;
     const bool have_start = start_root && start_root->valid;
-    if (have_start) std::copy(start_root->x.begin(), start_root->x.end(), start.root);
+    if (have_start) {
+      std::copy(start_root->x.begin(), start_root->x.end(), start.root);
+      start.has_sensitivity = start_root->has_sensitivity;
+      if (start.has_sensitivity) {
+        for (int i = 0; i < 3; ++i)
+          std::copy(start_root->sensitivity.begin() + 6 * i, start_root->sensitivity.begin() + 6 * (i + 1),
+                    start.sensitivity[i]);
+        std::copy(start_root->strain_increment.begin(), start_root->strain_increment.end(), start.strain_increment);
+      }
+    }
+    const cm::Vector6 deps_mandel = cm::to_mandel(to_eigen(deps));
     const cm::UpdateResult r =
-        law_.update(to_material(old), to_eigen(deps), out, tangent ? &D : nullptr, have_start ? &start : nullptr);
+        law_.update(to_material(old), deps_mandel, out, tangent ? &D : nullptr, have_start ? &start : nullptr);
     LocalResult res;
     res.ok = r.success;
     res.iterations = r.iterations;
     res.root.valid = r.success && r.has_root;
     std::copy(r.root, r.root + 3, res.root.x.begin());
+    res.root.has_sensitivity = res.root.valid && r.has_root_sensitivity;
+    if (res.root.has_sensitivity) {
+      for (int i = 0; i < 3; ++i)
+        std::copy(r.root_sensitivity[i], r.root_sensitivity[i] + 6, res.root.sensitivity.begin() + 6 * i);
+      for (int j = 0; j < 6; ++j) res.root.strain_increment[j] = deps_mandel[j];
+    }
     if (!r.success) {
       std::ostringstream m;
       m << "nanopowder return failed: " << r.reason << " (old: p " << -dealii::trace(old.stress) / 3

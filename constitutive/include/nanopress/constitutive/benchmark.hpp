@@ -13,9 +13,14 @@ struct MaterialBenchmark {
   double mean_plastic_iterations = 0;
   /// The same plastic increments changed by up to 1 % and started from the root of the
   /// unchanged one (ReturnStart): what the finite-element solver's later Newton iterations of an
-  /// increment ask (the implicit rule; the secant rule takes no start).
+  /// increment ask (the implicit rule keeps its root by it; the secant rule, with one root, only
+/// saves iterations).
   double plastic_started_per_second = 0, plastic_started_tangent_per_second = 0;
   double mean_plastic_started_iterations = 0;
+  /// ... and from that root's first-order prediction for the changed increment (ReturnStart
+  /// with its sensitivity, as the finite-element solver passes it)
+  double plastic_predicted_per_second = 0, plastic_predicted_tangent_per_second = 0;
+  double mean_plastic_predicted_iterations = 0;
 };
 
 /// Times updates from 256 states on the surface (DEM-like processes at 0.05-4 GPa): the

@@ -62,6 +62,11 @@ struct UpdateResult {
   /// trial, not a failure): a ReturnStart for another update of the same increment.
   bool has_root = false;
   double root[3] = {0.0, 0.0, 0.0};
+  /// d root / d strain increment (Mandel, row i = d root[i] / d d_eps) at that root, where the
+  /// update also computed the tangent (the same linearisation): with it a ReturnStart for a
+  /// nearby increment predicts that increment's root to first order.
+  bool has_root_sensitivity = false;
+  double root_sensitivity[3][6] = {};
 };
 
 /// Where the implicit rule's return starts when the caller knows a root of a nearby update of
@@ -71,8 +76,21 @@ struct UpdateResult {
 /// sees a response that jumps by more than its tolerance under corrections of 1e-7 (the die
 /// scene cut 640 times). Started from the root it found before, the return stays on that
 /// root while it exists. The secant rule has one root: there the start only saves iterations.
+/// With `has_sensitivity` the start is the first-order prediction root + S (d_eps - d_eps_root),
+/// S = UpdateResult::root_sensitivity and d_eps_root the increment whose root `root` is: a
+/// finite-element Newton's next iterate changes each point's increment by its correction, and
+/// the predicted start is then within the square of that change of the new root (one local
+/// Newton iteration of about two fewer; docs/material.md, "Stress tests and speed").
 struct ReturnStart {
   double root[3] = {0.0, 0.0, 0.0};
+  bool has_sensitivity = false;
+  double sensitivity[3][6] = {};
+  double strain_increment[6] = {};  ///< d_eps_root (Mandel)
+  /// the start for the increment d_eps: the root, or its prediction where `has_sensitivity`
+  void predicted(const Vector6& d_eps, double* x) const;
+  /// this update's root (and its sensitivity where the update computed one), for increments near
+  /// `d_eps`; false where the update has no root to give (UpdateResult::has_root)
+  bool set_from(const UpdateResult& r, const Vector6& d_eps);
 };
 
 /// The stress-path direction that sets t and omega = omega1 - omega2 tau_p of a plastic step

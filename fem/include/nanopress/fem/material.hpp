@@ -26,6 +26,12 @@ struct MaterialState {
 struct LocalRoot {
   bool valid = false;
   std::array<double, 3> x{};
+  /// where the update also computed its tangent: d x / d deps (Mandel, row-major 3 x 6) and deps
+  /// itself (Mandel), so that the next iterate's return starts from the first-order prediction
+  /// for its own increment (constitutive ReturnStart::has_sensitivity)
+  bool has_sensitivity = false;
+  std::array<double, 18> sensitivity{};
+  std::array<double, 6> strain_increment{};
 };
 
 /// Result of one local update.

@@ -1,0 +1,176 @@
+// The predicted start of a return (ReturnStart with its sensitivity, material.hpp): the root's
+// sensitivity to the strain increment is the derivative of the roots (central differences), and
+// a return started from the prediction ends on the root it would have found without it, in fewer
+// Newton iterations than from the root alone.
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "test_helpers_material.hpp"
+
+using namespace nanopress::constitutive;
+using namespace nanopress::constitutive::testing;
+
+namespace {
+
+struct Case {
+  std::string name;
+  ModelParameters model;
+  FlowDirection rule;
+};
+
+std::vector<Case> cases() {
+  const std::string models = std::string(NANOPRESS_SOURCE_DIR) + "/data/models/";
+  return {
+      {"paper fixture, secant", paper_model(), FlowDirection::secant},
+      {"paper fixture, implicit", paper_model(), FlowDirection::implicit},
+      // reverse loading with h(p) and shear hardening: the sensitivity's fabric rows and h's chain
+      {"calibrated_secant.json, secant", read_model_file(models + "calibrated_secant.json"), FlowDirection::secant},
+      {"calibrated.json, implicit", read_model_file(models + "calibrated.json"), FlowDirection::implicit},
+  };
+}
+
+/// states on the surface along DEM-like processes, each with its next loading increment and, for
+/// the sheared ones, an unloading increment that yields in reverse
+struct Point {
+  MaterialState s;
+  Vector6 de;
+};
+
+std::vector<Point> points(const NanopowderMaterial& mat) {
+  std::vector<Point> out;
+  const double kappas[][2] = {{1, 1}, {0.5, 1}, {0, 1}, {0, 0.5}, {0, 0}, {0, -0.3}};
+  for (const auto& k : kappas)
+    for (double pz : {0.08, 0.5, 2.5}) {
+      const MaterialState s = process_state(mat, k[0], k[1], pz);
+      out.push_back({s, diagonal_increment(k[0], k[1], 1.0, -0.001)});
+      if (k[0] != 1.0) out.push_back({s, diagonal_increment(k[0], k[1], 1.0, 0.003)});
+    }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("a root's sensitivity to the strain increment is the derivative of the roots", "[return][start]") {
+  for (const Case& c : cases()) {
+    UpdateOptions o;
+    o.flow_direction = c.rule;
+    const NanopowderMaterial mat(c.model, o);
+    int checked = 0;
+    for (const Point& pt : points(mat)) {
+      MaterialState n;
+      Matrix6 D;
+      const UpdateResult r = mat.update(pt.s, pt.de, n, &D);
+      REQUIRE(r.success);
+      if (!r.has_root) continue;
+      REQUIRE(r.has_root_sensitivity);
+      // without a tangent there is no linearisation to give
+      MaterialState n2;
+      CHECK_FALSE(mat.update(pt.s, pt.de, n2, nullptr).has_root_sensitivity);
+      const double h = 1e-7 * pt.de.norm() / 0.001;
+      bool smooth = true;
+      double worst = 0.0;
+      for (int j = 0; j < 6 && smooth; ++j) {
+        double x[2][3];
+        for (int side = 0; side < 2; ++side) {
+          Vector6 d = pt.de;
+          d[j] += side == 0 ? h : -h;
+          MaterialState m;
+          const UpdateResult u = mat.update(pt.s, d, m, nullptr);
+          smooth = smooth && u.success && u.has_root && u.substeps == 1;
+          std::copy(u.root, u.root + 3, x[side]);
+        }
+        for (int i = 0; i < 3 && smooth; ++i) {
+          const double fd = (x[0][i] - x[1][i]) / (2 * h);
+          const double scale = std::max({std::fabs(r.root[0]), std::fabs(r.root[1]), 1e-3}) / 0.001;
+          worst = std::max(worst, std::fabs(r.root_sensitivity[i][j] - fd) / scale);
+        }
+      }
+      if (!smooth) continue;
+      INFO(c.name << ": p " << pressure(pt.s.stress) << " GPa, increment " << pt.de.transpose());
+      // central differences at h = 1e-7 of the increment: truncation and rounding ~1e-7
+      CHECK(worst < 2e-5);
+      ++checked;
+    }
+    INFO(c.name);
+    // the 15 anisotropic loading points, and where the model yields in reverse its sheared
+    // unloadings too
+    CHECK(checked >= (c.model.reverse.active() ? 20 : 15));
+  }
+}
+
+TEST_CASE("a return from the predicted root ends on the root, in fewer iterations than from the root alone",
+          "[return][start]") {
+  for (const Case& c : cases()) {
+    UpdateOptions o;
+    o.flow_direction = c.rule;
+    const NanopowderMaterial mat(c.model, o);
+    long from_root = 0, from_prediction = 0;
+    int compared = 0;
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (const Point& pt : points(mat)) {
+      MaterialState n;
+      Matrix6 D;
+      const UpdateResult r = mat.update(pt.s, pt.de, n, &D);
+      REQUIRE(r.success);
+      ReturnStart predicted, root_only;
+      if (!predicted.set_from(r, pt.de)) continue;
+      REQUIRE(predicted.has_sensitivity);
+      std::copy(r.root, r.root + 3, root_only.root);
+      for (int trial = 0; trial < 4; ++trial) {
+        // a global Newton's correction: every component changed by up to 1 %
+        Vector6 changed = pt.de;
+        for (int j = 0; j < 6; ++j) changed[j] *= 1.0 + 0.01 * u(rng);
+        MaterialState a, b;
+        const UpdateResult ra = mat.update(pt.s, changed, a, &D, &root_only);
+        const UpdateResult rb = mat.update(pt.s, changed, b, &D, &predicted);
+        REQUIRE(ra.success);
+        REQUIRE(rb.success);
+        INFO(c.name << ": p " << pressure(pt.s.stress) << " GPa, increment " << pt.de.transpose());
+        const Vector6 sa = to_mandel(a.stress), sb = to_mandel(b.stress);
+        CHECK((sa - sb).norm() <= 1e-9 * std::max(sa.norm(), 1e-6));
+        CHECK(std::fabs(a.density_plast - b.density_plast) <= 1e-12);
+        from_root += ra.iterations;
+        from_prediction += rb.iterations;
+        ++compared;
+      }
+    }
+    INFO(c.name << ": " << compared << " returns, Newton iterations from the root " << from_root
+                << ", from the prediction " << from_prediction);
+    CHECK(compared >= 60);
+    CHECK(double(from_prediction) < 0.85 * double(from_root));
+  }
+}
+
+TEST_CASE("a predicted start without a sensitivity is the root, and a non-finite prediction leaves the root",
+          "[return][start]") {
+  ReturnStart s;
+  s.root[0] = 0.3;
+  s.root[1] = 0.1;
+  s.root[2] = 0.002;
+  Vector6 de = Vector6::Zero();
+  de[2] = -0.001;
+  double x[3];
+  s.predicted(de, x);
+  CHECK(x[0] == 0.3);
+  CHECK(x[1] == 0.1);
+  CHECK(x[2] == 0.002);
+  // hand values: S = rows (1, 0, ...), (0, 2, ...), (0, 0, 3, ...) at d_eps_root = 0
+  s.has_sensitivity = true;
+  s.sensitivity[0][0] = 1.0;
+  s.sensitivity[1][1] = 2.0;
+  s.sensitivity[2][2] = 3.0;
+  de << 0.01, 0.02, 0.03, 0.0, 0.0, 0.0;
+  s.predicted(de, x);
+  CHECK(x[0] == Approx(0.31));
+  CHECK(x[1] == Approx(0.14));
+  CHECK(x[2] == Approx(0.092));
+  s.sensitivity[0][0] = std::numeric_limits<double>::infinity();
+  s.predicted(de, x);  // non-finite: the root itself
+  CHECK(x[0] == 0.3);
+  CHECK(x[2] == 0.002);
+}
