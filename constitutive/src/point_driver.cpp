@@ -70,10 +70,18 @@ UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState&
   double scale = 1e-3;
   for (int a = 0; a < nf; ++a) scale = std::max(scale, std::fabs(target[free_idx[a]]));
   Matrix6 D;
-  auto evaluate = [&](const Eigen::Vector3d& e, MaterialState& o, Matrix6& Dt, Eigen::VectorXd& res) {
+  // Each trial starts from the accepted iterate's root, predicted for the trial's own increment
+  // (ReturnStart, as the finite-element solver does): the implicit rule then stays on the root
+  // branch its iterates began on, and either rule saves local iterations.
+  ReturnStart start;
+  bool have_start = false;
+  auto as_mandel = [](const Eigen::Vector3d& e) {
     Vector6 v = Vector6::Zero();
     v.head<3>() = e;
-    const UpdateResult r = mat.update(s, v, o, &Dt);
+    return v;
+  };
+  auto evaluate = [&](const Eigen::Vector3d& e, MaterialState& o, Matrix6& Dt, Eigen::VectorXd& res) {
+    const UpdateResult r = mat.update(s, as_mandel(e), o, &Dt, have_start ? &start : nullptr);
     res.resize(nf);
     for (int a = 0; a < nf; ++a) res[a] = o.stress(free_idx[a], free_idx[a]) + target[free_idx[a]];
     return r;
@@ -81,6 +89,7 @@ UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState&
   Eigen::VectorXd res;
   UpdateResult r = evaluate(de, out, D, res);
   if (!r.success || nf == 0) return r;
+  have_start = start.set_from(r, as_mandel(de));
   for (int it = 0; it < 100; ++it) {
     if (res.cwiseAbs().maxCoeff() < 1e-11 * scale) return r;
     Eigen::MatrixXd J(nf, nf);
@@ -101,6 +110,7 @@ UpdateResult mixed_increment(const NanopowderMaterial& mat, const MaterialState&
       const UpdateResult rr = evaluate(e, o, Dt, rt);
       if (!rr.success || !(rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit)) continue;
       de = e, out = o, D = Dt, res = rt, r = rr;
+      have_start = start.set_from(r, as_mandel(de));
       accepted = true;
       break;
     }
