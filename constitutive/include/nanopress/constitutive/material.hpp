@@ -79,8 +79,9 @@ struct UpdateResult {
 /// With `has_sensitivity` the start is the first-order prediction root + S (d_eps - d_eps_root),
 /// S = UpdateResult::root_sensitivity and d_eps_root the increment whose root `root` is: a
 /// finite-element Newton's next iterate changes each point's increment by its correction, and
-/// the predicted start is then within the square of that change of the new root (one local
-/// Newton iteration of about two fewer; docs/material.md, "Stress tests and speed").
+/// the predicted start is then within the square of that change of the new root (bench
+/// material's started updates on calibrated_secant.json: 1.50 local Newton iterations instead of
+/// 2.37 from the root alone; docs/material.md, "Stress tests and speed").
 struct ReturnStart {
   double root[3] = {0.0, 0.0, 0.0};
   bool has_sensitivity = false;
