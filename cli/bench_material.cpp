@@ -37,11 +37,14 @@ void add_bench_material_command(CLI::App& bench) {
     std::printf("model: %s\nflow_direction: %s\nthreads: 1\nupdates_per_kind: %ld\nelastic_updates_per_second: %.4g\n"
                 "elastic_updates_with_tangent_per_second: %.4g\nplastic_updates_per_second: %.4g\n"
                 "plastic_updates_with_tangent_per_second: %.4g\nmean_newton_iterations_plastic: %.2f\n"
+                "plastic_off_path_updates_per_second: %.4g\nplastic_off_path_updates_with_tangent_per_second: %.4g\n"
+                "mean_newton_iterations_plastic_off_path: %.2f\n"
                 "plastic_started_updates_per_second: %.4g\nplastic_started_updates_with_tangent_per_second: %.4g\n"
                 "mean_newton_iterations_plastic_started: %.2f\nplastic_predicted_updates_per_second: %.4g\n"
                 "plastic_predicted_updates_with_tangent_per_second: %.4g\nmean_newton_iterations_plastic_predicted: %.2f\n",
                 o->model.c_str(), o->flow_direction.c_str(), b.updates, b.elastic_per_second, b.elastic_tangent_per_second, b.plastic_per_second,
-                b.plastic_tangent_per_second, b.mean_plastic_iterations, b.plastic_started_per_second,
+                b.plastic_tangent_per_second, b.mean_plastic_iterations, b.plastic_off_path_per_second,
+                b.plastic_off_path_tangent_per_second, b.mean_plastic_off_path_iterations, b.plastic_started_per_second,
                 b.plastic_started_tangent_per_second, b.mean_plastic_started_iterations, b.plastic_predicted_per_second,
                 b.plastic_predicted_tangent_per_second, b.mean_plastic_predicted_iterations);
     if (!o->stress_tests) return;

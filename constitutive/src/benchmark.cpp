@@ -62,7 +62,8 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
       const std::size_t k = std::size_t(n) & 255;
       const Case& c = cases[k];
       const UpdateResult r =
-          started ? mat.update(c.s, changed[k], out, tangent ? &D : nullptr, has_start[k] ? &(*from)[k] : nullptr)
+          started ? mat.update(c.s, changed[k], out, tangent ? &D : nullptr,
+                               has_start[k] && !from->empty() ? &(*from)[k] : nullptr)
                   : mat.update(c.s, plastic ? c.load : c.unload, out, tangent ? &D : nullptr);
       iterations += r.iterations;
       sink += out.stress(2, 2) + (tangent ? D(2, 2) : 0.0);
@@ -77,6 +78,11 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
   b.plastic_per_second = time(true, false, it);
   b.plastic_tangent_per_second = time(true, true, it);
   b.mean_plastic_iterations = double(it) / double(updates);
+  // the changed increments cold (no start): off the fabric, as most of a pressing's are
+  const std::vector<ReturnStart> none;
+  b.plastic_off_path_per_second = time(true, false, it, &none);
+  b.plastic_off_path_tangent_per_second = time(true, true, it, &none);
+  b.mean_plastic_off_path_iterations = double(it) / double(updates);
   b.plastic_started_per_second = time(true, false, it, &starts);
   b.plastic_started_tangent_per_second = time(true, true, it, &starts);
   b.mean_plastic_started_iterations = double(it) / double(updates);

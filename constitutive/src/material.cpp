@@ -364,8 +364,6 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // With `reference = loading` h depends on the pressure (reverse_ratio): the return then lets
   // it follow its own p (Context::h_of_p); hs here is h at the trial pressure, for the elastic
   // test of the trial state on its own surface and as the scale of the Newton's start.
-  const bool h_of_p = !t.isotropic && params_.reverse.active() &&
-                      params_.reverse.reference == ReverseParameters::Reference::loading;
   // (both uses are at the old rho_plast, whose surface y0 holds)
   auto scale_at = [&](double p) {
     if (t.isotropic) return ReverseScale{};
@@ -374,6 +372,17 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     return reverse_scale(rv, t.s_hat, old.fabric);
   };
   const ReverseScale rs = scale_at(t.p);
+  // Where the trial direction lies along the fabric, m = c n with c >= 0 (a proportional
+  // loading: the DEM processes' and the bench's), h = a c + sqrt(b^2 - a^2 (m.m - c^2)) with
+  // b = 1 - a |m| is 1 whatever the pressure sets a to, and h(p)'s derivatives but dh/dc vanish,
+  // to the gap m.m - c^2 times O(1): below 1e-14 m.m the return with h held at the trial's (which
+  // keeps dh/dc) is the one with h(p) to 1e-14. That forward return costs half as much without
+  // the composition with h(p) (docs/material.md, "Stress tests and speed"). (Against the fabric,
+  // c < 0, the gap vanishes too but h = 1 - 2 a |m| follows p: a reversal keeps h(p).)
+  const double fabric_m2 = old.fabric.squaredNorm();
+  const bool along_fabric = !t.isotropic && rs.c >= 0.0 && fabric_m2 - rs.c * rs.c <= 1e-14 * fabric_m2;
+  const bool h_of_p = !t.isotropic && !along_fabric && params_.reverse.active() &&
+                      params_.reverse.reference == ReverseParameters::Reference::loading;
   const double hs = rs.h, tau_s = t.tau / hs;
   // d h / d d_eps through the trial direction: dc = (m - c n) . d s_tr / tau_tr
   auto dc_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {

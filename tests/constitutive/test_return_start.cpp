@@ -174,3 +174,47 @@ TEST_CASE("a predicted start without a sensitivity is the root, and a non-finite
   CHECK(x[0] == 0.3);
   CHECK(x[2] == 0.002);
 }
+
+TEST_CASE("a return along the fabric (h held) and one a hair off it (h(p) solved) agree", "[return][reverse]") {
+  // material.cpp skips the reverse scale's solve where the trial deviator lies along the fabric
+  // (gap |m|^2 - c^2 below 1e-14 |m|^2, c >= 0), where h = 1 at every pressure. A fabric turned
+  // by 1e-6 rad off the trial direction (gap 1e-12 |m|^2) takes the full return with h(p): the
+  // response must be continuous across that switch, stress and tangent. Against the fabric
+  // (unloading, c < 0) the gap vanishes too but h follows p: no shortcut there, the same check.
+  const std::string models = std::string(NANOPRESS_SOURCE_DIR) + "/data/models/";
+  for (const FlowDirection rule : {FlowDirection::secant, FlowDirection::implicit}) {
+    UpdateOptions o;
+    o.flow_direction = rule;
+    const NanopowderMaterial mat(read_model_file(models + (rule == FlowDirection::secant ? "calibrated_secant.json"
+                                                                                             : "calibrated.json")),
+                                 o);
+    int compared = 0;
+    const double kappas[][2] = {{0.5, 1}, {0, 1}, {0, 0}, {0, -0.3}};
+    for (const auto& k : kappas)
+      for (double pz : {0.1, 1.0})
+        for (const double sign : {-1.0, 1.0}) {  // loading along the fabric, unloading against it
+          const MaterialState s = process_state(mat, k[0], k[1], pz);
+          const Vector6 de = diagonal_increment(k[0], k[1], 1.0, sign < 0 ? -0.001 : 0.003);
+          const Vector6 m = s.fabric;
+          REQUIRE(m.norm() > 0.0);
+          // a deviatoric direction across the fabric, turned about by 1e-6 rad
+          Vector6 q = Vector6::Zero();
+          q[3] = 1.0;  // a shear component: across the diagonal fabric
+          MaterialState turned = s;
+          turned.fabric = m + 1e-6 * m.norm() * q;
+          MaterialState a, b;
+          Matrix6 Da, Db;
+          const UpdateResult ra = mat.update(s, de, a, &Da), rb = mat.update(turned, de, b, &Db);
+          REQUIRE(ra.success);
+          REQUIRE(rb.success);
+          if (!ra.plastic || !rb.plastic) continue;
+          INFO("process " << k[0] << ":" << k[1] << ", p_z " << pz << (sign < 0 ? ", loading" : ", unloading"));
+          const Vector6 sa = to_mandel(a.stress), sb = to_mandel(b.stress);
+          CHECK((sa - sb).norm() <= 1e-9 * sa.norm());
+          CHECK(std::fabs(a.density_plast - b.density_plast) <= 1e-10);
+          CHECK((Da - Db).norm() <= 1e-6 * Da.norm());
+          ++compared;
+        }
+    CHECK(compared >= 10);
+  }
+}

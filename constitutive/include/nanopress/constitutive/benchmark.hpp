@@ -11,6 +11,13 @@ struct MaterialBenchmark {
   double elastic_per_second = 0, elastic_tangent_per_second = 0;
   double plastic_per_second = 0, plastic_tangent_per_second = 0;
   double mean_plastic_iterations = 0;
+  /// Cold updates of the changed increments below (each component changed by up to 1 %): their
+  /// deviator leaves the direction the state was loaded in (its fabric), where a proportional
+  /// path's next increment stays on it, and the reverse-loading scale h(p) of a `loading` model
+  /// is then solved inside the return (docs/material.md, "Stress tests and speed"): most of a
+  /// finite-element pressing's returns are of this kind.
+  double plastic_off_path_per_second = 0, plastic_off_path_tangent_per_second = 0;
+  double mean_plastic_off_path_iterations = 0;
   /// The same plastic increments changed by up to 1 % and started from the root of the
   /// unchanged one (ReturnStart): what the finite-element solver's later Newton iterations of an
   /// increment ask (the implicit rule keeps its root by it; the secant rule, with one root, only
