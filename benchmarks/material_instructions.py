@@ -44,6 +44,14 @@ def run(cmd, **kw):
 def build(tree, where, jobs):
     """The constitutive library of `tree` in `where`, and the driver linked to it."""
     build_dir = os.path.join(where, "build")
+    cache = os.path.join(build_dir, "CMakeCache.txt")
+    if os.path.exists(cache):
+        # the --base worktree is a new temporary folder each run: a cache made for another source
+        # folder cannot be reused (cmake refuses it), so that build starts afresh
+        with open(cache) as f:
+            home = re.search(r"^CMAKE_HOME_DIRECTORY:INTERNAL=(.*)$", f.read(), re.M)
+        if home and os.path.realpath(home.group(1)) != os.path.realpath(tree):
+            shutil.rmtree(build_dir)
     print(f"building {tree} in {build_dir}", flush=True)
     run(["cmake", "-S", tree, "-B", build_dir, "-DCMAKE_BUILD_TYPE=Release", "-DNANOPRESS_NATIVE=OFF"])
     run(["cmake", "--build", build_dir, "--target", "nanopress_constitutive", f"-j{jobs}"])

@@ -379,10 +379,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // keeps dh/dc) is the one with h(p) to 1e-14. That forward return costs half as much without
   // the composition with h(p) (docs/material.md, "Stress tests and speed"). (Against the fabric,
   // c < 0, the gap vanishes too but h = 1 - 2 a |m| follows p: a reversal keeps h(p).)
-  const double fabric_m2 = old.fabric.squaredNorm();
-  const bool along_fabric = !t.isotropic && rs.c >= 0.0 && fabric_m2 - rs.c * rs.c <= 1e-14 * fabric_m2;
-  const bool h_of_p = !t.isotropic && !along_fabric && params_.reverse.active() &&
-                      params_.reverse.reference == ReverseParameters::Reference::loading;
+  auto along_fabric = [&]() {
+    const double m2 = old.fabric.squaredNorm();
+    return rs.c >= 0.0 && m2 - rs.c * rs.c <= 1e-14 * m2;
+  };
+  const bool h_of_p = !t.isotropic && params_.reverse.active() &&
+                      params_.reverse.reference == ReverseParameters::Reference::loading && !along_fabric();
   const double hs = rs.h, tau_s = t.tau / hs;
   // d h / d d_eps through the trial direction: dc = (m - c n) . d s_tr / tau_tr
   auto dc_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {
