@@ -1,7 +1,8 @@
 // The predicted start of a return (ReturnStart with its sensitivity, material.hpp): the root's
 // sensitivity to the strain increment is the derivative of the roots (central differences), and
 // a return started from the prediction ends on the root it would have found without it, in fewer
-// Newton iterations than from the root alone.
+// Newton iterations than from the root alone. And the return's other shortcut of session 28: along
+// the fabric the reverse scale is held instead of solved, continuously with the solved one.
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
