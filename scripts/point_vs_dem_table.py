@@ -21,6 +21,7 @@ would meet with it, P(|t| <= 2 + F / SEM) averaged over the rows. Only the stand
 nothing is written but stdout.
 """
 import argparse
+import bisect
 import csv
 import glob
 import math
@@ -53,14 +54,15 @@ def floor_shares(curve, point_csv, floor):
     with open(point_csv, newline="") as f:
         model = [(float(r["density"]), float(r["p_z"])) for r in csv.DictReader(f) if r["phase"] == "load"]
     model.sort()
+    densities = [x for x, _ in model]
     with open(curve, newline="") as f:
         dem = [r for r in csv.DictReader(f) if r["phase"] == "load"]
     rows, met, expected = 0, 0, 0.0
     for r in dem:
         rho, pz, sem = float(r["density"]), float(r["p_z"]), float(r["p_z_sem"])
-        if not model or rho < model[0][0] or rho > model[-1][0]:
+        if len(model) < 2 or rho < densities[0] or rho > densities[-1]:
             continue
-        k = next(i for i in range(1, len(model)) if model[i][0] >= rho) if rho > model[0][0] else 1
+        k = min(max(bisect.bisect_left(densities, rho), 1), len(model) - 1)  # densities[k - 1] < rho <= densities[k]
         (x0, y0), (x1, y1) = model[k - 1], model[k]
         mv = y1 if x1 == x0 else y0 + (y1 - y0) * (rho - x0) / (x1 - x0)
         rows += 1

@@ -36,7 +36,7 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
   std::vector<Vector6> changed(cases.size());
   // (`starts`: the root alone; `predicted`: with its sensitivity, as the finite-element solver
   // passes it, whose every evaluation computes the tangent)
-  std::vector<ReturnStart> starts(cases.size()), predicted(cases.size());
+  std::vector<ReturnStart> predicted(cases.size());
   std::vector<char> has_start(cases.size(), 0);
   for (std::size_t k = 0; k < cases.size(); ++k) {
     Vector6 factor;
@@ -46,13 +46,16 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
     Matrix6 D;
     const UpdateResult r = mat.update(cases[k].s, cases[k].load, out, &D);
     has_start[k] = predicted[k].set_from(r, cases[k].load);
-    if (has_start[k]) std::copy(r.root, r.root + 3, starts[k].root);
   }
+  std::vector<ReturnStart> starts = predicted;
+  for (ReturnStart& st : starts) st.has_sensitivity = false;
   MaterialBenchmark b;
   b.updates = updates;
   using clock = std::chrono::steady_clock;
-  auto time = [&](bool plastic, bool tangent, long& iterations, const std::vector<ReturnStart>* from = nullptr) {
-    const bool started = from != nullptr;
+  // plastic: the next loading increment (or, false, the unloading one); changed_increment: the
+  // changed one instead, from `from`'s start where given
+  auto time = [&](bool plastic, bool tangent, long& iterations, bool changed_increment = false,
+                  const std::vector<ReturnStart>* from = nullptr) {
     Matrix6 D;
     MaterialState out;
     double sink = 0;
@@ -61,10 +64,8 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
     for (long n = 0; n < updates; ++n) {
       const std::size_t k = std::size_t(n) & 255;
       const Case& c = cases[k];
-      const UpdateResult r =
-          started ? mat.update(c.s, changed[k], out, tangent ? &D : nullptr,
-                               has_start[k] && !from->empty() ? &(*from)[k] : nullptr)
-                  : mat.update(c.s, plastic ? c.load : c.unload, out, tangent ? &D : nullptr);
+      const Vector6& de = changed_increment ? changed[k] : plastic ? c.load : c.unload;
+      const UpdateResult r = mat.update(c.s, de, out, tangent ? &D : nullptr, from && has_start[k] ? &(*from)[k] : nullptr);
       iterations += r.iterations;
       sink += out.stress(2, 2) + (tangent ? D(2, 2) : 0.0);
     }
@@ -79,15 +80,14 @@ MaterialBenchmark run_material_benchmark(const NanopowderMaterial& mat, long upd
   b.plastic_tangent_per_second = time(true, true, it);
   b.mean_plastic_iterations = double(it) / double(updates);
   // the changed increments cold (no start): off the fabric, as most of a pressing's are
-  const std::vector<ReturnStart> none;
-  b.plastic_off_path_per_second = time(true, false, it, &none);
-  b.plastic_off_path_tangent_per_second = time(true, true, it, &none);
+  b.plastic_off_path_per_second = time(true, false, it, true);
+  b.plastic_off_path_tangent_per_second = time(true, true, it, true);
   b.mean_plastic_off_path_iterations = double(it) / double(updates);
-  b.plastic_started_per_second = time(true, false, it, &starts);
-  b.plastic_started_tangent_per_second = time(true, true, it, &starts);
+  b.plastic_started_per_second = time(true, false, it, true, &starts);
+  b.plastic_started_tangent_per_second = time(true, true, it, true, &starts);
   b.mean_plastic_started_iterations = double(it) / double(updates);
-  b.plastic_predicted_per_second = time(true, false, it, &predicted);
-  b.plastic_predicted_tangent_per_second = time(true, true, it, &predicted);
+  b.plastic_predicted_per_second = time(true, false, it, true, &predicted);
+  b.plastic_predicted_tangent_per_second = time(true, true, it, true, &predicted);
   b.mean_plastic_predicted_iterations = double(it) / double(updates);
   return b;
 }

@@ -70,13 +70,14 @@ const Matrix6& Pdev() {
 /// the section convex for every ratio (docs/material.md, "Reverse loading").
 struct ReverseScale {
   double h = 1.0, dh_dc = 0.0, c = 0.0;
+  double m2 = 0.0;  ///< |m|^2 of the fabric
 };
 ReverseScale reverse_scale(const ReverseParameters& rv, const Vector6& n, const Vector6& fabric) {
   ReverseScale r;
   r.c = n.dot(fabric);  // also where h = 1 (`reference = loading` near the apex needs it)
-  if (!rv.active()) return r;
   const double m2 = fabric.squaredNorm();
-  if (m2 == 0.0) return r;
+  r.m2 = m2;  // (also where this pressure's ratio leaves h at 1: the return's own p may not)
+  if (!rv.active() || m2 == 0.0) return r;
   const double a = 0.5 * (1.0 - rv.ratio), b = 1.0 - a * std::sqrt(m2);
   const double root = std::sqrt(std::max(b * b - a * a * (m2 - r.c * r.c), 0.0));
   r.h = a * r.c + root;
@@ -379,12 +380,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // keeps dh/dc) is the one with h(p) to 1e-14. That forward return costs half as much without
   // the composition with h(p) (docs/material.md, "Stress tests and speed"). (Against the fabric,
   // c < 0, the gap vanishes too but h = 1 - 2 a |m| follows p: a reversal keeps h(p).)
-  auto along_fabric = [&]() {
-    const double m2 = old.fabric.squaredNorm();
-    return rs.c >= 0.0 && m2 - rs.c * rs.c <= 1e-14 * m2;
-  };
+  const bool along_fabric = rs.c >= 0.0 && rs.m2 - rs.c * rs.c <= 1e-14 * rs.m2;
   const bool h_of_p = !t.isotropic && params_.reverse.active() &&
-                      params_.reverse.reference == ReverseParameters::Reference::loading && !along_fabric();
+                      params_.reverse.reference == ReverseParameters::Reference::loading && !along_fabric;
   const double hs = rs.h, tau_s = t.tau / hs;
   // d h / d d_eps through the trial direction: dc = (m - c n) . d s_tr / tau_tr
   auto dc_ddeps = [&](const Matrix6& A) -> Eigen::Matrix<double, 1, 6> {
@@ -445,7 +443,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   detail::Context c = *context_;
   c.apex = &surface_.apex();  // this object's (a copied material shares the context)
   c.h_of_p = h_of_p;
-  c.rev_m2 = old.fabric.squaredNorm();
+  c.rev_m2 = rs.m2;
   c.rev_limit = params_.reverse.ratio * old.tau_load;
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   const double tau_old = t.isotropic ? 0.0 : tau_norm(s_old);
