@@ -2,7 +2,9 @@
 // measure: run under callgrind (benchmarks/material_instructions.py) the instructions of the
 // timed loop alone are counted, so two builds compare without this machine's timing noise.
 //
-// usage: material_cold_updates MODEL implicit|secant UPDATES
+// usage: material_cold_updates MODEL implicit|secant UPDATES [off-path]
+// off-path: each state's increment changed by up to 1 % per component first (bench material's
+// plastic_off_path updates: most of a pressing's first updates leave the fabric)
 // prints: mean Newton iterations per update and a checksum of the results (equal checksums to
 // the printed digits: the same roots)
 //
@@ -31,8 +33,9 @@
 using namespace nanopress::constitutive;
 
 int main(int argc, char** argv) {
-  if (argc != 4) {
-    std::fprintf(stderr, "usage: %s MODEL implicit|secant UPDATES\n", argv[0]);
+  const bool off_path = argc == 5 && std::string(argv[4]) == "off-path";
+  if (argc != 4 && !off_path) {
+    std::fprintf(stderr, "usage: %s MODEL implicit|secant UPDATES [off-path]\n", argv[0]);
     return 2;
   }
   UpdateOptions options;
@@ -64,6 +67,9 @@ int main(int argc, char** argv) {
     }
     cases.push_back({s, de});
   }
+  if (off_path)
+    for (Case& c : cases)
+      for (int j = 0; j < 6; ++j) c.load[j] *= 1.0 + 0.01 * (2.0 * u(rng) - 1.0);
   long iterations = 0;
   double checksum = 0.0;
   CALLGRIND_START_INSTRUMENTATION;

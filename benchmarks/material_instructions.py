@@ -10,10 +10,12 @@ Builds the constitutive library of the working tree (and, with --base, of git re
 temporary worktree) without -march=native (callgrind does not run AVX-512 code), compiles
 benchmarks/material_cold_updates.cpp against each, and runs it under `valgrind --tool=callgrind
 --instr-atstart=no`, which counts the instructions of its timed loop only: cold plastic updates
-on bench material's 256 states. Prints, per model and flow rule, the instructions per update,
-the mean Newton iterations and how far apart the results' checksums are (a relative difference
-at the return's tolerance, ~1e-9 and below: the same roots). The model files are the working tree's for both builds. Needs valgrind
-(scripts/install-deps.sh installs it). About 3 min per build on 2 cores, then 1-2 min of counting.
+on bench material's 256 states, along their paths and (for the two calibrated models) with the
+increments changed by up to 1 % as bench material's off-path updates. Prints, per case, the
+instructions per update, the mean Newton iterations and how far apart the results' checksums are
+(a relative difference at the return's tolerance, ~1e-9 and below: the same roots). The model
+files are the working tree's for both builds. Needs valgrind (scripts/install-deps.sh installs
+it). About 3 min per build on 2 cores, then 2-3 min of counting.
 Standard library only.
 """
 import argparse
@@ -25,11 +27,13 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CASES = [  # (model file, flow rule)
-    ("data/models/calibrated_secant.json", "secant"),
-    ("data/models/paper.json", "secant"),
-    ("data/models/calibrated.json", "implicit"),
-    ("data/models/paper.json", "implicit"),
+CASES = [  # (model file, flow rule, increments changed by up to 1 %: off the fabric)
+    ("data/models/calibrated_secant.json", "secant", False),
+    ("data/models/calibrated_secant.json", "secant", True),
+    ("data/models/paper.json", "secant", False),
+    ("data/models/calibrated.json", "implicit", False),
+    ("data/models/calibrated.json", "implicit", True),
+    ("data/models/paper.json", "implicit", False),
 ]
 
 
@@ -64,11 +68,11 @@ def build(tree, where, jobs):
     return exe
 
 
-def count(exe, model, rule, updates, scratch):
+def count(exe, model, rule, off_path, updates, scratch):
     """(instructions per update, mean iterations, checksum) of one run under callgrind."""
     out = run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
                f"--callgrind-out-file={os.path.join(scratch, 'callgrind.out')}",
-               exe, os.path.join(ROOT, model), rule, str(updates)])
+               exe, os.path.join(ROOT, model), rule, str(updates)] + (["off-path"] if off_path else []))
     refs = re.search(r"I\s+refs:\s+([\d,]+)", out.stderr)
     its = re.search(r"mean_newton_iterations (\S+)", out.stdout)
     checksum = re.search(r"checksum (\S+)", out.stdout)
@@ -98,9 +102,10 @@ def main():
             run(["git", "-C", ROOT, "worktree", "add", "--detach", "-f", worktree, a.base])
             builds.insert(0, (a.base, build(worktree, os.path.join(a.workdir, "base"), a.jobs)))
         rows = []
-        for model, rule in CASES:
+        for model, rule, off_path in CASES:
             n = a.updates if rule == "secant" else a.implicit_updates
-            rows.append((model, rule, n, [count(exe, model, rule, n, a.workdir) for _, exe in builds]))
+            label = f"{os.path.basename(model)}, {rule}" + (", off the path" if off_path else "")
+            rows.append((label, n, [count(exe, model, rule, off_path, n, a.workdir) for _, exe in builds]))
     finally:
         if worktree:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", worktree], capture_output=True)
@@ -109,15 +114,15 @@ def main():
     if len(builds) == 1:
         print("| model, rule | updates | instructions per cold update | Newton iterations | checksum |")
         print("|---|---|---|---|---|")
-        for model, rule, n, ((ins, its, cs),) in rows:
-            print(f"| {os.path.basename(model)}, {rule} | {n} | {ins:.0f} | {its:.3f} | {cs} |")
+        for label, n, ((ins, its, cs),) in rows:
+            print(f"| {label} | {n} | {ins:.0f} | {its:.3f} | {cs} |")
     else:
         print(f"| model, rule | updates | instructions per cold update, {names[0]} → {names[1]} | Newton iterations "
               "| checksums, relative difference |")
         print("|---|---|---|---|---|")
-        for model, rule, n, ((i0, t0, c0), (i1, t1, c1)) in rows:
+        for label, n, ((i0, t0, c0), (i1, t1, c1)) in rows:
             diff = abs(float(c1) - float(c0)) / max(abs(float(c0)), 1e-300)
-            print(f"| {os.path.basename(model)}, {rule} | {n} | {i0:.0f} → {i1:.0f} ({100 * (i1 / i0 - 1):+.1f} %) "
+            print(f"| {label} | {n} | {i0:.0f} → {i1:.0f} ({100 * (i1 / i0 - 1):+.1f} %) "
                   f"| {t0:.3f} → {t1:.3f} | {diff:.1e} |")
 
 
