@@ -530,18 +530,25 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     xs[2] = 0.0;
   };
   // The start at the old stress (the secant rule's, and the implicit rule's held return).
-  // Its stress is the old one scaled by the growth of p_a that the step's compaction gives,
-  // p = s p_n and tau = s tau_n with s = p_a(rho_plast_n + rho_new e^p) / p_a(rho_plast_n),
+  // Its pressure is the old one scaled by the growth of p_a that the step's compaction gives,
+  // p = s p_n with s = p_a(rho_plast_n + rho_new e^p) / p_a(rho_plast_n),
   // e^p = (p_tr - s p_n) / K (the residual's own split; s = 1 where the trial does not compact).
   // On a proportional path the stress moves along its ratio with the surface it lies on; from
   // the unscaled old stress the first two Newton steps of a cold update only approached the root
   // (max |R| 0.1 -> 0.02 -> 5e-4 on bench material's states) before converging quadratically.
-  // The fixed point in s contracts by (p_n / K) rho_new d ln p_a / d rho_plast: two passes (one
-  // left the paper's model at 3.32 iterations per cold update instead of 3.04, the calibrated
-  // one at 3.32 instead of 3.21). Bench material's cold updates on calibrated_secant.json 3.91
-  // -> 3.18 iterations, the 14 processes' point runs 23471 -> 14574 ("1:1" 2188 -> 337); the
-  // implicit rule's held return (one root, so only its iterations change) 8.69 -> 8.36, and
-  // calibrate reproduces calibrated.json (docs/material.md, "Stress tests and speed").
+  // s solves g(s) = s - p_a(rho_plast_n + rho_new e^p(s)) / p_a(rho_plast_n) = 0 by two Newton
+  // passes from 1 (g' = 1 + (p_a / p_a_n) d ln p_a / d rho_plast rho_new p_n / K >= 1). The
+  // fixed point s <- p_a(...) / p_a_n that did it before (session 26) contracts only by
+  // (p_n / K) rho_new d ln p_a / d rho_plast, which passes 1 on dense states (ln p_a is steep
+  // there): its two passes left the start 2.5 % off in p at p = 1.7 GPa on "1:1" (5 iterations).
+  // The deviator follows the last step's stress path, tau = tau_n + (p - p_n) dtau / dp, where
+  // that path compacted with |dtau| <= dp (History::dir_p, dir_tau; else the ratio is kept,
+  // tau = s tau_n): a proportional path's stress ratio is not the surface's to keep where its
+  // shape changes with rho_plast. Bench material's cold updates on calibrated_secant.json 3.18 ->
+  // 2.27 iterations (off the path 3.21 -> 2.59), paper.json 2.96 -> 2.06; the fuzz's 3.33 ->
+  // 2.97 (2.91 with the ratio kept everywhere, whose random increments do not follow their
+  // state's last path; 3.06 with slopes up to 10) and its substepped returns 1131 -> 668 of 2e5
+  // (docs/material.md, "Stress tests and speed").
   // Its plastic multiplier takes the whole rest of the increment as plastic,
   // |((p_tr - p) / K, (tau_tr - tau) / 2G)| (the flow direction is a unit vector in (p, tau)).
   // With lambda = 0 there, R0 and R1 are the trial's whole excess over the start, O(1) on a soft
@@ -557,10 +564,16 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     for (int pass = 0; pass < 2 && h.p_n > 0.0; ++pass) {
       const double ep = (t.p - scale * h.p_n) / K;
       if (!(ep > 0.0)) break;
-      scale = std::min(surface_.apex().p_a_GPa(rp_n + rho_new * ep) / y0.p_a, t.p / h.p_n);
+      double ln_pa, dln_pa;
+      surface_.apex().evaluate(rp_n + rho_new * ep, ln_pa, dln_pa);
+      const double grown = std::exp(ln_pa) / y0.p_a;
+      const double slope = 1.0 + grown * dln_pa * rho_new * h.p_n / K;
+      scale = std::min(scale - (scale - grown) / slope, t.p / h.p_n);
     }
     xs[0] = scale * h.p_n;
     xs[1] = t.isotropic ? 0.0 : scale * h.tau_n;
+    if (!t.isotropic && h.dir_p > 0.0 && std::fabs(h.dir_tau) <= h.dir_p)
+      xs[1] = std::max(h.tau_n + (xs[0] - h.p_n) * h.dir_tau / h.dir_p, 0.0);
     const double ev = (t.p - xs[0]) / K, gv = t.isotropic ? 0.0 : (tau_s - xs[1]) / G2;
     xs[2] = std::sqrt(ev * ev + gv * gv);
   };
