@@ -592,14 +592,18 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     }
     return solve3(J, R);
   };
-  // Newton with a backtracking line search from xs; on success x and o hold the solution.
-  auto newton = [&](const double* xs, int max_iterations) {
+  // Newton with a backtracking line search from xs; on success x and o hold the solution, its
+  // scaled residuals below `accept` (the return's tolerance where 0: a caller that wants a start
+  // only asks for less).
+  auto newton = [&](const double* xs, int max_iterations, double accept_below = 0.0) {
+    const double accept = std::max(accept_below, tol);
     std::copy(xs, xs + 3, x);
     o = eval3(x);
     double phi = merit(o);
     int crawled = 0;  // steps accepted only after kCrawlHalvings or more halvings
     for (int it = 0; it < max_iterations; ++it) {
-      if (std::fabs(o.R[0]) < tol && std::fabs(o.R[1]) < tol && std::fabs(o.R[2]) < tol) return x[2] >= -1e-14;
+      if (std::fabs(o.R[0]) < accept && std::fabs(o.R[1]) < accept && std::fabs(o.R[2]) < accept)
+        return x[2] >= -1e-14;
       ++res.iterations;
       const Eigen::Vector3d dx = newton_step(o);
       if (!dx.allFinite()) return false;
@@ -726,12 +730,19 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // point driver's Newton iterations on the sheared processes fell 2-8x. Where the held return
   // does not converge from the old stress (large increments), it starts from the trial; where
   // the implicit Newton fails from its root, the trial start below is tried as before.
+  // The held root is only the implicit Newton's start, so its Newton stops at scaled residuals
+  // of 1e-5 (the implicit Newton converges quadratically from there as from the root): bench
+  // material's cold updates 6.24 -> 5.27 iterations on the paper's model, 7.91 -> 6.99 on the
+  // calibrated one, with the same results (checksums of the 256 states equal to 15 digits;
+  // 1e-3 gave 5.3 / 6.9 but a start that far from the held root may sit in another root's basin
+  // where the implicit return has several).
   if (!converged && !secant_rule && !t.isotropic) {
     c.direction = detail::Context::Direction::held;
     double x_old[3];
     hardened_old_start(x_old);
-    bool held_ok = newton(x_old, std::min(15, options_.max_iterations));
-    if (!held_ok) held_ok = newton(x_start, options_.max_iterations);
+    constexpr double held_start_accept = 1e-5;
+    bool held_ok = newton(x_old, std::min(15, options_.max_iterations), held_start_accept);
+    if (!held_ok) held_ok = newton(x_start, options_.max_iterations, held_start_accept);
     c.direction = detail::Context::Direction::step;
     if (held_ok) {
       const double x_held[3] = {x[0], x[1], x[2]};

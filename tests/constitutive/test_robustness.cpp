@@ -369,8 +369,9 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   // Newton crawled on to 40 iterations first: on this pinned model 1215 iterations over the 126
   // updates, 98 at most; with it 1148 and 78 (1061 and 76 with session 25's plastic-multiplier
   // start of the held return, 1053 and 73 with its polish in the angle search, 1006 and 71 with
-  // session 26's start scaled by the compaction's growth of p_a). Iterations, not time: a cost
-  // that could regress.
+  // session 26's start scaled by the compaction's growth of p_a, 848 and 70 with session 29's
+  // Newton for that scale, the start's tau along the last path and the held return stopped at
+  // 1e-5 as a start). Iterations, not time: a cost that could regress.
   UpdateOptions o;
   o.flow_direction = FlowDirection::implicit;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
@@ -393,7 +394,7 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
       worst = std::max(worst, r.iterations);
     }
   INFO("iterations: " << total << " in all, " << worst << " at most");
-  CHECK(total <= 1110);
+  CHECK(total <= 930);
   CHECK(worst <= 80);
 }
 
