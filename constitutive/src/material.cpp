@@ -594,16 +594,19 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   };
   // Newton with a backtracking line search from xs; on success x and o hold the solution, its
   // scaled residuals below `accept` (the return's tolerance where 0: a caller that wants a start
-  // only asks for less).
+  // only asks for less). The plastic multiplier of a solution is >= 0 to within what the
+  // accepted residual leaves of it (R0 = (p_tr - p - K lambda m_p) / scale): a start stopped at
+  // 1e-5 next to lambda = 0 is the start the root there would have been.
   auto newton = [&](const double* xs, int max_iterations, double accept_below = 0.0) {
     const double accept = std::max(accept_below, tol);
+    const double lambda_floor = accept > tol ? -accept * c.scale / K : -1e-14;
     std::copy(xs, xs + 3, x);
     o = eval3(x);
     double phi = merit(o);
     int crawled = 0;  // steps accepted only after kCrawlHalvings or more halvings
     for (int it = 0; it < max_iterations; ++it) {
       if (std::fabs(o.R[0]) < accept && std::fabs(o.R[1]) < accept && std::fabs(o.R[2]) < accept)
-        return x[2] >= -1e-14;
+        return x[2] >= lambda_floor;
       ++res.iterations;
       const Eigen::Vector3d dx = newton_step(o);
       if (!dx.allFinite()) return false;
