@@ -398,6 +398,48 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   CHECK(worst <= 80);
 }
 
+TEST_CASE("secant rule: a cold return from the old stress converges in two or three iterations", "[robustness][secant]") {
+  // The crawl test's states (loaded along a process at d eps_zz = -0.001 to p_z in 0.05 ... 4 GPa)
+  // with the secant rule: the next increment as it is and changed by up to 1 % per component
+  // (off the fabric, as a pressing's first updates are). The start scales the old pressure by the
+  // growth of p_a (material.cpp, hardened_old_start): with session 26's fixed point for that
+  // scale, which does not contract on dense states, 401 / 409 iterations over the 126 updates
+  // each, 5 / 5 at most; with session 29's Newton for it and tau along the last path 281 / 320,
+  // 3 / 3 at most. Iterations, not time: a cost that could regress.
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::secant;
+  const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
+  const double kappas[][2] = {{1, 1}, {0.5, 1}, {0, 1}, {0, 0.5}, {0, 0}, {0, -0.3}};
+  long total[2] = {0, 0};
+  int worst[2] = {0, 0};
+  for (const auto& k : kappas)
+    for (int i = 0; i <= 20; ++i) {
+      const double pz = 0.05 * std::pow(80.0, i / 20.0);
+      MaterialState s = mat.initial_state(0.32), next;
+      const Vector6 de = testing::diagonal_increment(k[0], k[1], 1.0, -0.001);
+      for (int n = 0; n < 5000 && -s.stress(2, 2) < pz; ++n) {
+        REQUIRE(mat.update(s, de, next, nullptr).success);
+        s = next;
+      }
+      Vector6 off = de;
+      for (int j = 0; j < 6; ++j) off[j] *= 1.0 + 0.01 * std::sin(1.0 + 7.0 * j + 3.0 * i);
+      const Vector6 increments[2] = {de, off};
+      for (int v = 0; v < 2; ++v) {
+        const UpdateResult r = mat.update(s, increments[v], next, nullptr);
+        REQUIRE(r.success);
+        CHECK(r.plastic);
+        total[v] += r.iterations;
+        worst[v] = std::max(worst[v], r.iterations);
+      }
+    }
+  INFO("iterations along the path: " << total[0] << " in all, " << worst[0] << " at most; off it: " << total[1]
+                                      << ", " << worst[1]);
+  CHECK(total[0] <= 310);
+  CHECK(total[1] <= 350);
+  CHECK(worst[0] <= 4);
+  CHECK(worst[1] <= 4);
+}
+
 TEST_CASE("secant rule: a return from the old stress of a loose state converges in a few iterations", "[robustness][secant]") {
   // The start at the old stress carries the whole increment as its plastic multiplier
   // (material.cpp, hardened_old_start). With lambda = 0 there the first Newton steps overshot on
