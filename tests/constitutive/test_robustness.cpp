@@ -361,6 +361,34 @@ TEST_CASE("random small increments from soft low-density states: no failure, exa
   CHECK(bad == 0);
 }
 
+namespace {
+
+/// bench material's kind of state: loaded along a process at d eps_zz = -0.001 from rho = 0.32
+/// to p_z = 0.05 ... 4 GPa (21 levels, log-uniform; `level` 0 ... 20), with that increment `de`
+struct LoadedState {
+  MaterialState s;
+  Vector6 de;
+  int level;
+};
+std::vector<LoadedState> bench_like_states(const NanopowderMaterial& mat) {
+  const double kappas[][2] = {{1, 1}, {0.5, 1}, {0, 1}, {0, 0.5}, {0, 0}, {0, -0.3}};
+  std::vector<LoadedState> out;
+  for (const auto& k : kappas)
+    for (int i = 0; i <= 20; ++i) {
+      const double pz = 0.05 * std::pow(80.0, i / 20.0);
+      MaterialState s = mat.initial_state(0.32), next;
+      const Vector6 de = testing::diagonal_increment(k[0], k[1], 1.0, -0.001);
+      for (int n = 0; n < 5000 && -s.stress(2, 2) < pz; ++n) {
+        REQUIRE(mat.update(s, de, next, nullptr).success);
+        s = next;
+      }
+      out.push_back({s, de, i});
+    }
+  return out;
+}
+
+}  // namespace
+
 TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continued loading stays cheap", "[robustness][implicit]") {
   // The bench's kind of update: a state loaded along a process at d eps_zz = -0.001 to a p_z
   // between 0.05 and 4 GPa, then one more such increment. On 0.5:1 below 0.12 GPa the implicit
@@ -375,24 +403,16 @@ TEST_CASE("implicit rule: a Newton that crawls at a kink fails early so continue
   UpdateOptions o;
   o.flow_direction = FlowDirection::implicit;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
-  const double kappas[][2] = {{1, 1}, {0.5, 1}, {0, 1}, {0, 0.5}, {0, 0}, {0, -0.3}};
   long total = 0;
   int worst = 0;
-  for (const auto& k : kappas)
-    for (int i = 0; i <= 20; ++i) {
-      const double pz = 0.05 * std::pow(80.0, i / 20.0);
-      MaterialState s = mat.initial_state(0.32), next;
-      const Vector6 de = testing::diagonal_increment(k[0], k[1], 1.0, -0.001);
-      for (int n = 0; n < 5000 && -s.stress(2, 2) < pz; ++n) {
-        REQUIRE(mat.update(s, de, next, nullptr).success);
-        s = next;
-      }
-      const UpdateResult r = mat.update(s, de, next, nullptr);
-      REQUIRE(r.success);
-      CHECK(r.plastic);
-      total += r.iterations;
-      worst = std::max(worst, r.iterations);
-    }
+  for (const LoadedState& ls : bench_like_states(mat)) {
+    MaterialState next;
+    const UpdateResult r = mat.update(ls.s, ls.de, next, nullptr);
+    REQUIRE(r.success);
+    CHECK(r.plastic);
+    total += r.iterations;
+    worst = std::max(worst, r.iterations);
+  }
   INFO("iterations: " << total << " in all, " << worst << " at most");
   CHECK(total <= 930);
   CHECK(worst <= 80);
@@ -409,29 +429,21 @@ TEST_CASE("secant rule: a cold return from the old stress converges in two or th
   UpdateOptions o;
   o.flow_direction = FlowDirection::secant;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
-  const double kappas[][2] = {{1, 1}, {0.5, 1}, {0, 1}, {0, 0.5}, {0, 0}, {0, -0.3}};
   long total[2] = {0, 0};
   int worst[2] = {0, 0};
-  for (const auto& k : kappas)
-    for (int i = 0; i <= 20; ++i) {
-      const double pz = 0.05 * std::pow(80.0, i / 20.0);
-      MaterialState s = mat.initial_state(0.32), next;
-      const Vector6 de = testing::diagonal_increment(k[0], k[1], 1.0, -0.001);
-      for (int n = 0; n < 5000 && -s.stress(2, 2) < pz; ++n) {
-        REQUIRE(mat.update(s, de, next, nullptr).success);
-        s = next;
-      }
-      Vector6 off = de;
-      for (int j = 0; j < 6; ++j) off[j] *= 1.0 + 0.01 * std::sin(1.0 + 7.0 * j + 3.0 * i);
-      const Vector6 increments[2] = {de, off};
-      for (int v = 0; v < 2; ++v) {
-        const UpdateResult r = mat.update(s, increments[v], next, nullptr);
-        REQUIRE(r.success);
-        CHECK(r.plastic);
-        total[v] += r.iterations;
-        worst[v] = std::max(worst[v], r.iterations);
-      }
+  for (const LoadedState& ls : bench_like_states(mat)) {
+    Vector6 off = ls.de;
+    for (int j = 0; j < 6; ++j) off[j] *= 1.0 + 0.01 * std::sin(1.0 + 7.0 * j + 3.0 * ls.level);
+    const Vector6 increments[2] = {ls.de, off};
+    for (int v = 0; v < 2; ++v) {
+      MaterialState next;
+      const UpdateResult r = mat.update(ls.s, increments[v], next, nullptr);
+      REQUIRE(r.success);
+      CHECK(r.plastic);
+      total[v] += r.iterations;
+      worst[v] = std::max(worst[v], r.iterations);
     }
+  }
   INFO("iterations along the path: " << total[0] << " in all, " << worst[0] << " at most; off it: " << total[1]
                                       << ", " << worst[1]);
   CHECK(total[0] <= 310);
