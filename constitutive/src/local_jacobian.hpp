@@ -51,6 +51,10 @@ struct LocalEval {
   double rho_x[2] = {0, 0}, rho_y[6] = {0, 0, 0, 0, 0, 0};
   unsigned branches;  ///< LocalBranch bits
   double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
+  /// where the evaluation was condensed (Context::h_condense_below): the step from the h it was
+  /// taken at to the h it reports (h above), and the residual h - H(h) there; 0 where h is the
+  /// solved root
+  double h_step = 0.0, h_residual = 0.0;
   /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
   /// (the tangent's at the Newton's solution): ln p_a, its slope, p_a (the field above) and k at
   /// rho_plast = rho_key, and expm1(-k), expm1(k (x - 1)) at x = x_key.

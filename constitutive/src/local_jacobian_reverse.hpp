@@ -36,7 +36,7 @@ struct ReverseH {
 
 inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, LocalEval& cache) {
   // the surface exactly as residual_jacobian() forms it (one stage), so that its keys match
-  const SurfaceStage ss = surface_stage(c, rho, p, nullptr, cache);
+  const SurfaceStage ss = surface_stage(c, rho, p, &cache, cache);
   const double pa = ss.pa, pa_r = ss.pa_r, inv_pa = ss.inv_pa, x = ss.x;
   const double t2 = ss.t2, k_r = ss.k_r;
   const double x_p = inv_pa, x_r = -x * pa_r * inv_pa;
@@ -81,7 +81,7 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
 /// that the caller's plain evaluation at the root reuses the surface's transcendental values.
 inline double solve_reverse_h_newton(const Context& c, const History& hist, double p, double tau, double rho_c,
                                      double tau_tr, double G2, double rev_c, ReverseH& H, LocalEval& cache,
-                                     bool& at_root) {
+                                     bool& at_root, double& h_step, double& h_residual) {
   auto F = [&](double hh, double* slope) {
     const double inv_h = 1.0 / hh, T = tau_tr * inv_h, G = G2 * inv_h * inv_h;
     const double gamma = (T - tau) / G;
@@ -101,6 +101,23 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
     if (!(h0 > 0.0 && h0 <= 1.0)) h0 = hist.h_start;
   } else {
     h0 = reverse_h(c, p, rho_c, rev_c, cache).h;
+  }
+  h_step = h_residual = 0.0;
+  if (c.h_condense_below > 0.0) {
+    // condensed (Context::h_condense_below): one evaluation where the prediction is that close
+    double slope;
+    const double f = F(h0, &slope), step = f / slope, next = h0 - step;
+    const bool exact = std::fabs(f) <= 4.5e-16;
+    if (exact || (std::fabs(step) <= c.h_condense_below * h0 && next > 0.0 && next <= 1.0)) {
+      at_root = true;
+      h_step = exact ? 0.0 : step;
+      h_residual = exact ? 0.0 : f;
+      hist.h_start = h0 - h_step;
+      hist.h_at_p = p;
+      hist.h_at_tau = tau;
+      return h0;
+    }
+    if (next > 0.0) h0 = std::min(next, 1.0);  // the Newton goes on from its first step
   }
   const double h = newton_reverse_h(F, h0, &at_root);
   hist.h_start = h;
@@ -127,15 +144,20 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   // follows the scaled tau, so h = H(p, rho_plast(p, tau, T(h), G(h))): h is solved first
   // (solve_reverse_h_newton) and its gradient below is the implicit one.
   const bool sheared = shear_hardening_on(c, hist);
-  LocalEval cache;
+  // h's surface evaluations leave their transcendental values in `s` itself, where the plain
+  // evaluation below reuses them (surface_stage reads each before it overwrites it). Those of
+  // an earlier evaluation of this return are as good: pure functions of their keys, the shear
+  // offset's of the return's fixed History as well.
+  LocalEval& cache = s;
   ReverseH H;
   double h;
   bool at_root = false;
+  double h_step = 0.0, h_residual = 0.0;
   if (!sheared) {
     H = reverse_h(c, p, rho_c, rev_c, cache);
     h = H.h;
   } else {
-    h = solve_reverse_h_newton(c, hist, p, tau, rho_c, tau_tr, G2, rev_c, H, cache, at_root);
+    h = solve_reverse_h_newton(c, hist, p, tau, rho_c, tau_tr, G2, rev_c, H, cache, at_root, h_step, h_residual);
   }
   const double inv_h = 1.0 / h;
   const double T = tau_tr * inv_h, G = G2 * inv_h * inv_h, N = tau_n * inv_h;
@@ -160,6 +182,13 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
   const double T_p = -T * H_p * inv_h, G_p = -2.0 * G * H_p * inv_h, N_p = -N * H_p * inv_h;
   const double T_t = -T * H_t * inv_h, G_t = -2.0 * G * H_t * inv_h, N_t = -N * H_t * inv_h;
   const double R1s = s.R[1];
+  // a condensed evaluation (h_step != 0): R at h - h_step to first order, dR/dh = dR/d(T, G, N)
+  // d(T, G, N)/dh with R1 = h R1s (its error is h_step^2: below rounding where it is used)
+  double dR_dh[3] = {0.0, 0.0, 0.0};
+  if (h_step != 0.0) {
+    for (int i = 0; i < 3; ++i) dR_dh[i] = -(s.B[i][1] * T + 2.0 * s.B[i][3] * G + s.B[i][5] * N) * inv_h;
+    dR_dh[1] = h * dR_dh[1] + R1s;
+  }
   double B[3][6];
   if constexpr (with_inputs) {
     // ... and along each input (from s.B before the rows are rescaled below)
@@ -197,6 +226,12 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
       for (int j = 0; j < 6; ++j) s.B[i][j] = B[i][j];
   }
   s.h = h;
+  s.h_step = h_step;
+  s.h_residual = h_residual;
+  if (h_step != 0.0) {
+    for (int i = 0; i < 3; ++i) s.R[i] -= dR_dh[i] * h_step;
+    s.h = h - h_step;
+  }
 }
 
 /// The same into a ReverseEval (with_inputs = false leaves its gradient as it was).

@@ -75,6 +75,12 @@ struct Context {
   /// depends on the increment), rev_m2 = |m|^2, rev_limit = ratio x tau_load [GPa].
   bool h_of_p = false;
   double rev_m2 = 0, rev_limit = 0;
+  /// With shear hardening h solves h = H(p, rho_plast(h)) at every evaluation. Where the first
+  /// Newton step of that solve from its prediction is below h_condense_below h, the evaluation
+  /// stays at the predicted h and corrects R by dR/dh times that step (its error is the step
+  /// squared): the return's Newton on (p, tau, lambda) then runs as the joint Newton on
+  /// (p, tau, lambda, h) would (local_jacobian_reverse.hpp). 0: h solved to rounding each time.
+  double h_condense_below = 0;
   double well_posed_beta = 0.1;
   double dilatant_blend = 0.02;
   /// Where the stress-path direction that sets t and omega comes from: this step's own stress

@@ -27,6 +27,20 @@ namespace {
 constexpr int kCrawlHalvings = 8;
 constexpr int kCrawlSteps = 3;
 
+// The secant rule's evaluations with shear hardening and `reference = loading` take h at its
+// linear prediction where the solve's first step from there is below this (relative), and
+// correct R by dR/dh times that step (local_jacobian_reverse.hpp): one solve of h = H(h) of
+// about two evaluations fewer. A return is accepted only where the residual h - H(h) of its
+// evaluation is below what the solve of h accepts at a settled step (1e-12, newton_reverse_h in
+// local_problem.hpp), so the state it ends on is one the solved return could end on. (A step
+// below 1e-13 h, the solve's other test, is no criterion at the end: where h = H(h) is badly
+// conditioned its rounding alone is above it, and the Newton, its residual at rounding, could not
+// finish: a fuzz increment failed after 256 substeps.) The implicit rule keeps every solve to
+// rounding: its point runs switch between the roots of its return at such differences
+// (newton_reverse_h).
+constexpr double kHCondenseBelow = 1e-8;
+constexpr double kHResidualAccepted = 1e-12;
+
 // -J^-1 R of the local Newton: the adjugate for a well-conditioned 3x3 (a third of the cost of a
 // pivoted LU, which the profile showed), the pivoted LU when the determinant is small against
 // the product of the row norms.
@@ -443,6 +457,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   detail::Context c = *context_;
   c.apex = &surface_.apex();  // this object's (a copied material shares the context)
   c.h_of_p = h_of_p;
+  if (options_.flow_direction == FlowDirection::secant && options_.condense_reverse_h)
+    c.h_condense_below = kHCondenseBelow;
   c.rev_m2 = rs.m2;
   c.rev_limit = params_.reverse.ratio * old.tau_load;
   c.scale = std::max(y0.p_a, std::fabs(t.p));
@@ -481,9 +497,10 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
                                       e);
   };
-  // every path returns `r` (one LocalEval, constructed in the caller's variable)
-  auto eval3 = [&](const double* xv, bool inputs = false) {
-    detail::LocalEval r;
+  // into the caller's `r`, which keeps what an evaluation does not write (B and rho_y without
+  // the inputs, h where it does not follow p): a LocalEval returned by value was constructed and
+  // copied once more per evaluation, 4 % of a cold update's instructions
+  auto eval3 = [&](const double* xv, detail::LocalEval& r, bool inputs = false) {
     if (h_of_p) {
       // h follows p (local_jacobian_reverse.hpp), with the unscaled tau_tr, 2G and tau_n; its R1
       // is in the units of R0 already. With the input partials where the tangent may take the
@@ -496,7 +513,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
         detail::residual_jacobian_reverse<false>(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new,
                                                  tau_old, rs.c, r, nullptr);
       }
-      return r;
+      return;
     }
     if (inputs) {
       detail::residual_jacobian<true>(c, h, xv[0], xv[1], xv[2], t.p, tau_s, K, G2, rho_new, h.tau_n, r);
@@ -517,7 +534,6 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       r.R[1] *= hs;
       for (double& d : r.J[1]) d *= hs;
     }
-    return r;
   };
   auto merit = [](const detail::LocalEval& r) { return r.R[0] * r.R[0] + r.R[1] * r.R[1] + r.R[2] * r.R[2]; };
   auto admissible = [&](const detail::LocalEval& r) {
@@ -601,11 +617,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const double accept = std::max(accept_below, tol);
     const double lambda_floor = accept > tol ? -accept * c.scale / K : -1e-14;
     std::copy(xs, xs + 3, x);
-    o = eval3(x);
+    eval3(x, o);
     double phi = merit(o);
     int crawled = 0;  // steps accepted only after kCrawlHalvings or more halvings
     for (int it = 0; it < max_iterations; ++it) {
-      if (std::fabs(o.R[0]) < accept && std::fabs(o.R[1]) < accept && std::fabs(o.R[2]) < accept)
+      if (std::fabs(o.R[0]) < accept && std::fabs(o.R[1]) < accept && std::fabs(o.R[2]) < accept &&
+          std::fabs(o.h_residual) <= kHResidualAccepted)
         return x[2] >= lambda_floor;
       ++res.iterations;
       const Eigen::Vector3d dx = newton_step(o);
@@ -616,14 +633,15 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       // solution (1e-5: the bench's last residuals before the solution are 1e-6 ... 1e-10)
       const bool likely_last = eval_inputs_possible && std::fabs(o.R[0]) < 1e-5 && std::fabs(o.R[1]) < 1e-5 &&
                                std::fabs(o.R[2]) < 1e-5;
+      // each trial is evaluated into `o` itself: a rejected one leaves x and phi as they were,
+      // and where the line search fails no caller reads o (it evaluates anew or restores it)
       for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
         const double xt[3] = {x[0] + alpha * dx[0], x[1] + alpha * dx[1], x[2] + alpha * dx[2]};
-        const detail::LocalEval ot = eval3(xt, likely_last && ls == 0);
-        if (!admissible(ot)) continue;
-        const double phit = merit(ot);
+        eval3(xt, o, likely_last && ls == 0);
+        if (!admissible(o)) continue;
+        const double phit = merit(o);
         if (phit <= (1.0 - 1e-4 * alpha) * phi) {
           std::copy(xt, xt + 3, x);
-          o = ot;
           phi = phit;
           accepted = true;
           crawled += ls >= kCrawlHalvings;
@@ -639,7 +657,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // is xs a solution of the implicit return (t, omega from its own path)?
   auto implicit_converged = [&](const double* xs) {
     c.direction = detail::Context::Direction::step;
-    const detail::LocalEval r = eval3(xs);
+    detail::LocalEval r;
+    eval3(xs, r);
     return std::fabs(r.R[0]) < tol && std::fabs(r.R[1]) < tol && std::fabs(r.R[2]) < tol && xs[2] >= -1e-14;
   };
   // The held return above the cone (below) has one root. A plain Newton towards it from xs that
@@ -653,8 +672,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     double xi[3] = {xs[0], xs[1], xs[2]};
     double previous_step = std::numeric_limits<double>::infinity();
     const double s = c.t_s_hi, line_norm = std::sqrt(1.0 + s * s);
+    detail::LocalEval r;
     for (int it = 0; it < 6; ++it) {
-      const detail::LocalEval r = eval3(xi);
+      eval3(xi, r);
       if (!admissible(r)) return false;
       ++res.iterations;
       const Eigen::Vector3d dx = newton_step(r);
@@ -778,7 +798,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     h.dir_tau = old.path_dtau;
     c.direction = detail::Context::Direction::step;
     if (above) {
-      o = eval3(x);
+      eval3(x, o);
       converged = true;
     } else if (converged) {
       std::copy(x_keep, x_keep + 3, x);
@@ -957,7 +977,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       c.direction = detail::Context::Direction::step;
       res.angle_search = true;
       std::copy(x_found, x_found + 3, x);
-      o = eval3(x);
+      eval3(x, o);
       converged = true;
     } else if (have_best) {
       // no implicit root (the path turns within the step, or the stress barely moves and its
@@ -970,7 +990,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       h.dir_p = std::cos(best_theta);
       h.dir_tau = std::sin(best_theta);
       std::copy(x_best, x_best + 3, x);
-      o = eval3(x);
+      eval3(x, o);
       converged = true;
     }
   }

@@ -34,6 +34,50 @@ void draw_shear_history(const ModelParameters& m, double v, History& h) {
   h.rho_plast_n += h.shear_applied;
 }
 
+// A random evaluation where h follows p (Context::h_of_p): fabric norms, trial directions
+// c = n . m across the whole range, reverse limits from 0.005 to twice p_a (the smallest clamp
+// the ratio at 0.02), every direction rule, in units of p_a(rho_plast_n).
+struct ReverseCase {
+  Context c;
+  History h;
+  double pa0, K, G2, rho_new, p, tau, lam, p_tr, tau_tr, tau_n, rev_c;
+};
+ReverseCase draw_reverse_case(const ModelParameters& m, const YieldSurface& surface, std::mt19937_64& rng,
+                              std::uniform_real_distribution<double>& u) {
+  constexpr double pi = 3.14159265358979323846;
+  ReverseCase rc{detail::make_context(m, surface), History{}, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  Context& c = rc.c;
+  History& h = rc.h;
+  const int dir = int(3 * u(rng));
+  c.direction = dir == 0 ? Context::Direction::step : dir == 1 ? Context::Direction::held : Context::Direction::state;
+  c.h_of_p = true;
+  h.rho_plast_n = 0.4 + 0.34 * u(rng);
+  draw_shear_history(m, u(rng), h);
+  const double pa0 = surface.apex().p_a_GPa(h.rho_plast_n), K = 20 * pa0 * std::pow(100.0, u(rng));
+  rc.pa0 = pa0;
+  rc.K = K;
+  rc.G2 = K * (0.1 + 1.9 * u(rng));
+  rc.rho_new = 0.3 + 0.5 * u(rng);
+  rc.p = pa0 * (-0.3 + 1.7 * u(rng));
+  rc.tau = pa0 * 1.2 * u(rng);
+  rc.lam = 0.3 * pa0 / K * u(rng);
+  rc.p_tr = rc.p + pa0 * (-0.3 + 1.3 * u(rng));
+  rc.tau_tr = rc.tau + pa0 * (0.05 + 1.3 * u(rng));
+  const double theta = pi * (2 * u(rng) - 1), r = pa0 * 0.3 * u(rng);
+  h.p_n = rc.p - r * std::cos(theta);
+  rc.tau_n = std::max(0.0, rc.tau - r * std::sin(theta));
+  h.tau_n = rc.tau_n;
+  const double held = pi * (2 * u(rng) - 1);
+  h.dir_p = std::cos(held);
+  h.dir_tau = std::sin(held);
+  c.scale = std::max(pa0, std::fabs(rc.p_tr));
+  c.rev_m2 = u(rng);
+  rc.rev_c = std::sqrt(c.rev_m2) * (2 * u(rng) - 1);
+  // down to 0.005 p_a: ratio = limit / tau_f reaches its clamp 0.02 (tau_f <~ 1.4 p_a)
+  c.rev_limit = pa0 * 0.005 * std::pow(400.0, u(rng));
+  return rc;
+}
+
 // Random points (p, tau, lambda) with random inputs and histories, in units of p_a(rho_plast_n):
 // p from tension through beyond the apex, stress paths of every angle (and receding ones), e^p
 // of both signs, rho_plast_n inside and outside the calibrated range.
@@ -160,10 +204,8 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
           "[return]") {
   // Context::h_of_p (`yield.reverse.reference = loading`): local_jacobian_reverse.hpp against the
   // template on Dual<9> with (p, tau, lambda, p_tr, tau_tr, K, 2G, rho_new, c) as variables, the
-  // way material.cpp used it before. Random fabric norms, trial directions c = n . m across the
-  // whole range, reverse limits from 0.005 to twice p_a (the smallest clamp the ratio at 0.02).
+  // way material.cpp used it before, on draw_reverse_case()'s evaluations.
   const std::string src = NANOPRESS_SOURCE_DIR;
-  constexpr double pi = 3.14159265358979323846;
   long total = 0, clamped = 0, unit_h = 0;
   double max_error = 0;
   for (const std::string& file : {src + "/data/models/calibrated.json", src + "/tests/data/model_steep_cap_small.json",
@@ -174,29 +216,11 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
     std::mt19937_64 rng(11);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     for (long n = 0; n < 20000; ++n) {
-      Context c = detail::make_context(m, surface);
-      const int dir = int(3 * u(rng));
-      c.direction = dir == 0 ? Context::Direction::step : dir == 1 ? Context::Direction::held : Context::Direction::state;
-      c.h_of_p = true;
-      History h;
-      h.rho_plast_n = 0.4 + 0.34 * u(rng);
-      draw_shear_history(m, u(rng), h);
-      const double pa0 = surface.apex().p_a_GPa(h.rho_plast_n), K = 20 * pa0 * std::pow(100.0, u(rng));
-      const double G2 = K * (0.1 + 1.9 * u(rng)), rho_new = 0.3 + 0.5 * u(rng);
-      const double p = pa0 * (-0.3 + 1.7 * u(rng)), tau = pa0 * 1.2 * u(rng), lam = 0.3 * pa0 / K * u(rng);
-      const double p_tr = p + pa0 * (-0.3 + 1.3 * u(rng)), tau_tr = tau + pa0 * (0.05 + 1.3 * u(rng));
-      const double theta = pi * (2 * u(rng) - 1), r = pa0 * 0.3 * u(rng);
-      h.p_n = p - r * std::cos(theta);
-      const double tau_n = std::max(0.0, tau - r * std::sin(theta));
-      h.tau_n = tau_n;
-      const double held = pi * (2 * u(rng) - 1);
-      h.dir_p = std::cos(held);
-      h.dir_tau = std::sin(held);
-      c.scale = std::max(pa0, std::fabs(p_tr));
-      c.rev_m2 = u(rng);
-      const double rev_c = std::sqrt(c.rev_m2) * (2 * u(rng) - 1);
-      // down to 0.005 p_a: ratio = limit / tau_f reaches its clamp 0.02 (tau_f <~ 1.4 p_a)
-      c.rev_limit = pa0 * 0.005 * std::pow(400.0, u(rng));
+      ReverseCase rc = draw_reverse_case(m, surface, rng, u);
+      Context& c = rc.c;
+      History& h = rc.h;
+      const double pa0 = rc.pa0, K = rc.K, G2 = rc.G2, rho_new = rc.rho_new, p = rc.p, tau = rc.tau, lam = rc.lam;
+      const double p_tr = rc.p_tr, tau_tr = rc.tau_tr, tau_n = rc.tau_n, rev_c = rc.rev_c;
       const detail::LocalOut<D9> d = detail::residual<D9>(
           c, h, D9::variable(p, 0), D9::variable(tau, 1), D9::variable(lam, 2), D9::variable(p_tr, 3),
           D9::variable(tau_tr, 4), D9::variable(K, 5), D9::variable(G2, 6), D9::variable(rho_new, 7), D9(tau_n),
@@ -259,4 +283,75 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
   CHECK(unit_h > 100);   // where phi <= 0 or g <= 0 (beyond the apex, tension)
   CHECK(total - unit_h > 40000);
   CHECK(clamped > 100);  // the ratio's clamp branch (h's partials in p and rho_plast vanish there)
+}
+
+TEST_CASE("return residual where h follows p: a condensed evaluation gives the solved one's residual and Jacobian",
+          "[return]") {
+  // Context::h_condense_below (the secant rule's 1e-8, material.cpp's kHCondenseBelow): where
+  // the solve of h = H(p, rho_plast(h)) from its linear prediction would take a first step below
+  // 1e-8 h, the evaluation stays at the prediction and corrects R by dR/dh times that step. An evaluation at x sets the prediction
+  // (History::h_start and its gradient); at x + dx, |dx| from 1e-7 to 1e-3 p_a, the condensed
+  // evaluation is compared with the solved one from the same prediction.
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  long condensed = 0, corrected = 0;
+  double largest_correction = 0, largest_error = 0;
+  for (const std::string& file : {src + "/data/models/calibrated.json", src + "/tests/data/model_shear_hardening.json"}) {
+    const ModelParameters m = read_model_file(file);
+    REQUIRE(m.shear.active());
+    const YieldSurface surface(m);
+    std::mt19937_64 rng(17);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (long n = 0; n < 20000; ++n) {
+      ReverseCase rc = draw_reverse_case(m, surface, rng, u);
+      if (!detail::shear_hardening_on(rc.c, rc.h)) continue;
+      detail::LocalEval first;
+      detail::residual_jacobian_reverse<false>(rc.c, rc.h, rc.p, rc.tau, rc.lam, rc.p_tr, rc.tau_tr, rc.K, rc.G2,
+                                               rc.rho_new, rc.tau_n, rc.rev_c, first, nullptr);
+      if (!(std::isfinite(first.R[0]) && std::isfinite(first.R[1]) && std::isfinite(first.R[2]))) continue;
+      const double d = rc.pa0 * 1e-7 * std::pow(1e4, u(rng)), a = 2 * u(rng) - 1, b = 2 * u(rng) - 1;
+      const double p = rc.p + d * a, tau = std::max(0.0, rc.tau + d * b), lam = rc.lam * (1 + 1e-3 * d / rc.pa0);
+      // both from the prediction the first evaluation left (History::h_start is mutable)
+      const History from_first = rc.h;
+      History solved_h = from_first, condensed_h = from_first;
+      Context condensing = rc.c;
+      condensing.h_condense_below = 1e-8;
+      detail::ReverseEval solved, cond;
+      detail::residual_jacobian_reverse(rc.c, solved_h, p, tau, lam, rc.p_tr, rc.tau_tr, rc.K, rc.G2, rc.rho_new,
+                                        rc.tau_n, rc.rev_c, solved);
+      detail::residual_jacobian_reverse(condensing, condensed_h, p, tau, lam, rc.p_tr, rc.tau_tr, rc.K, rc.G2,
+                                        rc.rho_new, rc.tau_n, rc.rev_c, cond);
+      if (!(std::isfinite(solved.e.R[0]) && std::isfinite(solved.e.R[1]) && std::isfinite(solved.e.R[2]))) continue;
+      REQUIRE(solved.e.h_step == 0.0);
+      if (cond.e.h_step == 0.0) continue;
+      ++condensed;
+      CHECK(std::fabs(cond.e.h_step) <= 1e-8 * cond.e.h / (1 - 1e-8));
+      // the solved h stops at a residual at rounding or at a settled step whose residual is below
+      // 1e-12 (newton_reverse_h): 4e-14 apart at most here
+      CHECK(cond.e.h == Approx(solved.e.h).epsilon(1e-13));
+      for (int i = 0; i < 3; ++i) {
+        // R in units of the scale, as the Newton's test of 1e-11 reads it (2.4e-13 apart at most
+        // here, what the solved h's own stop leaves); without the correction the condensed R
+        // would be off by dR/dh h_step, steps up to 1e-8 h
+        const double e = std::fabs(cond.e.R[i] - solved.e.R[i]);
+        largest_error = std::max(largest_error, e);
+        CHECK(e < 1e-12 * (1.0 + std::fabs(solved.e.R[i])));
+        double row = 1.0;
+        for (int j = 0; j < 3; ++j) row = std::max(row, std::fabs(solved.e.J[i][j]));
+        // J and B at the predicted h: off by dJ/dh h_step, up to 1e-5 of the row's largest entry
+        // on these random states (where the ratio's clamp or the apex is near), which only
+        // slows the Newton's quadratic convergence by as much
+        for (int j = 0; j < 3; ++j) CHECK(std::fabs(cond.e.J[i][j] - solved.e.J[i][j]) < 1e-4 * row);
+        for (int j = 0; j < 6; ++j) CHECK(std::fabs(cond.e.B[i][j] - solved.e.B[i][j]) < 1e-4 * row);
+      }
+      for (int j = 0; j < 6; ++j) CHECK(std::fabs(cond.h_y[j] - solved.h_y[j]) < 1e-4 * (1 + std::fabs(solved.h_y[j])));
+      const double step = std::fabs(cond.e.h_step);
+      largest_correction = std::max(largest_correction, step);
+      if (step > 1e-10) ++corrected;
+    }
+  }
+  INFO(condensed << " condensed evaluations, " << corrected << " with a step above 1e-10 h (largest "
+                 << largest_correction << "), largest residual difference " << largest_error);
+  CHECK(condensed > 2000);
+  CHECK(corrected > 200);
+  CHECK(largest_correction > 1e-10);
 }

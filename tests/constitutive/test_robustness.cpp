@@ -452,6 +452,46 @@ TEST_CASE("secant rule: a cold return from the old stress converges in two or th
   CHECK(worst[1] <= 4);
 }
 
+TEST_CASE("secant rule: returns with h condensed end on the solved return", "[robustness][secant]") {
+  // UpdateOptions::condense_reverse_h: the evaluations of a sheared, reverse-loaded return (the
+  // crawl test's states with their increments changed by up to 1 % per component, off the
+  // fabric) take h at its prediction where its solve is within 1e-8 of it (material.cpp,
+  // kHCondenseBelow). Against the returns with h solved to rounding at every evaluation: the
+  // same stress, rho_plast, shear offset and tangent, and no more iterations.
+  UpdateOptions solved_o, condensed_o;
+  solved_o.flow_direction = condensed_o.flow_direction = FlowDirection::secant;
+  solved_o.condense_reverse_h = false;
+  const NanopowderMaterial solved(fixture("model_refine_truth.json"), solved_o);
+  const NanopowderMaterial condensed(fixture("model_refine_truth.json"), condensed_o);
+  long iterations[2] = {0, 0};
+  int sheared = 0;
+  double largest = 0;
+  for (const LoadedState& ls : bench_like_states(solved)) {
+    Vector6 off = ls.de;
+    for (int j = 0; j < 6; ++j) off[j] *= 1.0 + 0.01 * std::sin(2.0 + 5.0 * j + 3.0 * ls.level);
+    MaterialState a, b;
+    Matrix6 Da, Db;
+    const UpdateResult ra = solved.update(ls.s, off, a, &Da);
+    const UpdateResult rb = condensed.update(ls.s, off, b, &Db);
+    REQUIRE(ra.success);
+    REQUIRE(rb.success);
+    iterations[0] += ra.iterations;
+    iterations[1] += rb.iterations;
+    if (ls.s.shear_offset > 0.0 && ls.s.density_plast < 0.54) ++sheared;
+    const double scale = std::max(1e-3, ra.plastic ? a.stress.norm() : 1.0);
+    const double e = (b.stress - a.stress).norm() / scale;
+    largest = std::max(largest, e);
+    CHECK(e < 1e-10);
+    CHECK(b.density_plast == Approx(a.density_plast).epsilon(1e-12));
+    CHECK(b.shear_offset == Approx(a.shear_offset).epsilon(1e-9).margin(1e-13));
+    CHECK((Db - Da).norm() < 1e-7 * Da.norm());
+  }
+  INFO("sheared states " << sheared << ", iterations solved / condensed " << iterations[0] << " / " << iterations[1]
+                         << ", largest stress difference " << largest);
+  CHECK(sheared > 20);
+  CHECK(iterations[1] <= iterations[0]);
+}
+
 TEST_CASE("secant rule: a return from the old stress of a loose state converges in a few iterations", "[robustness][secant]") {
   // The start at the old stress carries the whole increment as its plastic multiplier
   // (material.cpp, hardened_old_start). With lambda = 0 there the first Newton steps overshot on
