@@ -590,6 +590,21 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     xs[1] = t.isotropic ? 0.0 : scale * h.tau_n;
     if (!t.isotropic && h.dir_p > 0.0 && std::fabs(h.dir_tau) <= h.dir_p)
       xs[1] = std::max(h.tau_n + (xs[0] - h.p_n) * h.dir_tau / h.dir_p, 0.0);
+    // An old stress on the axis (an isotropic history, "1:1") given a deviatoric increment: tau
+    // grows from 0, where the surface's tau dependence is quadratic and the Newton's first step
+    // sees none of it (the bench's "1:1" states off the path: 2.42 iterations, 0.72 along it).
+    // The secant rule's start takes the linear split of tau_tr at the apex instead, tau = tau_tr /
+    // (1 + 2G lambda dm_tau/dtau), lambda = e^p: there (x = 1, phi = 0) n_tau = 2 tau / (p_a g^2
+    // |phi'(1)|) with g = tau1 + tau2 and |phi'(1)| = k / (1 - e^-k) (1 for k = 0), t_tau = tau / p
+    // and omega = omega1 clamped, on the old surface's shape: 1.42 iterations off the path (the
+    // implicit rule's held return keeps its start: its results stay those calibrated.json was
+    // fitted with).
+    if (options_.flow_direction == FlowDirection::secant && !t.isotropic && h.tau_n <= 1e-12 * h.p_n && xs[0] > 0.0) {
+      const double k = y0.k, dphi = k > 0.0 ? k / -std::expm1(-k) : 1.0, g = y0.tau1 + y0.tau2;
+      const double w = std::clamp(params_.flow.omega1, params_.flow.omega_min, params_.flow.omega_max);
+      const double dm_dtau = (1.0 - w) * 2.0 / (xs[0] * g * g * dphi) + w / xs[0];
+      xs[1] = tau_s / (1.0 + G2 * std::max((t.p - xs[0]) / K, 0.0) * dm_dtau);
+    }
     const double ev = (t.p - xs[0]) / K, gv = t.isotropic ? 0.0 : (tau_s - xs[1]) / G2;
     xs[2] = std::sqrt(ev * ev + gv * gv);
   };

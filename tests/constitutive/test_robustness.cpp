@@ -425,7 +425,8 @@ TEST_CASE("secant rule: a cold return from the old stress converges in two or th
   // growth of p_a (material.cpp, hardened_old_start): with session 26's fixed point for that
   // scale, which does not contract on dense states, 401 / 409 iterations over the 126 updates
   // each, 5 / 5 at most; with session 29's Newton for it and tau along the last path 281 / 320,
-  // 3 / 3 at most. Iterations, not time: a cost that could regress.
+  // 3 / 3 at most; with session 30's tau split at the apex for the "1:1" states, whose old stress
+  // has no deviator, 281 / 296. Iterations, not time: a cost that could regress.
   UpdateOptions o;
   o.flow_direction = FlowDirection::secant;
   const NanopowderMaterial mat(fixture("model_refine_truth.json"), o);
@@ -447,7 +448,7 @@ TEST_CASE("secant rule: a cold return from the old stress converges in two or th
   INFO("iterations along the path: " << total[0] << " in all, " << worst[0] << " at most; off it: " << total[1]
                                       << ", " << worst[1]);
   CHECK(total[0] <= 310);
-  CHECK(total[1] <= 350);
+  CHECK(total[1] <= 310);
   CHECK(worst[0] <= 4);
   CHECK(worst[1] <= 4);
 }
