@@ -79,6 +79,9 @@ inline ReverseH reverse_h(const Context& c, double p, double rho, double rev_c, 
 /// root is the Newton's last evaluation, `H` and `cache` hold that evaluation (`at_root` true):
 /// its rho_plast is formed as residual_jacobian() forms it from T = tau_tr / h and G = 2G / h^2, so
 /// that the caller's plain evaluation at the root reuses the surface's transcendental values.
+/// Condensed (Context::h_condense_below > 0, the first Newton step from the prediction below it
+/// relative): the prediction itself is returned, evaluated (`at_root` true), with that step in
+/// `h_step` and the residual h - H(h) there in `h_residual`; both 0 where h is solved.
 inline double solve_reverse_h_newton(const Context& c, const History& hist, double p, double tau, double rho_c,
                                      double tau_tr, double G2, double rev_c, ReverseH& H, LocalEval& cache,
                                      bool& at_root, double& h_step, double& h_residual) {
