@@ -322,20 +322,24 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
 }
 
 double NanopowderMaterial::unloading_level(const MaterialState& s, const YieldPoint& y) const {
+  const Vector6 sigma = to_mandel(s.stress);
+  return unloading_level(sigma, pressure(sigma), tau_norm(sigma), s.fabric, y);
+}
+
+double NanopowderMaterial::unloading_level(const Vector6& sigma, double p, double tau, const Vector6& fabric,
+                                           const YieldPoint& y) const {
   // On the surface s = 1, the probe moduli. Measured against the forward surface (h = 1) also in
   // reverse loading: the softening is how far the compact has been unloaded from where it was
   // pressed, and a state on the reverse surface near p = 0 is as unloaded as the DEM's "0;0" end
   // (docs/material.md).
-  const Vector6 sigma = to_mandel(s.stress);
-  const double p = pressure(sigma), tau = tau_norm(sigma);
   if (YieldSurface::f(p, tau, y) >= -options_.tolerance) return 1.0;
   // `forward`: only the part of the deviator along the fabric (the direction the compact was
   // pressed in) counts, so a reversed deviator left at the end of a sheared unloading does not
   // hold the level up; on the forward surface the deviator lies along the fabric and s = 1
   double tau_level = tau;
-  const double fabric_norm = s.fabric.norm();
+  const double fabric_norm = fabric.norm();
   if (params_.elastic.unload_level == ElasticParameters::UnloadLevel::forward && fabric_norm > 0.0)
-    tau_level = std::clamp(deviator(sigma).dot(s.fabric) / fabric_norm, 0.0, tau);
+    tau_level = std::clamp(deviator(sigma).dot(fabric) / fabric_norm, 0.0, tau);
   return YieldSurface::level_ratio(p, tau_level, y);
 }
 
@@ -352,12 +356,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.rho_new = old.density * std::exp(-t.tr);
   t.dev_de = deviator(de);
   const Vector6 s_old = to_mandel(old.stress);
+  const double p_old = pressure(s_old), tau_old_norm = tau_norm(s_old);
   const double rp_n = old.density_plast;
   const double rc_n = rp_n - old.shear_applied;  // the compaction's own (ShearHardening)
   const YieldPoint y0 = surface_.at(rp_n);  // one p_a lookup for every use below
   // the level of the start-of-step stress: fixed over the increment, so the tangent keeps its
   // form (first order in the step, as the return itself)
-  const double level = params_.elastic.unload_softening() ? unloading_level(old, y0) : 1.0;
+  const double level =
+      params_.elastic.unload_softening() ? unloading_level(s_old, p_old, tau_old_norm, old.fabric, y0) : 1.0;
   t.mod = increment_moduli(params_.elastic, old.density, t.rho_new, level);
   t.stress = s_old + (t.mod.K_GPa * t.tr) * I1() + t.mod.G2_GPa * t.dev_de;
   t.p = pressure(t.stress);
@@ -463,8 +469,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   c.rev_m2 = rs.m2;
   c.rev_limit = params_.reverse.ratio * old.tau_load;
   c.scale = std::max(y0.p_a, std::fabs(t.p));
-  const double tau_old = t.isotropic ? 0.0 : tau_norm(s_old);
-  History h{pressure(s_old), tau_old / hs, rp_n, old.path_dp, old.path_dtau};
+  const double tau_old = t.isotropic ? 0.0 : tau_old_norm;
+  History h{p_old, tau_old / hs, rp_n, old.path_dp, old.path_dtau};
   h.shear_delta = old.shear_offset;
   h.shear_applied = old.shear_applied;
   if (t.isotropic) h.tau_n = 0.0;  // no deviator direction to measure a tau increment along

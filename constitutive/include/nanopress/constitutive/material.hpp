@@ -171,8 +171,10 @@ class NanopowderMaterial {
   const YieldSurface& surface() const { return surface_; }
 
  private:
-  /// the level ratio s of the softening at state `s` (YieldPoint of its rho_plast)
+  /// the level ratio s of the softening at state `s` (YieldPoint of its rho_plast); its stress
+  /// `sigma` (Mandel) with p and tau where the caller has them
   double unloading_level(const MaterialState& s, const YieldPoint& y) const;
+  double unloading_level(const Vector6& sigma, double p, double tau, const Vector6& fabric, const YieldPoint& y) const;
   UpdateResult single_step(const MaterialState& old, const Vector6& de, MaterialState& out, Matrix6* D,
                            const ReturnStart* start = nullptr) const;
 
