@@ -51,9 +51,10 @@ struct LocalEval {
   double rho_x[2] = {0, 0}, rho_y[6] = {0, 0, 0, 0, 0, 0};
   unsigned branches;  ///< LocalBranch bits
   double h = 1.0;     ///< the reverse-loading scale where it follows p (material.cpp), else 1
-  /// where the evaluation was condensed (Context::h_condense_below): the step from the h it was
-  /// taken at to the h it reports (h above), and the residual h - H(h) there; 0 where h is the
-  /// solved root
+  /// where the evaluation was condensed (Context::h_condense_below): h above is the h it was taken
+  /// at minus h_step (the first Newton step of h = H(h) from there), h_residual that h - H(h);
+  /// R is corrected to the reported h, everything else (J, B, rho_plast, p_a, omega) is at the
+  /// h it was taken at, |h_step| = |h_residual / slope| away. Both 0 where h is the solved root
   double h_step = 0.0, h_residual = 0.0;
   /// The transcendental values of this evaluation, for an evaluation at the same point to reuse
   /// (the tangent's at the Newton's solution): ln p_a, its slope, p_a (the field above) and k at
@@ -131,6 +132,9 @@ inline SurfaceStage surface_stage(const Context& c, double rho, double p, const 
     cache.em_k = E;
     const double u = x - 1.0;
     if (u > 0.0) {  // the tangent at the apex
+      // no expm1(k (x - 1)) here: an earlier one at another rho_plast must not match its x later
+      // (the return's cache outlives one evaluation, local_jacobian_reverse.hpp)
+      cache.x_key = std::numeric_limits<double>::quiet_NaN();
       st.beyond_apex = true;
       st.dphi = st.phi_x = k * inv_em;
       st.phi = u * st.dphi;

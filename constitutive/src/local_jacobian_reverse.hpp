@@ -131,8 +131,9 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
 
 /// R, dR/dx and dR/dy of local_problem.hpp's residual with Context::h_of_p, at x = (p, tau, lam),
 /// tau the scaled tau (the actual deviator norm is h tau); tau_tr, G2 and tau_n unscaled.
-/// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B, h_p, h_t and h_y are left as
-/// they were), a third less work: the plain evaluation skips its inputs' rho_plast paths.
+/// `with_inputs = false`: R and dR/dx only (the Newton's iterations; B then holds the plain
+/// evaluation's columns, not composed with h, and h_p, h_t, h_y are left as they were), a third
+/// less work: the plain evaluation skips its inputs' rho_plast paths.
 /// `s` receives the evaluation (ReverseEval::e) and `out` h's gradient; with_inputs = false
 /// needs no `out` (nullptr): the return's Newton evaluates straight into its own LocalEval, one
 /// copy of it fewer per evaluation.

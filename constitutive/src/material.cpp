@@ -504,9 +504,10 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     detail::residual_jacobian_reverse(c, h, xv[0], xv[1], xv[2], t.p, t.tau, K, t.mod.G2_GPa, rho_new, tau_old, rs.c,
                                       e);
   };
-  // into the caller's `r`, which keeps what an evaluation does not write (B and rho_y without
-  // the inputs, h where it does not follow p): a LocalEval returned by value was constructed and
-  // copied once more per evaluation, 4 % of a cold update's instructions
+  // into the caller's `r`, which keeps what an evaluation does not write (B and rho_y where the
+  // plain evaluation runs without the inputs, h where it does not follow p): a LocalEval returned
+  // by value was constructed and copied once more per evaluation, 4 % of a cold update's
+  // instructions
   auto eval3 = [&](const double* xv, detail::LocalEval& r, bool inputs = false) {
     if (h_of_p) {
       // h follows p (local_jacobian_reverse.hpp), with the unscaled tau_tr, 2G and tau_n; its R1
@@ -642,10 +643,18 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     eval3(x, o);
     double phi = merit(o);
     int crawled = 0;  // steps accepted only after kCrawlHalvings or more halvings
+    auto converged_at = [&](const detail::LocalEval& r) {
+      return std::fabs(r.R[0]) < accept && std::fabs(r.R[1]) < accept && std::fabs(r.R[2]) < accept;
+    };
     for (int it = 0; it < max_iterations; ++it) {
-      if (std::fabs(o.R[0]) < accept && std::fabs(o.R[1]) < accept && std::fabs(o.R[2]) < accept &&
-          std::fabs(o.h_residual) <= kHResidualAccepted)
-        return x[2] >= lambda_floor;
+      // converged but with h condensed above the solve's own test: again at the same x, from the
+      // prediction that evaluation corrected (a Newton step from a residual at rounding could
+      // find no descent for the line search)
+      if (converged_at(o) && std::fabs(o.h_residual) > kHResidualAccepted) {
+        eval3(x, o, eval_inputs_possible);
+        phi = merit(o);
+      }
+      if (converged_at(o) && std::fabs(o.h_residual) <= kHResidualAccepted) return x[2] >= lambda_floor;
       ++res.iterations;
       const Eigen::Vector3d dx = newton_step(o);
       if (!dx.allFinite()) return false;

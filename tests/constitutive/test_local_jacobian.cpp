@@ -293,7 +293,7 @@ TEST_CASE("return residual where h follows p: a condensed evaluation gives the s
   // (History::h_start and its gradient); at x + dx, |dx| from 1e-7 to 1e-3 p_a, the condensed
   // evaluation is compared with the solved one from the same prediction.
   const std::string src = NANOPRESS_SOURCE_DIR;
-  long condensed = 0, corrected = 0;
+  long condensed = 0, not_condensed = 0, corrected = 0;
   double largest_correction = 0, largest_error = 0;
   for (const std::string& file : {src + "/data/models/calibrated.json", src + "/tests/data/model_shear_hardening.json"}) {
     const ModelParameters m = read_model_file(file);
@@ -315,14 +315,33 @@ TEST_CASE("return residual where h follows p: a condensed evaluation gives the s
       History solved_h = from_first, condensed_h = from_first;
       Context condensing = rc.c;
       condensing.h_condense_below = 1e-8;
+      History plain_h = from_first;
       detail::ReverseEval solved, cond;
       detail::residual_jacobian_reverse(rc.c, solved_h, p, tau, lam, rc.p_tr, rc.tau_tr, rc.K, rc.G2, rc.rho_new,
                                         rc.tau_n, rc.rev_c, solved);
       detail::residual_jacobian_reverse(condensing, condensed_h, p, tau, lam, rc.p_tr, rc.tau_tr, rc.K, rc.G2,
                                         rc.rho_new, rc.tau_n, rc.rev_c, cond);
+      // the Newton's own evaluation (no input partials), into a buffer that held another one
+      detail::LocalEval plain = first;
+      detail::residual_jacobian_reverse<false>(condensing, plain_h, p, tau, lam, rc.p_tr, rc.tau_tr, rc.K, rc.G2,
+                                               rc.rho_new, rc.tau_n, rc.rev_c, plain, nullptr);
       if (!(std::isfinite(solved.e.R[0]) && std::isfinite(solved.e.R[1]) && std::isfinite(solved.e.R[2]))) continue;
       REQUIRE(solved.e.h_step == 0.0);
-      if (cond.e.h_step == 0.0) continue;
+      CHECK(plain.h_step == cond.e.h_step);
+      CHECK(plain.h == cond.e.h);
+      for (int i = 0; i < 3; ++i) {
+        CHECK(plain.R[i] == Approx(cond.e.R[i]).epsilon(1e-14).margin(1e-15));
+        for (int j = 0; j < 3; ++j) CHECK(plain.J[i][j] == Approx(cond.e.J[i][j]).epsilon(1e-12).margin(1e-12));
+      }
+      // the next prediction starts where the solved one does (its h_start is the root it found)
+      CHECK(condensed_h.h_start == Approx(solved_h.h_start).epsilon(1e-13));
+      if (cond.e.h_step == 0.0) {
+        // not condensed: solved to rounding at the prediction, or by the Newton from its first step
+        ++not_condensed;
+        CHECK(cond.e.h == Approx(solved.e.h).epsilon(1e-13));
+        for (int i = 0; i < 3; ++i) CHECK(cond.e.R[i] == Approx(solved.e.R[i]).epsilon(1e-12).margin(1e-12));
+        continue;
+      }
       ++condensed;
       CHECK(std::fabs(cond.e.h_step) <= 1e-8 * cond.e.h / (1 - 1e-8));
       // the solved h stops at a residual at rounding or at a settled step whose residual is below
@@ -349,9 +368,11 @@ TEST_CASE("return residual where h follows p: a condensed evaluation gives the s
       if (step > 1e-10) ++corrected;
     }
   }
-  INFO(condensed << " condensed evaluations, " << corrected << " with a step above 1e-10 h (largest "
+  INFO(condensed << " condensed evaluations, " << not_condensed << " not, " << corrected
+                 << " with a step above 1e-10 h (largest "
                  << largest_correction << "), largest residual difference " << largest_error);
   CHECK(condensed > 2000);
+  CHECK(not_condensed > 100);
   CHECK(corrected > 200);
   CHECK(largest_correction > 1e-10);
 }

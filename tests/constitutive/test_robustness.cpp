@@ -464,32 +464,44 @@ TEST_CASE("secant rule: returns with h condensed end on the solved return", "[ro
   solved_o.condense_reverse_h = false;
   const NanopowderMaterial solved(fixture("model_refine_truth.json"), solved_o);
   const NanopowderMaterial condensed(fixture("model_refine_truth.json"), condensed_o);
+  // Off the fabric by 1 % per component, and with the deviator of the increment reversed (a
+  // reverse loading, where h leaves 1 and follows the return's own pressure).
   long iterations[2] = {0, 0};
-  int sheared = 0;
+  int sheared = 0, differing = 0, plastic = 0;
   double largest = 0;
   for (const LoadedState& ls : bench_like_states(solved)) {
     Vector6 off = ls.de;
     for (int j = 0; j < 6; ++j) off[j] *= 1.0 + 0.01 * std::sin(2.0 + 5.0 * j + 3.0 * ls.level);
-    MaterialState a, b;
-    Matrix6 Da, Db;
-    const UpdateResult ra = solved.update(ls.s, off, a, &Da);
-    const UpdateResult rb = condensed.update(ls.s, off, b, &Db);
-    REQUIRE(ra.success);
-    REQUIRE(rb.success);
-    iterations[0] += ra.iterations;
-    iterations[1] += rb.iterations;
+    const double third = (ls.de[0] + ls.de[1] + ls.de[2]) / 3.0;
+    Vector6 reversed = -ls.de;
+    for (int j = 0; j < 3; ++j) reversed[j] += 2.0 * third;  // the same trace, the deviator turned
     if (ls.s.shear_offset > 0.0 && ls.s.density_plast < 0.54) ++sheared;
-    const double scale = std::max(1e-3, ra.plastic ? a.stress.norm() : 1.0);
-    const double e = (b.stress - a.stress).norm() / scale;
-    largest = std::max(largest, e);
-    CHECK(e < 1e-10);
-    CHECK(b.density_plast == Approx(a.density_plast).epsilon(1e-12));
-    CHECK(b.shear_offset == Approx(a.shear_offset).epsilon(1e-9).margin(1e-13));
-    CHECK((Db - Da).norm() < 1e-7 * Da.norm());
+    for (const Vector6& de : {off, reversed}) {
+      MaterialState a, b;
+      Matrix6 Da, Db;
+      const UpdateResult ra = solved.update(ls.s, de, a, &Da);
+      const UpdateResult rb = condensed.update(ls.s, de, b, &Db);
+      REQUIRE(ra.success);
+      REQUIRE(rb.success);
+      iterations[0] += ra.iterations;
+      iterations[1] += rb.iterations;
+      plastic += ra.plastic;
+      // where no evaluation was condensed the two updates are the same to the bit
+      differing += !(b.stress == a.stress && b.density_plast == a.density_plast);
+      const double scale = std::max(1e-3, a.stress.norm());
+      const double e = (b.stress - a.stress).norm() / scale;
+      largest = std::max(largest, e);
+      CHECK(e < 1e-10);
+      CHECK(b.density_plast == Approx(a.density_plast).epsilon(1e-12));
+      CHECK(b.shear_offset == Approx(a.shear_offset).epsilon(1e-9).margin(1e-13));
+      CHECK((Db - Da).norm() < 1e-7 * Da.norm());
+    }
   }
-  INFO("sheared states " << sheared << ", iterations solved / condensed " << iterations[0] << " / " << iterations[1]
-                         << ", largest stress difference " << largest);
+  INFO("sheared states " << sheared << ", plastic updates " << plastic << ", differing in their last bits "
+                         << differing << ", iterations solved / condensed " << iterations[0] << " / "
+                         << iterations[1] << ", largest stress difference " << largest);
   CHECK(sheared > 20);
+  CHECK(differing > 10);  // the condensed evaluations were taken (18 here)
   CHECK(iterations[1] <= iterations[0]);
 }
 
