@@ -36,9 +36,9 @@ constexpr int kCrawlSteps = 3;
 // below 1e-13 h, the solve's other test, is no criterion at the end: where h = H(h) is badly
 // conditioned its rounding alone is above it, and the Newton, its residual at rounding, could not
 // finish: a fuzz increment failed after 256 substeps.) The implicit rule keeps every solve to
-// rounding: condensed, its continuation took more iterations off the path (7.26 -> 7.48 on the
-// bench's calibrated states), and its return's several roots make its finite-element runs
-// sensitive to such changes (docs/material.md, "Stress tests and speed", session 30).
+// rounding for now: condensed, it gives the same calibrate and bench results, but its
+// finite-element scenes have not been run with it (docs/material.md, "Stress tests and speed",
+// session 30; benchmarks/prototypes/condensed_h_variants.patch switches it on).
 constexpr double kHCondenseBelow = 1e-8;
 constexpr double kHResidualAccepted = 1e-12;
 

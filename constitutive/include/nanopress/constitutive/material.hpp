@@ -121,7 +121,7 @@ struct UpdateOptions {
   double tolerance = 1e-11;     ///< on the scaled local residuals and on f
   /// Secant rule, shear hardening with `reverse.reference = loading`: the return's evaluations
   /// take h at its linear prediction where h's solve is that close, and correct the residual
-  /// to first order (material.cpp, kHCondenseBelow; the same results to the tolerance, 5-8 % more
+  /// to first order (material.cpp, kHCondenseBelow; the same results to the tolerance, 2-6 % more
   /// off-path updates per second). false: h solved to rounding at every evaluation.
   bool condense_reverse_h = true;
 };
