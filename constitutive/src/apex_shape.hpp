@@ -28,13 +28,14 @@ T expm1_ratio(const T& z) {
 /// phi(x; k) and d phi / dx. k = 0 (exactly) is Eq. (14)'s 1 - x without any exp.
 /// (1 - x) E(k (x - 1)) / E(-k) = expm1(k (x - 1)) / expm1(-k): two expm1 and one division, no
 /// series branch near the apex, exact to rounding on both sides of it.
+/// `em_k` = expm1(-k), where the caller has it (the same value: the same result to the bit).
 template <class T>
-T apex_phi(const T& x, const T& k, T& dphi) {
+T apex_phi(const T& x, const T& k, const T& em_k, T& dphi) {
   if (value_of(k) == 0.0) {
     dphi = T(-1.0);
     return 1.0 - x;
   }
-  const T inv_em = 1.0 / expm1(T(-k)), u = x - 1.0;  // expm1(-k) < 0
+  const T inv_em = 1.0 / em_k, u = x - 1.0;  // expm1(-k) < 0
   if (value_of(u) > 0.0) {  // the tangent at the apex (d phi / dx there is k / expm1(-k))
     dphi = k * inv_em;
     return u * dphi;
@@ -42,6 +43,14 @@ T apex_phi(const T& x, const T& k, T& dphi) {
   const T em = expm1(k * u);
   dphi = k * (em + 1.0) * inv_em;
   return em * inv_em;
+}
+template <class T>
+T apex_phi(const T& x, const T& k, T& dphi) {
+  if (value_of(k) == 0.0) {
+    dphi = T(-1.0);
+    return 1.0 - x;
+  }
+  return apex_phi(x, k, T(expm1(T(-k))), dphi);
 }
 
 /// df/dx of the squared form f = q^2 - g^2 phi(x), g = tau1 + tau2 x: the p-part of the normal

@@ -26,11 +26,12 @@ double exp_small(double u) {
   return s;
 }
 
-// F(rho) = integral K(rho)/rho drho
-double primitive(const ElasticParameters& e, double rho) {
+// F(rho) = integral K(rho)/rho drho; `ek` = exp(k3 rho)
+double primitive(const ElasticParameters& e, double rho, double ek) {
   if (e.k3 == 0.0) return (e.k1_GPa + e.k2_GPa) * rho;
-  return e.k1_GPa * rho + e.k2_GPa / e.k3 * std::exp(e.k3 * rho);
+  return e.k1_GPa * rho + e.k2_GPa / e.k3 * ek;
 }
+double primitive(const ElasticParameters& e, double rho) { return primitive(e, rho, std::exp(e.k3 * rho)); }
 }  // namespace
 
 
@@ -48,8 +49,10 @@ IncrementModuli increment_moduli(const ElasticParameters& e, double rho_old, dou
   IncrementModuli m;
   const double x = std::log(rho_new / rho_old);
   if (std::fabs(x) > 1e-3) {
-    m.K_GPa = (primitive(e, rho_new) - primitive(e, rho_old)) / x;
-    m.dK_drho_new = (bulk_modulus_GPa(e, rho_new) - m.K_GPa) / (rho_new * x);
+    // exp(k3 rho_new) once for F and K (bulk_modulus_GPa's expression)
+    const double ek_new = std::exp(e.k3 * rho_new);
+    m.K_GPa = (primitive(e, rho_new, ek_new) - primitive(e, rho_old)) / x;
+    m.dK_drho_new = (e.k1_GPa * rho_new + e.k2_GPa * rho_new * ek_new - m.K_GPa) / (rho_new * x);
   } else {
     // 3-point Gauss in ln rho: no cancellation for small steps, error O(x^6). The nodes differ
     // from rho_old by less than 0.1 %, so their exponentials come from one exp and a series

@@ -608,7 +608,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // implicit rule's held return keeps its start: its results stay those calibrated.json was
     // fitted with).
     if (options_.flow_direction == FlowDirection::secant && !t.isotropic && h.tau_n <= 1e-12 * h.p_n && xs[0] > 0.0) {
-      const double k = y0.k, dphi = k > 0.0 ? k / -std::expm1(-k) : 1.0, g = y0.tau1 + y0.tau2;
+      const double k = y0.k, dphi = k > 0.0 ? k / -y0.em_k : 1.0, g = y0.tau1 + y0.tau2;
       const double w = std::clamp(params_.flow.omega1, params_.flow.omega_min, params_.flow.omega_max);
       const double dm_dtau = (1.0 - w) * 2.0 / (xs[0] * g * g * dphi) + w / xs[0];
       xs[1] = tau_s / (1.0 + G2 * std::max((t.p - xs[0]) / K, 0.0) * dm_dtau);

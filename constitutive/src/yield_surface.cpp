@@ -17,8 +17,6 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
     h[k] = x_[k + 1] - x_[k];
     s[k] = (y_[k + 1] - y_[k]) / h[k];
   }
-  inv_h_.resize(n - 1);
-  for (std::size_t k = 0; k + 1 < n; ++k) inv_h_[k] = 1.0 / h[k];
   const std::size_t buckets = 4 * n;
   bucket_origin_ = x_[0];
   bucket_scale_ = double(buckets) / (x_[n - 1] - x_[0]);
@@ -54,14 +52,21 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
 }
 
 void ApexTable::below_table() {
+  // (called once the slopes are final)
+  const std::size_t n = x_.size();
+  cells_.resize(n - 1);
+  for (std::size_t k = 0; k + 1 < n; ++k)
+    cells_[k] = Cell{x_[k], x_[k + 1], y_[k], y_[k + 1], d_[k], d_[k + 1], 1.0 / (x_[k + 1] - x_[k])};
+  x_front_ = x_[0];
+  x_back_ = x_[n - 1];
   p_a_first_ = std::exp(y_[0]);
   p_a_floor_ = kBelowTableFloor * p_a_first_;
   d0_below_ = d_[0] * p_a_first_ / (p_a_first_ - p_a_floor_);
 }
 
-void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
+void ApexTable::evaluate_outside(double r, double& ln_p_a, double& dln_p_a) const {
   const std::size_t n = x_.size();
-  if (std::isnan(r)) {  // no interval holds NaN (the search below would run off the table)
+  if (std::isnan(r)) {  // no interval holds NaN (the search would run off the table)
     ln_p_a = dln_p_a = r;
     return;
   }
@@ -72,19 +77,8 @@ void ApexTable::evaluate(double r, double& ln_p_a, double& dln_p_a) const {
     dln_p_a = d0_below_ * above_floor / p;
     return;
   }
-  if (r >= x_[n - 1]) {
-    ln_p_a = y_[n - 1] + d_[n - 1] * (r - x_[n - 1]);
-    dln_p_a = d_[n - 1];
-    return;
-  }
-  std::size_t k = bucket_first_[std::size_t((r - bucket_origin_) * bucket_scale_)];
-  while (x_[k + 1] <= r) ++k;  // r < x_[n - 1] here, so this stops inside the table
-  const double h = x_[k + 1] - x_[k], t = (r - x_[k]) * inv_h_[k];
-  const double t2 = t * t, t3 = t2 * t;
-  const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
-  ln_p_a = h00 * y_[k] + h10 * h * d_[k] + h01 * y_[k + 1] + h11 * h * d_[k + 1];
-  const double dh00 = 6 * t2 - 6 * t, dh10 = 3 * t2 - 4 * t + 1, dh01 = -6 * t2 + 6 * t, dh11 = 3 * t2 - 2 * t;
-  dln_p_a = (dh00 * y_[k] + dh01 * y_[k + 1]) * inv_h_[k] + dh10 * d_[k] + dh11 * d_[k + 1];
+  ln_p_a = y_[n - 1] + d_[n - 1] * (r - x_[n - 1]);
+  dln_p_a = d_[n - 1];
 }
 
 double ApexTable::p_a_GPa(double r) const {
@@ -106,6 +100,11 @@ double ApexTable::rho_plast_at(double p) const {
 }
 
 namespace {
+double apex_phi_at(double x, const YieldPoint& y, double& dphi) {
+  if (y.em_k_of == y.k) return detail::apex_phi(x, y.k, y.em_k, dphi);
+  return detail::apex_phi(x, y.k, dphi);
+}
+
 /// Where Eq. (14) closes on the tension side: tau1 + tau2 p / p_a = 0.
 double tip_pressure(double tau1, double tau2, double p_a) { return -tau1 * p_a / tau2; }
 }  // namespace
@@ -128,6 +127,10 @@ YieldPoint YieldSurface::at(double r) const {
   y.tau1 = tau1_.at(clamp_rho(r));
   y.tau2 = tau2_.at(clamp_rho(r));
   y.k = has_k_ ? std::exp(ln_k_.at(clamp_rho(r))) : 0.0;
+  if (y.k != 0.0) {
+    y.em_k = std::expm1(-y.k);
+    y.em_k_of = y.k;
+  }
   y.p_tip = tip_pressure(y.tau1, y.tau2, y.p_a);
   y.p_cut = cutoff_ * y.p_tip;
   return y;
@@ -141,13 +144,13 @@ double YieldSurface::p_cut(double rho_plast, double p_a) const {
 double YieldSurface::f(double p, double tau, const YieldPoint& y) {
   const double x = p / y.p_a, g = y.tau1 + y.tau2 * x, q = tau / y.p_a;
   double dphi;
-  return q * q - g * g * detail::apex_phi(x, y.k, dphi);
+  return q * q - g * g * apex_phi_at(x, y, dphi);
 }
 
 double YieldSurface::tau_on_surface(double p, const YieldPoint& y) {
   if (p <= y.p_tip || p >= y.p_a) return 0.0;
   double dphi;
-  return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(detail::apex_phi(p / y.p_a, y.k, dphi));
+  return (y.tau1 * y.p_a + y.tau2 * p) * std::sqrt(apex_phi_at(p / y.p_a, y, dphi));
 }
 
 double YieldSurface::level_ratio(double p, double tau, const YieldPoint& y) {

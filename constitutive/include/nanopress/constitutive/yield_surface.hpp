@@ -6,6 +6,7 @@
 // `yield.apex_steepness` phi(x; k) = (1 - x) E(k (x - 1)) / E(-k) (apex_shape.hpp): a cap at
 // the apex for large k, Eq. (14) at k = 0.
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "nanopress/constitutive/model_parameters.hpp"
@@ -26,7 +27,20 @@ class ApexTable {
   ApexTable() = default;
   explicit ApexTable(const YieldParameters& y);
   /// ln p_a and its derivative d ln p_a / d rho_plast.
-  void evaluate(double rho_plast, double& ln_p_a, double& dln_p_a) const;
+  void evaluate(double rho_plast, double& ln_p_a, double& dln_p_a) const {
+    // Inline inside the table, where the return evaluates it (about 7 times per cold update):
+    // the call and the vectors' separate loads were half of its cost
+    if (!(rho_plast > x_front_ && rho_plast < x_back_)) return evaluate_outside(rho_plast, ln_p_a, dln_p_a);
+    std::size_t k = bucket_first_[std::size_t((rho_plast - bucket_origin_) * bucket_scale_)];
+    while (cells_[k].x1 <= rho_plast) ++k;  // rho_plast < x_back_ here, so this stops inside the table
+    const Cell& c = cells_[k];
+    const double h = c.x1 - c.x0, t = (rho_plast - c.x0) * c.inv_h;
+    const double t2 = t * t, t3 = t2 * t;
+    const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
+    ln_p_a = h00 * c.y0 + h10 * h * c.d0 + h01 * c.y1 + h11 * h * c.d1;
+    const double dh00 = 6 * t2 - 6 * t, dh10 = 3 * t2 - 4 * t + 1, dh01 = -6 * t2 + 6 * t, dh11 = 3 * t2 - 2 * t;
+    dln_p_a = (dh00 * c.y0 + dh01 * c.y1) * c.inv_h + dh10 * c.d0 + dh11 * c.d1;
+  }
   double p_a_GPa(double rho_plast) const;
   /// rho_plast with p_a(rho_plast) = p (inverse, for initial states on the surface).
   double rho_plast_at(double p_a_GPa) const;
@@ -36,7 +50,15 @@ class ApexTable {
 
  private:
   void below_table();
+  /// NaN, below the first node (the floored extrapolation) and from the last node on
+  void evaluate_outside(double rho_plast, double& ln_p_a, double& dln_p_a) const;
   std::vector<double> x_, y_, d_;
+  /// One interval's nodes, values, slopes and 1/h together (one cache line for the cubic)
+  struct Cell {
+    double x0, x1, y0, y1, d0, d1, inv_h;
+  };
+  std::vector<Cell> cells_;
+  double x_front_ = 0, x_back_ = 0;
   /// Below the table p_a falls towards this floor (kBelowTableFloor x the first node's p_a)
   /// instead of without bound: p_a_floor_ + (P0 - p_a_floor_) exp(d0_below_ (r - x0)), the
   /// value and the slope of ln p_a continuous at x0 (d0_below_ = d0 P0 / (P0 - floor)).
@@ -44,7 +66,6 @@ class ApexTable {
   // The return evaluates p_a at every residual: the interval of rho_plast comes from a uniform
   // grid of buckets over the table (each bucket's first interval, then at most a few steps)
   // instead of a binary search, and each interval's 1/h is stored.
-  std::vector<double> inv_h_;
   std::vector<std::uint32_t> bucket_first_;
   double bucket_origin_ = 0, bucket_scale_ = 0;
 };
@@ -53,6 +74,9 @@ class ApexTable {
 struct YieldPoint {
   double p_a = 0, tau1 = 0, tau2 = 0;
   double k = 0;      ///< apex steepness (0: Eq. 14's 1 - x)
+  /// expm1(-k), which every phi at this surface divides by, where em_k_of == k (set by
+  /// YieldSurface::at: the update evaluates f at its old surface three times and more)
+  double em_k = 0, em_k_of = std::numeric_limits<double>::quiet_NaN();
   double p_tip = 0;  ///< where Eq. (14) closes on the tension side: -tau1 p_a / tau2
   double p_cut = 0;  ///< tension cut-off pressure
 };
