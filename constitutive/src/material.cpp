@@ -35,10 +35,9 @@ constexpr int kCrawlSteps = 3;
 // local_problem.hpp), so the state it ends on is one the solved return could end on. (A step
 // below 1e-13 h, the solve's other test, is no criterion at the end: where h = H(h) is badly
 // conditioned its rounding alone is above it, and the Newton, its residual at rounding, could not
-// finish: a fuzz increment failed after 256 substeps.) The implicit rule keeps every solve to
-// rounding for now: condensed, it gives the same calibrate and bench results, but its
-// finite-element scenes have not been run with it (docs/material.md, "Stress tests and speed",
-// session 30; benchmarks/prototypes/condensed_h_variants.patch switches it on).
+// finish: a fuzz increment failed after 256 substeps.) Both flow rules (the implicit one since
+// session 31, after its finite-element scenes were run with it: docs/material.md, "Stress tests
+// and speed").
 constexpr double kHCondenseBelow = 1e-8;
 constexpr double kHResidualAccepted = 1e-12;
 
@@ -464,8 +463,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   detail::Context c = *context_;
   c.apex = &surface_.apex();  // this object's (a copied material shares the context)
   c.h_of_p = h_of_p;
-  if (options_.flow_direction == FlowDirection::secant && options_.condense_reverse_h)
-    c.h_condense_below = kHCondenseBelow;
+  if (options_.condense_reverse_h) c.h_condense_below = kHCondenseBelow;
   c.rev_m2 = rs.m2;
   c.rev_limit = params_.reverse.ratio * old.tau_load;
   c.scale = std::max(y0.p_a, std::fabs(t.p));
@@ -1071,8 +1069,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   out.shear_offset = o.shear_delta;
   out.shear_applied = rp - o.rho_c;
   {
-    // in the scaled variables of the return, like the path of this step
-    const double dp = p - h.p_n, dtau = (tau - tau_old) / h_end, len = std::hypot(dp, dtau);
+    // in the scaled variables of the return, like the path of this step (stresses of GPa and
+    // their steps: hypot's guard against overflow is not needed, and it cost 50 instructions)
+    const double dp = p - h.p_n, dtau = (tau - tau_old) / h_end, len = std::sqrt(dp * dp + dtau * dtau);
     if (len > 1e-12 * c.scale) {
       out.path_dp = dp / len;
       out.path_dtau = dtau / len;

@@ -55,8 +55,10 @@ void ApexTable::below_table() {
   // (called once the slopes are final)
   const std::size_t n = x_.size();
   cells_.resize(n - 1);
-  for (std::size_t k = 0; k + 1 < n; ++k)
-    cells_[k] = Cell{x_[k], x_[k + 1], y_[k], y_[k + 1], d_[k], d_[k + 1], 1.0 / (x_[k + 1] - x_[k])};
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const double h = x_[k + 1] - x_[k], dy = y_[k + 1] - y_[k], m0 = h * d_[k], m1 = h * d_[k + 1];
+    cells_[k] = Cell{x_[k], x_[k + 1], 1.0 / h, y_[k], m0, 3.0 * dy - 2.0 * m0 - m1, m0 + m1 - 2.0 * dy};
+  }
   x_front_ = x_[0];
   x_back_ = x_[n - 1];
   p_a_first_ = std::exp(y_[0]);

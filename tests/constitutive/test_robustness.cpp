@@ -453,14 +453,17 @@ TEST_CASE("secant rule: a cold return from the old stress converges in two or th
   CHECK(worst[1] <= 4);
 }
 
-TEST_CASE("secant rule: returns with h condensed end on the solved return", "[robustness][secant]") {
+TEST_CASE("returns with h condensed end on the solved return, either flow rule", "[robustness][secant]") {
   // UpdateOptions::condense_reverse_h: the evaluations of a sheared, reverse-loaded return (the
   // crawl test's states with their increments changed by up to 1 % per component, off the
   // fabric) take h at its prediction where its solve is within 1e-8 of it (material.cpp,
   // kHCondenseBelow). Against the returns with h solved to rounding at every evaluation: the
-  // same stress, rho_plast, shear offset and tangent, and no more iterations.
+  // same stress, rho_plast, shear offset and tangent, and no more iterations. The implicit rule
+  // condenses too since session 31.
+  const FlowDirection rule = GENERATE(FlowDirection::secant, FlowDirection::implicit);
+  CAPTURE(rule == FlowDirection::secant ? "secant" : "implicit");
   UpdateOptions solved_o, condensed_o;
-  solved_o.flow_direction = condensed_o.flow_direction = FlowDirection::secant;
+  solved_o.flow_direction = condensed_o.flow_direction = rule;
   solved_o.condense_reverse_h = false;
   const NanopowderMaterial solved(fixture("model_refine_truth.json"), solved_o);
   const NanopowderMaterial condensed(fixture("model_refine_truth.json"), condensed_o);
@@ -501,7 +504,7 @@ TEST_CASE("secant rule: returns with h condensed end on the solved return", "[ro
                          << differing << ", iterations solved / condensed " << iterations[0] << " / "
                          << iterations[1] << ", largest stress difference " << largest);
   CHECK(sheared > 20);
-  CHECK(differing > 10);  // the condensed evaluations were taken (18 here)
+  CHECK(differing > 10);  // the condensed evaluations were taken (18 here with the secant rule)
   CHECK(iterations[1] <= iterations[0]);
 }
 

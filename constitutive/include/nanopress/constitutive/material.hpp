@@ -119,7 +119,7 @@ struct UpdateOptions {
   /// reversed fabric (rho_plast 0.36-0.39, k = 20) increments of 5-9 % needed 128-256 (fuzz).
   int max_substeps = 256;
   double tolerance = 1e-11;     ///< on the scaled local residuals and on f
-  /// Secant rule, shear hardening with `reverse.reference = loading`: the return's evaluations
+  /// Shear hardening with `reverse.reference = loading`: the return's evaluations
   /// take h at its linear prediction where h's solve is that close, and correct the residual
   /// to first order (material.cpp, kHCondenseBelow; the same results to the tolerance, 2-6 % more
   /// off-path updates per second). false: h solved to rounding at every evaluation.

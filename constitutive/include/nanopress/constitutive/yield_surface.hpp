@@ -31,15 +31,13 @@ class ApexTable {
     // Inline inside the table, where the return evaluates it (about 7 times per cold update):
     // the call and the vectors' separate loads were half of its cost
     if (!(rho_plast > x_front_ && rho_plast < x_back_)) return evaluate_outside(rho_plast, ln_p_a, dln_p_a);
-    std::size_t k = bucket_first_[std::size_t((rho_plast - bucket_origin_) * bucket_scale_)];
+    // (a signed conversion: the unsigned one is a branch and two more on x86-64 without AVX-512)
+    std::size_t k = bucket_first_[std::int64_t((rho_plast - bucket_origin_) * bucket_scale_)];
     while (cells_[k].x1 <= rho_plast) ++k;  // rho_plast < x_back_ here, so this stops inside the table
     const Cell& c = cells_[k];
-    const double h = c.x1 - c.x0, t = (rho_plast - c.x0) * c.inv_h;
-    const double t2 = t * t, t3 = t2 * t;
-    const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
-    ln_p_a = h00 * c.y0 + h10 * h * c.d0 + h01 * c.y1 + h11 * h * c.d1;
-    const double dh00 = 6 * t2 - 6 * t, dh10 = 3 * t2 - 4 * t + 1, dh01 = -6 * t2 + 6 * t, dh11 = 3 * t2 - 2 * t;
-    dln_p_a = (dh00 * c.y0 + dh01 * c.y1) * c.inv_h + dh10 * c.d0 + dh11 * c.d1;
+    const double t = (rho_plast - c.x0) * c.inv_h;
+    ln_p_a = c.y0 + t * (c.a1 + t * (c.a2 + t * c.a3));
+    dln_p_a = (c.a1 + t * (2.0 * c.a2 + 3.0 * t * c.a3)) * c.inv_h;
   }
   double p_a_GPa(double rho_plast) const;
   /// rho_plast with p_a(rho_plast) = p (inverse, for initial states on the surface).
@@ -53,9 +51,11 @@ class ApexTable {
   /// NaN, below the first node (the floored extrapolation) and from the last node on
   void evaluate_outside(double rho_plast, double& ln_p_a, double& dln_p_a) const;
   std::vector<double> x_, y_, d_;
-  /// One interval's nodes, values, slopes and 1/h together (one cache line for the cubic)
+  /// One interval of the cubic in t = (rho_plast - x0) / h, in Horner form:
+  /// ln p_a = y0 + t (a1 + t (a2 + t a3)), the Hermite cubic of the nodes' values and slopes
+  /// (a third of the Hermite basis' operations; it meets the next interval's y0 to rounding)
   struct Cell {
-    double x0, x1, y0, y1, d0, d1, inv_h;
+    double x0, x1, inv_h, y0, a1, a2, a3;
   };
   std::vector<Cell> cells_;
   double x_front_ = 0, x_back_ = 0;
