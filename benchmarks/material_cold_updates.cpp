@@ -2,9 +2,10 @@
 // measure: run under callgrind (benchmarks/material_instructions.py) the instructions of the
 // timed loop alone are counted, so two builds compare without this machine's timing noise.
 //
-// usage: material_cold_updates MODEL implicit|secant UPDATES [off-path]
+// usage: material_cold_updates MODEL implicit|secant UPDATES [off-path] [tangent]
 // off-path: each state's increment changed by up to 1 % per component first (bench material's
 // plastic_off_path updates: most of a pressing's first updates leave the fabric)
+// tangent: each update computes the consistent tangent as well (its checksum enters)
 // prints: mean Newton iterations per update and a checksum of the results (equal checksums to
 // the printed digits: the same roots)
 //
@@ -33,9 +34,15 @@
 using namespace nanopress::constitutive;
 
 int main(int argc, char** argv) {
-  const bool off_path = argc == 5 && std::string(argv[4]) == "off-path";
-  if (argc != 4 && !off_path) {
-    std::fprintf(stderr, "usage: %s MODEL implicit|secant UPDATES [off-path]\n", argv[0]);
+  bool off_path = false, tangent = false, bad = argc < 4;
+  for (int a = 4; a < argc; ++a) {
+    const std::string flag = argv[a];
+    if (flag == "off-path") off_path = true;
+    else if (flag == "tangent") tangent = true;
+    else bad = true;
+  }
+  if (bad) {
+    std::fprintf(stderr, "usage: %s MODEL implicit|secant UPDATES [off-path] [tangent]\n", argv[0]);
     return 2;
   }
   UpdateOptions options;
@@ -76,9 +83,11 @@ int main(int argc, char** argv) {
   for (long n = 0; n < updates; ++n) {
     const Case& c = cases[std::size_t(n) & 255];
     MaterialState out;
-    const UpdateResult r = mat.update(c.s, c.load, out, nullptr);
+    Matrix6 D;
+    const UpdateResult r = mat.update(c.s, c.load, out, tangent ? &D : nullptr);
     iterations += r.iterations;
     checksum += out.stress(2, 2) + out.stress(0, 1) + 1e3 * out.density_plast + out.shear_offset;
+    if (tangent) checksum += 1e-3 * (D(2, 2) + D(0, 1) + D(3, 4));
   }
   CALLGRIND_STOP_INSTRUMENTATION;
   std::printf("mean_newton_iterations %.4f\nchecksum %.15g\n", double(iterations) / double(updates), checksum);

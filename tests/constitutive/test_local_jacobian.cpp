@@ -287,7 +287,7 @@ TEST_CASE("return residual where h follows p: the hand-composed Jacobian, input 
 
 TEST_CASE("return residual where h follows p: a condensed evaluation gives the solved one's residual and Jacobian",
           "[return]") {
-  // Context::h_condense_below (the secant rule's 1e-8, material.cpp's kHCondenseBelow): where
+  // Context::h_condense_below (material.cpp's kHCondenseBelow, 1e-8, for either flow rule): where
   // the solve of h = H(p, rho_plast(h)) from its linear prediction would take a first step below
   // 1e-8 h, the evaluation stays at the prediction and corrects R by dR/dh times that step. An evaluation at x sets the prediction
   // (History::h_start and its gradient); at x + dx, |dx| from 1e-7 to 1e-3 p_a, the condensed
