@@ -72,6 +72,25 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// The end of a progress line: the last increment's wall time and, where the phase's progress is
+// known (fraction in (0, 1]), the time its rest takes at the rate so far. A pressed powder's
+// pressure grows about exponentially with the strain (the increments are equal in strain): the
+// callers measure a pressure-controlled load's progress in ln p, from the first increment's.
+std::string progress_tail(double wall_time, double& last_wall_time, double phase_start_time, double fraction) {
+  std::ostringstream out;
+  out << std::setprecision(2) << "  " << (wall_time - last_wall_time) << " s/inc";
+  last_wall_time = wall_time;
+  if (fraction > 0.01 && fraction < 1.0)
+    out << std::setprecision(0) << std::fixed << ", ~" << (wall_time - phase_start_time) * (1.0 - fraction) / fraction << " s left";
+  return out.str();
+}
+
+// ln(p / p_first) / ln(p_target / p_first), 0 where it is not defined yet
+double log_pressure_fraction(double p, double p_first, double p_target) {
+  if (!(p > 0.0 && p_first > 0.0 && p_target > p_first)) return 0.0;
+  return std::clamp(std::log(p / p_first) / std::log(p_target / p_first), 0.0, 1.0);
+}
+
 // Boundary ids. Die (axisymmetric): 0 axis, 1 die wall, 2 bottom punch, 3 top punch.
 // Parts: 10/11/12 symmetry planes x = 0 (axis r = 0), y = 0 (z = 0 in r-z), z = 0 (3D); 1 loaded.
 constexpr types::boundary_id kAxis = 0, kWall = 1, kBottom = 2, kTop = 3;
@@ -1157,13 +1176,25 @@ void PressSolver<dim>::run_die() {
   const bool dbl = prm.action == "double";
   const bool pushed_out = prm.eject_by == "push";
   const double x = prm.strain_increment;
+  // the rate and the load's time left on every line (the load's progress in ln p under pressure
+  // control, in travel under travel control; the other phases' lengths are not known ahead)
+  double last_wall = result.curve.empty() ? 0.0 : result.curve.back().wall_time;
+  const bool by_pressure_control = prm.control == "pressure";
   auto log_inc = [&](const IncrementRecord& r) {
+    double fraction = 0.0;
+    if (r.phase == "load" && !result.curve.empty()) {
+      const IncrementRecord& first = result.curve.front();
+      fraction = by_pressure_control
+                     ? log_pressure_fraction(r.punch_pressure, first.punch_pressure, prm.target_pressure)
+                     : (r.top_displacement + r.bottom_displacement) / (prm.target_displacement * H0);
+    }
     pcout << std::setw(4) << r.step << " " << std::setw(6) << r.phase << " travel "
           << std::setprecision(5) << (r.top_displacement + r.bottom_displacement) / H0
           << " P_top " << r.punch_pressure << " P_bot " << r.bottom_force / area << " rho "
           << r.mean_density << " [" << r.min_density << ", " << r.max_density << "] it "
           << r.newton_iterations << (r.cuts ? " cuts " + std::to_string(r.cuts) : std::string())
-          << '\n';
+          << progress_tail(r.wall_time, last_wall, 0.0, fraction)
+          << std::endl;  // flushed: a run redirected to a file and killed keeps its progress
   };
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
     ++step;
@@ -1383,14 +1414,18 @@ template <int dim>
 void PressSolver<dim>::run_isostatic() {
   IsostaticProgram& s = iso;
   const double target = prm.target_pressure;
+  double last_wall = result.curve.empty() ? 0.0 : result.curve.back().wall_time;
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
     ++step;
     IncrementRecord r = measure(phase, s.load.pressure, info, s.load, it, s.cuts);
     result.curve.push_back(r);
     result.total_newton_iterations += it;
+    const double fraction = phase == "load" ? log_pressure_fraction(s.load.pressure, result.curve.front().applied_pressure, target)
+                                            : 0.0;
     pcout << std::setw(4) << r.step << " " << std::setw(6) << phase << " p " << std::setprecision(5)
           << s.load.pressure << " rho " << r.mean_density << " [" << r.min_density << ", "
-          << r.max_density << "] V/V0 " << r.volume / V0 << " it " << it << '\n';
+          << r.max_density << "] V/V0 " << r.volume / V0 << " it " << it
+          << progress_tail(r.wall_time, last_wall, 0.0, fraction) << std::endl;  // (flushed, as the die's)
     if (prm.vtu_every > 0 && step % prm.vtu_every == 0) write_output(phase);
     return r;
   };
@@ -1494,7 +1529,7 @@ void PressSolver<dim>::run_homogeneous() {
     result.total_newton_iterations += it;
     if (prm.verbosity > 1)
       pcout << std::setw(4) << r.step << " " << phase << " eps_zz " << s.eps_cum[2] << " p_z "
-            << r.mean_p_dir[2] << " rho " << r.mean_density << " it " << it << '\n';
+            << r.mean_p_dir[2] << " rho " << r.mean_density << " it " << it << std::endl;
   };
   // like the point driver: load until p_z >= p_max, then the opposite increments until p_z <= 0,
   // the last step of each branch shortened to land just past its end (the point driver's
