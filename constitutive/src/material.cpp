@@ -39,6 +39,9 @@ constexpr int kCrawlSteps = 3;
 // session 31, after its finite-element scenes were run with it: docs/material.md, "Stress tests
 // and speed").
 constexpr double kHCondenseBelow = 1e-8;
+// The fabric follows the deviator direction in full from tau = this x p on, in proportion below
+// (the fabric update at the end of single_step).
+constexpr double kFabricFullDeviator = 1e-4;
 constexpr double kHResidualAccepted = 1e-12;
 
 // -J^-1 R of the local Newton: the adjugate for a well-conditioned 3x3 (a third of the cost of a
@@ -1062,8 +1065,19 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // the fabric is made by compaction: it follows the deviator direction over a plastic
     // compaction ln(rho_c) of memory_strain, and stays as it is where the compact only shears
     // (the reverse yielding of an unloading must not erase what made it yield early)
+    // The direction it follows is weighted by how deviatoric the stress is (q = 1 from tau =
+    // kFabricFullDeviator p on): a nearly isotropic compaction (an isostatic part, whose
+    // deviators are the finite-element solution's rounding, tau ~ 1e-10 p) made a unit fabric in a
+    // random direction before, and the next noise deviator against it put the state on the
+    // reverse surface of a tau_load ~ 0 (h down to its floor): the implicit rule's returns then
+    // took hundreds of iterations, jumped by 5 % between increments 1e-4 apart, and the isostatic
+    // cylinder's Newton stalled (docs/material.md, "Reverse loading"). The DEM processes' plastic
+    // loading steps have tau >= 0.016 p (0.9:1), and q = 1 exactly wherever the calibration's
+    // point runs compact: `calibrate` reproduces both model files to the bit (5e-3 instead of 1e-4
+    // moved calibrated_secant.json's fit: some unloading step there compacts at tau < 5e-3 p).
     const double w = std::min(1.0, std::log(o.rho_c / rc_n) / params_.reverse.memory_strain);
-    out.fabric = (1.0 - w) * old.fabric + w * t.s_hat;
+    const double q = p > 0.0 && tau < kFabricFullDeviator * p ? tau / (kFabricFullDeviator * p) : 1.0;
+    out.fabric = (1.0 - w) * old.fabric + w * (q * t.s_hat);
   }
   // the shear offset the return ended on (inside rp already, local_problem.hpp)
   out.shear_offset = o.shear_delta;

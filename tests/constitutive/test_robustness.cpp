@@ -602,3 +602,55 @@ TEST_CASE("stress-ratio control stops at the limit state it cannot pass", "[robu
   CHECK(run_point(mat, s, nullptr, &note).back().p_z == Approx(1.0).epsilon(1e-9));
   CHECK(note.empty());
 }
+
+TEST_CASE("a nearly isotropic compaction makes a weak fabric: noise deviators give smooth returns", "[robustness][reverse]") {
+  // An isostatic finite-element part compacts with deviators of its rounding, tau ~ 1e-10 p. The
+  // fabric followed their unit direction: a random unit fabric, and tau_load ~ 0. The next noise
+  // deviator against it put the state on the reverse surface (h near its floor): with the
+  // implicit rule, from this state with increments perturbed by 1e-4, 650 iterations per update,
+  // 180 of 200 in the lagged fallback, the stress jumping by 4.7 % (the isostatic cylinder's Newton
+  // stalled at p = 0.085 GPa). The fabric now follows q n with q = tau / (1e-4 p) below 1
+  // (material.cpp, kFabricFullDeviator). Model: calibrated.json (reverse loading, `loading`).
+  const std::string src = NANOPRESS_SOURCE_DIR;
+  const ModelParameters model = read_model_file(src + "/data/models/calibrated.json");
+  REQUIRE(model.reverse.active());
+  const FlowDirection rule = GENERATE(FlowDirection::implicit, FlowDirection::secant);
+  CAPTURE(rule == FlowDirection::secant ? "secant" : "implicit");
+  UpdateOptions options;
+  options.flow_direction = rule;
+  const NanopowderMaterial mat(model, options);
+  // isotropic compaction by d eps = -0.02 / 3 per component, each increment perturbed by 1e-10
+  // of its size (a deterministic pattern) to rho = 0.47, as the cylinder's quadrature points
+  MaterialState s = mat.initial_state(0.24), next;
+  const Vector6 iso = (Vector6() << 1, 1, 1, 0, 0, 0).finished() * (-0.02 / 3.0);
+  auto perturbed = [&](double size, int k) {
+    Vector6 d = iso;
+    for (int j = 0; j < 6; ++j) d[j] += size * 0.02 * std::sin(1.0 + 7.3 * k + 2.1 * j);
+    return d;
+  };
+  for (int k = 0; s.density < 0.47; ++k) {
+    REQUIRE(mat.update(s, perturbed(1e-10, k), next, nullptr).success);
+    s = next;
+  }
+  const Vector6 sigma = to_mandel(s.stress);
+  CHECK(tau_norm(sigma) < 1e-8 * pressure(sigma));
+  CHECK(s.fabric.norm() < 1e-2);  // (1 before: a unit vector in the noise's direction)
+  MaterialState base;
+  REQUIRE(mat.update(s, iso, base, nullptr).success);
+  long iterations = 0;
+  int lagged = 0;
+  double largest = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    MaterialState out;
+    Matrix6 D;
+    const UpdateResult r = mat.update(s, perturbed(1e-4, 1000 + k), out, &D);
+    REQUIRE(r.success);
+    iterations += r.iterations;
+    lagged += r.lagged_direction;
+    largest = std::max(largest, (out.stress - base.stress).norm() / base.stress.norm());
+  }
+  INFO("iterations " << iterations << ", lagged " << lagged << ", largest relative stress change " << largest);
+  CHECK(iterations <= 100 * 10);  // 6.0 per update measured (650 before)
+  CHECK(lagged == 0);
+  CHECK(largest < 1e-3);  // the perturbation's own size: 1.0e-4 (4.7e-2 before)
+}
