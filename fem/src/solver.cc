@@ -73,12 +73,14 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 // The end of a progress line: the last increment's wall time and, where the phase's progress is
-// known (fraction in (0, 1]), the time its rest takes at the rate so far. A pressed powder's
+// known (fraction in (0, 1), measured from the phase's first increment, which ended at
+// phase_start_time), the time its rest takes at the rate since. A pressed powder's
 // pressure grows about exponentially with the strain (the increments are equal in strain): the
 // callers measure a pressure-controlled load's progress in ln p, from the first increment's.
 std::string progress_tail(double wall_time, double& last_wall_time, double phase_start_time, double fraction) {
   std::ostringstream out;
-  out << std::setprecision(2) << "  " << (wall_time - last_wall_time) << " s/inc";
+  const double per_increment = wall_time - last_wall_time;
+  out << "  " << std::setprecision(per_increment < 100.0 ? 2 : 4) << per_increment << " s/inc";
   last_wall_time = wall_time;
   if (fraction > 0.01 && fraction < 1.0)
     out << std::setprecision(0) << std::fixed << ", ~" << (wall_time - phase_start_time) * (1.0 - fraction) / fraction << " s left";
@@ -1193,7 +1195,7 @@ void PressSolver<dim>::run_die() {
           << " P_top " << r.punch_pressure << " P_bot " << r.bottom_force / area << " rho "
           << r.mean_density << " [" << r.min_density << ", " << r.max_density << "] it "
           << r.newton_iterations << (r.cuts ? " cuts " + std::to_string(r.cuts) : std::string())
-          << progress_tail(r.wall_time, last_wall, 0.0, fraction)
+          << progress_tail(r.wall_time, last_wall, result.curve.front().wall_time, fraction)
           << std::endl;  // flushed: a run redirected to a file and killed keeps its progress
   };
   auto record = [&](const std::string& phase, const AssemblyInfo& info, int it) {
@@ -1425,7 +1427,8 @@ void PressSolver<dim>::run_isostatic() {
     pcout << std::setw(4) << r.step << " " << std::setw(6) << phase << " p " << std::setprecision(5)
           << s.load.pressure << " rho " << r.mean_density << " [" << r.min_density << ", "
           << r.max_density << "] V/V0 " << r.volume / V0 << " it " << it
-          << progress_tail(r.wall_time, last_wall, 0.0, fraction) << std::endl;  // (flushed, as the die's)
+          << progress_tail(r.wall_time, last_wall, result.curve.front().wall_time, fraction)
+          << std::endl;  // (flushed, as the die's)
     if (prm.vtu_every > 0 && step % prm.vtu_every == 0) write_output(phase);
     return r;
   };

@@ -151,8 +151,10 @@ class NanopowderMaterial {
   double yield_function(const MaterialState& s) const;
   /// The same with the reverse-loading history (fabric, tau_load) of another state. A plastic
   /// return holds f = 0 with the history of the start of its step; the history is updated after
-  /// the return (explicitly) and only turns the fabric towards the stress and raises tau_load,
-  /// both of which raise h: with the new history the state lies on or inside the surface.
+  /// the return (explicitly) and only moves the fabric towards q n (n the stress's deviator
+  /// direction, q <= 1) and raises tau_load, neither of which lowers h(n) (the section's
+  /// g(s, m) = |s - a m| + a |m| is convex in m and in a): with the new history the state lies on
+  /// or inside the surface.
   double yield_function(const MaterialState& s, const MaterialState& history) const;
   /// h at full reversal for a state at (p, rho_plast) with tau_load: the model's ratio, or with
   /// `yield.reverse.reference = loading` ratio x tau_load / tau_f(p) clamped to [0.02, 1].

@@ -77,8 +77,8 @@ struct TensionParameters {
 /// (the DEM's "0;0" unloading: the lateral stress overtakes p_z and is limited at a fraction of
 /// the forward surface). The state carries a fabric m, a deviatoric Mandel vector with |m| <= 1
 /// that follows the unit deviator direction of the stress over a plastic compaction ln rho_plast
-/// of `memory_strain` (weighted by min(1, tau / (1e-4 p)): a nearly isotropic compaction makes a
-/// weak fabric, material.cpp); Eq. (14) holds for tau / h(n : m) instead of tau, h the distance along
+/// of `memory_strain` (weighted by min(1, tau / (1e-4 p)) where p > 0: a nearly isotropic
+/// compaction makes a weak fabric, material.cpp); Eq. (14) holds for tau / h(n : m) instead of tau, h the distance along
 /// the deviator direction n to a circle through 1 along m and 1 - (1 - ratio)|m| against it.
 /// Loading along the fabric and isotropic states (m = 0) are untouched, so the calibration of
 /// Eq. (14) stands. ratio = 1 switches it off (the paper's model).
