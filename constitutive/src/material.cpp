@@ -27,7 +27,7 @@ namespace {
 constexpr int kCrawlHalvings = 8;
 constexpr int kCrawlSteps = 3;
 
-// The secant rule's evaluations with shear hardening and `reference = loading` take h at its
+// The return's evaluations with shear hardening and `reference = loading` take h at its
 // linear prediction where the solve's first step from there is below this (relative), and
 // correct R by dR/dh times that step (local_jacobian_reverse.hpp): one solve of h = H(h) of
 // about two evaluations fewer. A return is accepted only where the residual h - H(h) of its
@@ -39,10 +39,10 @@ constexpr int kCrawlSteps = 3;
 // session 31, after its finite-element scenes were run with it: docs/material.md, "Stress tests
 // and speed").
 constexpr double kHCondenseBelow = 1e-8;
+constexpr double kHResidualAccepted = 1e-12;
 // The fabric follows the deviator direction in full from tau = this x p on, in proportion below
 // (the fabric update at the end of single_step).
 constexpr double kFabricFullDeviator = 1e-4;
-constexpr double kHResidualAccepted = 1e-12;
 
 // -J^-1 R of the local Newton: the adjugate for a well-conditioned 3x3 (a third of the cost of a
 // pivoted LU, which the profile showed), the pivoted LU when the determinant is small against
@@ -1084,7 +1084,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   out.shear_applied = rp - o.rho_c;
   {
     // in the scaled variables of the return, like the path of this step (stresses of GPa and
-    // their steps: hypot's guard against overflow is not needed, and it cost 50 instructions)
+    // their steps: hypot's guard against overflow is not needed, and it cost 50 instructions under callgrind)
     const double dp = p - h.p_n, dtau = (tau - tau_old) / h_end, len = std::sqrt(dp * dp + dtau * dtau);
     if (len > 1e-12 * c.scale) {
       out.path_dp = dp / len;

@@ -28,7 +28,7 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
   }
   if (n == 2) {
     d_[0] = d_[1] = s[0];
-    below_table();
+    derive_tables();
     return;
   }
   // Fritsch-Carlson: weighted harmonic mean inside, shape-preserving three-point ends
@@ -48,11 +48,11 @@ ApexTable::ApexTable(const YieldParameters& y) : x_(y.rho_plast) {
   // a zero end slope would make the extrapolated p_a flat (no hardening): use the secant
   if (d_[0] <= 0) d_[0] = s[0];
   if (d_[n - 1] <= 0) d_[n - 1] = s[n - 2];
-  below_table();
+  derive_tables();
 }
 
-void ApexTable::below_table() {
-  // (called once the slopes are final)
+// The intervals' cubics and the floored extrapolation below the table, once the slopes are final
+void ApexTable::derive_tables() {
   const std::size_t n = x_.size();
   cells_.resize(n - 1);
   for (std::size_t k = 0; k + 1 < n; ++k) {

@@ -47,7 +47,7 @@ class ApexTable {
   double first_p_a_GPa() const { return p_a_first_; }
 
  private:
-  void below_table();
+  void derive_tables();
   /// NaN, below the first node (the floored extrapolation) and from the last node on
   void evaluate_outside(double rho_plast, double& ln_p_a, double& dln_p_a) const;
   std::vector<double> x_, y_, d_;
