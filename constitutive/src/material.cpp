@@ -56,8 +56,8 @@ Eigen::Vector3d solve3(const Eigen::Matrix3d& J, const Eigen::Vector3d& R) {
   return Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
 }
 
-/// -J^-1 B for the tangent's six right-hand sides, by the same adjugate (J^-1 = [c0 c1 c2] / det).
-Eigen::Matrix<double, 3, 6> solve3(const Eigen::Matrix3d& J, const Eigen::Matrix<double, 3, 6>& B) {
+/// -J^-1 B for the tangent's three coefficient columns, by the same adjugate.
+Eigen::Matrix3d solve3(const Eigen::Matrix3d& J, const Eigen::Matrix3d& B) {
   const Eigen::Vector3d c0 = J.row(1).cross(J.row(2)), c1 = J.row(2).cross(J.row(0)), c2 = J.row(0).cross(J.row(1));
   const double det = J.row(0).dot(c0);
   const double scale2 = J.row(0).squaredNorm() * J.row(1).squaredNorm() * J.row(2).squaredNorm();
@@ -113,9 +113,13 @@ struct Trial {
 /// d sigma_tr / d d_eps, including the dependence of the mean moduli on rho_new.
 Matrix6 trial_tangent(const Trial& t) {
   const double drho = -t.rho_new;  // d rho_new / d tr(d_eps)
-  Matrix6 A = t.mod.K_GPa * I1() * I1().transpose() + t.mod.G2_GPa * Pdev();
-  A.noalias() += (t.tr * I1() * (t.mod.dK_drho_new * drho) + t.dev_de * (t.mod.dG2_drho_new * drho)) *
-                 I1().transpose();
+  // A = K 1 1^T + 2G P_dev + w 1^T = 2G I + ((K - 2G/3) 1 + w) 1^T, w the moduli's change with
+  // rho_new; 1 has three nonzero entries in Mandel form, so A is 2G I plus three equal columns
+  const Vector6 column = (t.mod.K_GPa - t.mod.G2_GPa / 3.0 + t.tr * t.mod.dK_drho_new * drho) * I1() +
+                         t.dev_de * (t.mod.dG2_drho_new * drho);
+  Matrix6 A = Matrix6::Zero();
+  for (int j = 0; j < 3; ++j) A.col(j) = column;
+  for (int j = 0; j < 6; ++j) A(j, j) += t.mod.G2_GPa;
   return A;
 }
 
@@ -242,7 +246,9 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
                     std::isfinite(updated.density_plast) && std::isfinite(updated.path_dp) &&
                     std::isfinite(updated.path_dtau) && std::isfinite(updated.tau_load) &&
                     std::isfinite(updated.shear_offset) && std::isfinite(updated.shear_applied) &&
-                    (!tangent || tangent->allFinite());
+                    // (a sum of finite entries is finite short of overflow past 1e308, and any
+                    // NaN or infinity carries into it: a fifth of allFinite's instructions)
+                    (!tangent || std::isfinite(tangent->sum()));
     if (ok) return r;
     UpdateResult bad = r;
     bad.success = false;
@@ -1103,33 +1109,21 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // session 12: 5.3e5 plastic updates/s with the tangent on a `loading` model, secant rule).
     // The held direction reads h.dir_*, which the fallback has changed since: never reused.
     const bool reusable = c.direction != detail::Context::Direction::held;
-    detail::LocalEval e;
+    detail::LocalEval fresh;
+    const detail::LocalEval* ev = &fresh;
     if (h_of_p) {
       if (!(reusable && reverse_eval_at.is(p, x[1], lam, c.direction)))
       {
         const double xe[3] = {p, x[1], lam};
         reverse_full(xe, reverse_eval);
       }
-      e = reverse_eval.e;
+      ev = &reverse_eval.e;
     } else if (reusable && with_inputs_at.is(p, x[1], lam, c.direction)) {
-      e = with_inputs;
+      ev = &with_inputs;
     } else {
-      detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, e, &o);
+      detail::residual_jacobian<true>(c, h, p, x[1], lam, t.p, tau_s, K, G2, rho_new, h.tau_n, fresh, &o);
     }
-    Eigen::Matrix3d J;
-    Eigen::Matrix<double, 3, 6> B;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) J(i, j) = e.J[i][j];
-      for (int j = 0; j < 6; ++j) B(i, j) = e.B[i][j];
-    }
-    const Eigen::Matrix3d J_free = J;  // tau free (the isotropic case below needs it)
-    const Eigen::Matrix<double, 3, 6> B_free = B;
-    if (t.isotropic) {
-      J.row(1).setZero();
-      J(1, 1) = 1.0;
-      B.row(1).setZero();
-    }
-    const Eigen::Matrix<double, 3, 6> dxdy = solve3(J, B);
+    const detail::LocalEval& e = *ev;
     // The chain rule through y(d_eps) in closed form. The trial tangent is
     // A = K 1 1^T + 2G P_dev + v 1^T (v: the moduli's dependence on rho_new), so every dy/d_eps
     // and the tangent's rows are combinations of 1^T, s^T and d^T, d = P_dev m - c s the
@@ -1165,13 +1159,32 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       Y[3] = Row{-t.rho_new * t.mod.dG2_drho_new / (hs * hs), 0, 0} + dh * (-2.0 * G2 / hs);
       Y[5] = dh * (-h.tau_n / hs);  // tau_n = tau_old / h
     }
-    Row dp, dtau_s, dh_y, dlam;
-    for (int k = 0; k < 6; ++k) {
-      dp = dp + Y[k] * dxdy(0, k);
-      dtau_s = dtau_s + Y[k] * dxdy(1, k);
-      dlam = dlam + Y[k] * dxdy(2, k);
-      if (h_of_p) dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
+    // dx/d_eps = -R_x^{-1} (R_y dy/d_eps): R_y Y first (three Rows), then the 3x3 solve on its
+    // three coefficient columns (R_x^{-1} R_y in full, 3x6, then times Y cost twice the products).
+    // Where tau is not an unknown (isotropic) R1 reads tau = 0: J's row 1 is e_1, B's is 0.
+    double Jx[3][3];
+    Row BY[3];
+    for (int i = 0; i < 3; ++i) {
+      const bool tau_fixed = t.isotropic && i == 1;
+      for (int j = 0; j < 3; ++j) Jx[i][j] = tau_fixed ? (j == 1 ? 1.0 : 0.0) : e.J[i][j];
+      if (tau_fixed) continue;
+      for (int k = 0; k < 6; ++k) BY[i] = BY[i] + Y[k] * e.B[i][k];
     }
+    Row dp, dtau_s, dlam;
+    {
+      Eigen::Matrix3d J;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) J(i, j) = Jx[i][j];
+      Eigen::Matrix3d rhs;  // columns: the 1, s and d coefficients of R_y Y's rows
+      for (int i = 0; i < 3; ++i) rhs.row(i) << BY[i].i, BY[i].s, BY[i].d;
+      const Eigen::Matrix3d X = solve3(J, rhs);  // -J^-1 rhs
+      dp = Row{X(0, 0), X(0, 1), X(0, 2)};
+      dtau_s = Row{X(1, 0), X(1, 1), X(1, 2)};
+      dlam = Row{X(2, 0), X(2, 1), X(2, 2)};
+    }
+    Row dh_y;
+    if (h_of_p)
+      for (int k = 0; k < 6; ++k) dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
     const Vector6 fabric_across = deviator(old.fabric) - rs.c * t.s_hat;  // d of the rows
     if (res.has_root) {
       // the root's own linearisation: a ReturnStart's prediction for a nearby increment
@@ -1190,27 +1203,40 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     const Row dtau = h_of_p ? dtau_s * h_end + (dp * reverse_eval.h_p + dtau_s * reverse_eval.h_t + dh_y) * x[1]
                             : dtau_s * hs + dh * x[1];
     // D = -1 dp + s dtau + (tau / tau_tr) (P_dev - s s^T) A
-    const double r = t.isotropic ? 0.0 : tau / t.tau;
-    double G2_dir = r * G2a;  // coefficient of (P_dev - s s^T)
-    Vector6 u_i = -dp.i * I1() + dtau.i * t.s_hat;  // (P_dev v = v: v is deviatoric)
+    //   = G2_dir I + alpha 1^T + beta s^T + gamma d^T, assembled by columns (1 has only three
+    //     nonzero entries in Mandel form) instead of as five 6x6 outer products
+    double G2_dir = 0.0;  // coefficient of (P_dev - s s^T) A's 2G part
+    Vector6 alpha = -dp.i * I1() + dtau.i * t.s_hat;  // (P_dev v = v: v is deviatoric)
     if (t.isotropic) {
       // tau = ratio tau_tr near the axis with ratio = d tau / d tau_tr, evaluated with tau free:
       // D = -1 dp + ratio P_dev A
-      const double ratio = -Eigen::PartialPivLU<Eigen::Matrix3d>(J_free).solve(Eigen::Vector3d(B_free.col(1)))[1];
+      Eigen::Matrix3d J_free;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) J_free(i, j) = e.J[i][j];
+      const double ratio =
+          -Eigen::PartialPivLU<Eigen::Matrix3d>(J_free).solve(Eigen::Vector3d(e.B[0][1], e.B[1][1], e.B[2][1]))[1];
       G2_dir = ratio * G2a;
-      u_i.noalias() += ratio * v;
+      alpha.noalias() += ratio * v;
     } else {
-      u_i.noalias() += r * (v - t.s_hat * t.s_hat.dot(v));
+      const double r = tau / t.tau;
+      G2_dir = r * G2a;
+      alpha.noalias() += r * (v - t.s_hat * t.s_hat.dot(v));
     }
+    alpha -= (G2_dir / 3.0) * I1();
     Matrix6& T = *D;
-    T = G2_dir * Pdev();
-    if (!t.isotropic) T.noalias() -= G2_dir * t.s_hat * t.s_hat.transpose();
-    T.noalias() += u_i * I1().transpose();
-    if (!t.isotropic) {
-      T.noalias() += (-dp.s * I1() + dtau.s * t.s_hat) * t.s_hat.transpose();
-      if (dp.d != 0.0 || dtau.d != 0.0)  // reverse loading only
-        T.noalias() += (-dp.d * I1() + dtau.d * t.s_hat) * fabric_across.transpose();
+    if (t.isotropic) {
+      for (int j = 0; j < 6; ++j) T.col(j).setZero();
+    } else {
+      const Vector6 beta = -dp.s * I1() + (dtau.s - G2_dir) * t.s_hat;
+      if (dp.d != 0.0 || dtau.d != 0.0) {  // reverse loading only
+        const Vector6 gamma = -dp.d * I1() + dtau.d * t.s_hat;
+        for (int j = 0; j < 6; ++j) T.col(j) = beta * t.s_hat[j] + gamma * fabric_across[j];
+      } else {
+        for (int j = 0; j < 6; ++j) T.col(j) = beta * t.s_hat[j];
+      }
     }
+    for (int j = 0; j < 3; ++j) T.col(j) += alpha;
+    for (int j = 0; j < 6; ++j) T(j, j) += G2_dir;
   }
   return res;
 }
