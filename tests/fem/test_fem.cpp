@@ -56,25 +56,10 @@ KV cap(double max_inc = 0.2) {
           {"Material/Cap max increment", std::to_string(max_inc)}};
 }
 
-/// Direct integration of a material along a diagonal strain path (the point driver of fem/).
+/// A material's stresses and density along a diagonal strain path (point_path below).
 struct PointCurve {
   std::vector<double> p_x, p_y, p_z, density;
 };
-PointCurve integrate(const Material& m, double rho0, const std::vector<std::array<double, 3>>& incs) {
-  MaterialState s = m.initial_state(rho0), n;
-  PointCurve c;
-  for (const auto& e : incs) {
-    dealii::SymmetricTensor<2, 3> d;
-    for (unsigned k = 0; k < 3; ++k) d[k][k] = e[k];
-    REQUIRE(m.update(s, d, n, nullptr).ok);
-    s = n;
-    c.p_x.push_back(-s.stress[0][0]);
-    c.p_y.push_back(-s.stress[1][1]);
-    c.p_z.push_back(-s.stress[2][2]);
-    c.density.push_back(s.density);
-  }
-  return c;
-}
 
 }  // namespace
 
@@ -206,7 +191,7 @@ TEST_CASE("a homogeneous 3D block along 0:0.5 reproduces the point driver of the
         {"Material/Flow direction", flow}}));
     REQUIRE(r.success);
     const auto m = nanopowder_material_available() ? make_nanopowder_material(kModel, flow) : direct_material();
-    const PointCurve c = point_path(*m, 0.24, {0.0, -0.5 * x, -x}, pmax);
+    const PointCurve c = point_path(*m, 0.24, {{0.0, -0.5 * x, -x}}, pmax);
     REQUIRE(r.curve.size() == c.p_z.size());
     double worst = 0;
     for (size_t k = 0; k < c.p_z.size(); ++k) {
@@ -846,7 +831,7 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       std::stringstream ss(line);
       for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
       if (ip < int(head.size()) && v[ip] != "load") continue;
-      dem.push_back({std::stod(v[ir]), std::stod(v[iz]), std::stod(v[is])});
+      dem.push_back({{std::stod(v[ir]), std::stod(v[iz]), std::stod(v[is])}});
     }
     for (const std::string model : {"paper", "calibrated", "calibrated_secant"}) {
     // paper.json: the paper's surface with its p_a table from this data set's "1;1" curve;
