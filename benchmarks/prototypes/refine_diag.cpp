@@ -4,7 +4,7 @@
 // refined numbers to those slots (docs/material.md, "What is left", the per-process item).
 //
 // build (from the repository root, after building the library with the patch):
-//   g++ -O2 -std=c++17 -fopenmp -I constitutive/include -I common/include -I /usr/include/eigen3 \
+//   g++ -O2 -march=native -std=c++17 -fopenmp -I constitutive/include -I common/include -I /usr/include/eigen3 \
 //       benchmarks/prototypes/refine_diag.cpp build/constitutive/libnanopress_constitutive.a -lz -o refine_diag
 // usage: refine_diag MODEL EVALUATIONS
 // prints the loss and the mean share of loading rows within 2 SEM (at the refinement's strain
