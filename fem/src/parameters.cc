@@ -195,6 +195,12 @@ void declare_parameters(ParameterHandler& prm) {
   prm.leave_subsection();
 }
 
+namespace {
+// Every integer entry's pattern is bounded above by deal.II's default, INT_MAX: the narrowing
+// from get_integer's long is exact.
+int get_int(ParameterHandler& prm, const std::string& name) { return static_cast<int>(prm.get_integer(name)); }
+}  // namespace
+
 SceneParameters get_parameters(ParameterHandler& prm) {
   SceneParameters s;
   prm.enter_subsection("Scene");
@@ -203,7 +209,7 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.output_directory = prm.get("Output directory");
   s.output_name = prm.get("Output name");
   s.write_vtu = prm.get_bool("Write vtu");
-  s.vtu_every = prm.get_integer("Vtu every");
+  s.vtu_every = get_int(prm, "Vtu every");
   s.write_csv = prm.get_bool("Write csv");
   prm.leave_subsection();
   prm.enter_subsection("Material");
@@ -228,10 +234,10 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.step_diameter = prm.get_double("Step diameter");
   prm.leave_subsection();
   prm.enter_subsection("Mesh");
-  s.cells_radial = prm.get_integer("Cells radial");
-  s.cells_axial = prm.get_integer("Cells axial");
-  s.refinement = prm.get_integer("Refinement");
-  s.degree = prm.get_integer("Degree");
+  s.cells_radial = get_int(prm, "Cells radial");
+  s.cells_axial = get_int(prm, "Cells axial");
+  s.refinement = get_int(prm, "Refinement");
+  s.degree = get_int(prm, "Degree");
   prm.leave_subsection();
   prm.enter_subsection("Loading");
   s.action = prm.get("Action");
@@ -241,9 +247,9 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.strain_increment = prm.get_double("Strain increment");
   s.target_tolerance = prm.get_double("Target tolerance");
   s.unload = prm.get_bool("Unload");
-  s.unload_increments = prm.get_integer("Unload increments");
+  s.unload_increments = get_int(prm, "Unload increments");
   s.softening_tolerance = prm.get_double("Softening tolerance");
-  s.softening_substeps = prm.get_integer("Softening substeps");
+  s.softening_substeps = get_int(prm, "Softening substeps");
   s.eject = prm.get_bool("Eject");
   s.eject_increment = prm.get_double("Eject increment");
   s.eject_by = prm.get("Eject by");
@@ -263,17 +269,17 @@ SceneParameters get_parameters(ParameterHandler& prm) {
   s.linear_solver = prm.get("Linear solver");
   s.newton_tolerance = prm.get_double("Newton tolerance");
   s.displacement_tolerance = prm.get_double("Displacement tolerance");
-  s.max_newton = prm.get_integer("Max Newton iterations");
+  s.max_newton = get_int(prm, "Max Newton iterations");
   s.line_search = prm.get_bool("Line search");
-  s.max_cuts = prm.get_integer("Max cuts");
+  s.max_cuts = get_int(prm, "Max cuts");
   s.linear_tolerance = prm.get_double("Linear tolerance");
   s.midpoint = prm.get_bool("Midpoint configuration");
   s.log = prm.get_bool("Log");
-  s.verbosity = prm.get_integer("Verbosity");
+  s.verbosity = get_int(prm, "Verbosity");
   prm.leave_subsection();
   prm.enter_subsection("Checkpoint");
   s.checkpoint_interval = prm.get_double("Interval");
-  s.checkpoint_every = prm.get_integer("Every increments");
+  s.checkpoint_every = get_int(prm, "Every increments");
   prm.leave_subsection();
   return s;
 }

@@ -1121,12 +1121,13 @@ void PressSolver<dim>::write_output(const std::string& phase) {
     if (!cell->is_locally_owned()) continue;
     const unsigned k = cell->active_cell_index();
     auto qpd = history.get_data(cell);
+    const double per_point = 1.0 / double(qpd.size());  // cell means over its quadrature points
     for (const auto& d : qpd) {
-      rho[k] += float(d->old_state.density / qpd.size());
-      rhop[k] += float(d->old_state.density_plast / qpd.size());
-      p[k] += float(-trace(d->old_state.stress) / 3 / qpd.size());
-      tau[k] += float(deviator(d->old_state.stress).norm() / qpd.size());
-      plastic[k] += float((d->old_state.plastic ? 1.0 : 0.0) / qpd.size());
+      rho[k] += float(d->old_state.density * per_point);
+      rhop[k] += float(d->old_state.density_plast * per_point);
+      p[k] += float(-trace(d->old_state.stress) / 3 * per_point);
+      tau[k] += float(deviator(d->old_state.stress).norm() * per_point);
+      plastic[k] += float((d->old_state.plastic ? 1.0 : 0.0) * per_point);
     }
     rank[k] = float(tria.locally_owned_subdomain());
   }
@@ -1209,7 +1210,7 @@ void PressSolver<dim>::run_die() {
   };
   // one increment of the phase's size `size` (predicted from the last accepted one, s.last_d);
   // a failed one halves `size` and counts a cut
-  auto attempt = [&](double& size, const char* phase, AssemblyInfo& info, int& it) {
+  auto try_increment = [&](double& size, const char* phase, AssemblyInfo& info, int& it) {
     const double scale = s.last_d != 0 ? size / s.last_d : 0;
     if (do_increment(s.load, scale, info, it)) return true;
     size *= 0.5;
@@ -1320,7 +1321,7 @@ void PressSolver<dim>::run_die() {
     s.load.bottom = dbl ? s.d / 2 : 0;
     AssemblyInfo info;
     int it = 0;
-    if (!attempt(s.d, "die unload", info, it)) continue;
+    if (!try_increment(s.d, "die unload", info, it)) continue;
     const double Fn = info.top_force;
     if (Fn < -prm.target_tolerance * s.F_max) {  // punch would pull: interpolate back
       const double frac = s.F / std::max(1e-300, s.F - Fn);
@@ -1362,7 +1363,7 @@ void PressSolver<dim>::run_die() {
     s.load.bottom = s.dg;
     AssemblyInfo info;
     int it = 0;
-    if (!attempt(s.dg, "die ejection (push)", info, it)) continue;
+    if (!try_increment(s.dg, "die ejection (push)", info, it)) continue;
     bottom_travel += s.load.bottom;
     accept_increment();
     s.last_d = s.dg;
@@ -1390,7 +1391,7 @@ void PressSolver<dim>::run_die() {
     AssemblyInfo info;
     int it = 0;
     // the predictor extrapolates the last accepted opening, scaled to this one (a cut halves it)
-    if (!attempt(s.dg, "die ejection", info, it)) {
+    if (!try_increment(s.dg, "die ejection", info, it)) {
       s.load.wall_gap -= opened;
       continue;
     }
