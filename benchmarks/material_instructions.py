@@ -4,14 +4,15 @@ builds where this machine's timing noise (+-10 % between runs of one binary) blu
 bench material`'s rates.
 
 usage: benchmarks/material_instructions.py [--base REV] [--updates 20000] [--implicit-updates 5000]
-                                           [--workdir build/instructions] [--jobs 2]
+                                           [--workdir build/instructions] [--jobs 2] [--tangent]
 
 Builds the constitutive library of the working tree (and, with --base, of git revision REV in a
 temporary worktree) without -march=native (callgrind does not run AVX-512 code), compiles
 benchmarks/material_cold_updates.cpp against each, and runs it under `valgrind --tool=callgrind
 --instr-atstart=no`, which counts the instructions of its timed loop only: cold plastic updates
 on bench material's 256 states, along their paths and (for the two calibrated models) with the
-increments changed by up to 1 % as bench material's off-path updates. Prints, per case, the
+increments changed by up to 1 % as bench material's off-path updates; with --tangent every
+update computes the consistent tangent too (docs/material.md, session 32). Prints, per case, the
 instructions per update, the mean Newton iterations and how far apart the results' checksums are
 (a relative difference at the return's tolerance, ~1e-9 and below: the same roots). The model
 files are the working tree's for both builds. Needs valgrind (scripts/install-deps.sh installs
@@ -68,11 +69,12 @@ def build(tree, where, jobs):
     return exe
 
 
-def count(exe, model, rule, off_path, updates, scratch):
+def count(exe, model, rule, off_path, updates, scratch, tangent=False):
     """(instructions per update, mean iterations, checksum) of one run under callgrind."""
     out = run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
                f"--callgrind-out-file={os.path.join(scratch, 'callgrind.out')}",
-               exe, os.path.join(ROOT, model), rule, str(updates)] + (["off-path"] if off_path else []))
+               exe, os.path.join(ROOT, model), rule, str(updates)] + (["off-path"] if off_path else [])
+              + (["tangent"] if tangent else []))
     refs = re.search(r"I\s+refs:\s+([\d,]+)", out.stderr)
     its = re.search(r"mean_newton_iterations (\S+)", out.stdout)
     checksum = re.search(r"checksum (\S+)", out.stdout)
@@ -88,6 +90,7 @@ def main():
     ap.add_argument("--implicit-updates", type=int, default=5000, help="... per implicit case (3x dearer)")
     ap.add_argument("--workdir", default=os.path.join(ROOT, "build", "instructions"))
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--tangent", action="store_true", help="every update computes the consistent tangent as well")
     a = ap.parse_args()
     if shutil.which("valgrind") is None:
         sys.exit("valgrind not found: apt-get install valgrind (scripts/install-deps.sh installs it)")
@@ -104,8 +107,9 @@ def main():
         rows = []
         for model, rule, off_path in CASES:
             n = a.updates if rule == "secant" else a.implicit_updates
-            label = f"{os.path.basename(model)}, {rule}" + (", off the path" if off_path else "")
-            rows.append((label, n, [count(exe, model, rule, off_path, n, a.workdir) for _, exe in builds]))
+            label = (f"{os.path.basename(model)}, {rule}" + (", off the path" if off_path else "")
+                     + (", with the tangent" if a.tangent else ""))
+            rows.append((label, n, [count(exe, model, rule, off_path, n, a.workdir, a.tangent) for _, exe in builds]))
     finally:
         if worktree:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", worktree], capture_output=True)

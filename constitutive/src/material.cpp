@@ -44,27 +44,25 @@ constexpr double kHResidualAccepted = 1e-12;
 // (the fabric update at the end of single_step).
 constexpr double kFabricFullDeviator = 1e-4;
 
-// -J^-1 R of the local Newton: the adjugate for a well-conditioned 3x3 (a third of the cost of a
-// pivoted LU, which the profile showed), the pivoted LU when the determinant is small against
-// the product of the row norms.
-Eigen::Vector3d solve3(const Eigen::Matrix3d& J, const Eigen::Vector3d& R) {
+// The solves -J^-1 R of the local Newton (one column) and -J^-1 B of the tangent (three): the
+// adjugate for a well-conditioned 3x3 (a third of the cost of a pivoted LU, which the profile
+// showed), the pivoted LU when the determinant is small against the product of the row norms.
+// (One function: the adjugate held in a struct cost the implicit rule's Newton 2 % of its
+// instructions under callgrind.)
+template <int N>
+Eigen::Matrix<double, 3, N> solve3(const Eigen::Matrix3d& J, const Eigen::Matrix<double, 3, N>& B) {
   const Eigen::Vector3d c0 = J.row(1).cross(J.row(2)), c1 = J.row(2).cross(J.row(0)), c2 = J.row(0).cross(J.row(1));
   const double det = J.row(0).dot(c0);
   // |det| > 1e-8 |J_0| |J_1| |J_2|, squared: no square roots in the hot loop
   const double scale2 = J.row(0).squaredNorm() * J.row(1).squaredNorm() * J.row(2).squaredNorm();
-  if (det * det > 1e-16 * scale2) return -(c0 * R[0] + c1 * R[1] + c2 * R[2]) / det;
-  return Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(-R);
-}
-
-/// -J^-1 B for the tangent's three coefficient columns, by the same adjugate.
-Eigen::Matrix3d solve3(const Eigen::Matrix3d& J, const Eigen::Matrix3d& B) {
-  const Eigen::Vector3d c0 = J.row(1).cross(J.row(2)), c1 = J.row(2).cross(J.row(0)), c2 = J.row(0).cross(J.row(1));
-  const double det = J.row(0).dot(c0);
-  const double scale2 = J.row(0).squaredNorm() * J.row(1).squaredNorm() * J.row(2).squaredNorm();
   if (det * det > 1e-16 * scale2) {
-    Eigen::Matrix3d inv;
-    inv << c0, c1, c2;
-    return -(inv / det) * B;
+    if constexpr (N == 1) {
+      return -(c0 * B[0] + c1 * B[1] + c2 * B[2]) / det;
+    } else {
+      Eigen::Matrix3d inv;
+      inv << c0, c1, c2;
+      return -(inv / det) * B;
+    }
   }
   return -Eigen::PartialPivLU<Eigen::Matrix3d>(J).solve(B);
 }
@@ -1162,26 +1160,17 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // dx/d_eps = -R_x^{-1} (R_y dy/d_eps): R_y Y first (three Rows), then the 3x3 solve on its
     // three coefficient columns (R_x^{-1} R_y in full, 3x6, then times Y cost twice the products).
     // Where tau is not an unknown (isotropic) R1 reads tau = 0: J's row 1 is e_1, B's is 0.
-    double Jx[3][3];
-    Row BY[3];
+    Eigen::Matrix3d J, rhs;  // rhs columns: the 1, s and d coefficients of R_y Y's rows
     for (int i = 0; i < 3; ++i) {
       const bool tau_fixed = t.isotropic && i == 1;
-      for (int j = 0; j < 3; ++j) Jx[i][j] = tau_fixed ? (j == 1 ? 1.0 : 0.0) : e.J[i][j];
-      if (tau_fixed) continue;
-      for (int k = 0; k < 6; ++k) BY[i] = BY[i] + Y[k] * e.B[i][k];
+      for (int j = 0; j < 3; ++j) J(i, j) = tau_fixed ? (j == 1 ? 1.0 : 0.0) : e.J[i][j];
+      Row BY;
+      if (!tau_fixed)
+        for (int k = 0; k < 6; ++k) BY = BY + Y[k] * e.B[i][k];
+      rhs.row(i) << BY.i, BY.s, BY.d;
     }
-    Row dp, dtau_s, dlam;
-    {
-      Eigen::Matrix3d J;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) J(i, j) = Jx[i][j];
-      Eigen::Matrix3d rhs;  // columns: the 1, s and d coefficients of R_y Y's rows
-      for (int i = 0; i < 3; ++i) rhs.row(i) << BY[i].i, BY[i].s, BY[i].d;
-      const Eigen::Matrix3d X = solve3(J, rhs);  // -J^-1 rhs
-      dp = Row{X(0, 0), X(0, 1), X(0, 2)};
-      dtau_s = Row{X(1, 0), X(1, 1), X(1, 2)};
-      dlam = Row{X(2, 0), X(2, 1), X(2, 2)};
-    }
+    const Eigen::Matrix3d X = solve3(J, rhs);  // -J^-1 rhs
+    const Row dp{X(0, 0), X(0, 1), X(0, 2)}, dtau_s{X(1, 0), X(1, 1), X(1, 2)}, dlam{X(2, 0), X(2, 1), X(2, 2)};
     Row dh_y;
     if (h_of_p)
       for (int k = 0; k < 6; ++k) dh_y = dh_y + Y[k] * reverse_eval.h_y[k];
@@ -1225,7 +1214,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     alpha -= (G2_dir / 3.0) * I1();
     Matrix6& T = *D;
     if (t.isotropic) {
-      for (int j = 0; j < 6; ++j) T.col(j).setZero();
+      T.setZero();
     } else {
       const Vector6 beta = -dp.s * I1() + (dtau.s - G2_dir) * t.s_hat;
       if (dp.d != 0.0 || dtau.d != 0.0) {  // reverse loading only
