@@ -26,6 +26,7 @@ struct CalibrateOptions {
   CalibrateOptions() {
     settings.refine_evaluations = 3000;
     settings.refine_shear_shape = true;
+    settings.refine_shear_path = true;
   }
   std::string data, out = "calibrated_model.json", report, figures, paper_model, paper_model_out;
   cal::Settings settings;
@@ -199,6 +200,10 @@ void add_calibrate_command(CLI::App& app) {
                 "the joint refinement also moves the shear hardening's fade, recovery density and threshold "
                 "(held by the sequential fit; on by default, --no-refine-shear-shape holds them, and so does a given --shear-fade "
                 "or --shear-recovery-density)");
+  cmd->add_flag("--refine-shear-path,!--no-refine-shear-path", o->settings.refine_shear_path,
+                "the joint refinement gives the shear hardening its path memory (the growth and recovery rates follow "
+                "the strain path's ratio and the fabric's Lode parameter; on by default; --no-refine-shear-path: the "
+                "model of session 32, docs/material.md)");
   cmd->add_option("--refine-lateral-weight", o->settings.refine_lateral_weight,
                   "weight of each loading row's p_x and p_y against its p_z in the joint refinement's loss (0: p_z alone)")
       ->check(CLI::Range(0.0, 100.0))->capture_default_str();

@@ -80,6 +80,7 @@ add_executable(test_constitutive
   constitutive/test_refine.cpp
   constitutive/test_apex.cpp
   constitutive/test_shear_hardening.cpp
+  constitutive/test_shear_path.cpp
   constitutive/test_local_jacobian.cpp
   constitutive/test_curve_compare.cpp
   constitutive/test_return_start.cpp

@@ -77,6 +77,15 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                                      {"recovery_density", m.shear.recovery_density},
                                      {"fade_rho_plast", {m.shear.fade_start, m.shear.fade_end}},
                                      {"hardening_floor", m.shear.hardening_floor}};
+  if (m.shear.active() && m.shear.path.present) {
+    const ShearPathMemory& pm = m.shear.path;
+    j["yield"]["shear_hardening"]["path"] = {{"eta_ratio_slope", pm.eta_ratio_slope},
+                                             {"eta_lode_slope", pm.eta_lode_slope},
+                                             {"recovery_ratio_slope", pm.recovery_ratio_slope},
+                                             {"reference_ratio", pm.reference_ratio},
+                                             {"memory_strain", pm.memory_strain},
+                                             {"ratio_max", pm.ratio_max}};
+  }
   if (m.reverse.active())
     j["yield"]["reverse"] = {{"ratio", m.reverse.ratio},
                              {"memory_strain", m.reverse.memory_strain},

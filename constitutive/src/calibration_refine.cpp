@@ -43,9 +43,9 @@ struct Target {
 /// the unknowns have one scale; ln eta, ln ratio and ln k only where the model has those parts.
 struct Packing {
   double lo = 0.5, hi = 0.626;
-  bool apex = false, shear = false, reverse = false, shear_shape = false;
+  bool apex = false, shear = false, reverse = false, shear_shape = false, shear_path = false;
   enum Slot { tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2, ln_k_lo, ln_k_hi, ln_eta, ln_ratio,
-              fade_start, fade_end, ln_recovery, threshold };
+              fade_start, fade_end, ln_recovery, threshold, eta_ratio_slope, eta_lode_slope, recovery_ratio_slope };
   std::vector<Slot> slots;
   Packing(const ModelParameters& m, bool with_shear_shape)
       : lo(m.yield.rho_plast_min),
@@ -53,12 +53,14 @@ struct Packing {
         apex(m.yield.has_apex_steepness),
         shear(m.shear.active()),
         reverse(m.reverse.active()),
-        shear_shape(with_shear_shape && m.shear.active()) {
+        shear_shape(with_shear_shape && m.shear.active()),
+        shear_path(m.shear.active() && m.shear.path.present) {
     slots = {tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2};
     if (apex) slots.insert(slots.end(), {ln_k_lo, ln_k_hi});
     if (shear) slots.push_back(ln_eta);
     if (shear_shape) slots.insert(slots.end(), {fade_start, fade_end, ln_recovery, threshold});
     if (reverse) slots.push_back(ln_ratio);
+    if (shear_path) slots.insert(slots.end(), {eta_ratio_slope, eta_lode_slope, recovery_ratio_slope});
   }
   /// first steps of the simplex: a few percent of the surface, omega by 0.1, ln k by 0.2, eta by
   /// 20 %, the ratio by 10 %
@@ -66,7 +68,8 @@ struct Packing {
     switch (k) {
       case tau1_lo: case tau1_hi: return 0.02;
       case tau2_lo: case tau2_hi: return 0.03;
-      case omega1: case omega2: case ln_ratio: case threshold: return 0.1;
+      case omega1: case omega2: case ln_ratio: case threshold: case eta_lode_slope: return 0.1;
+      case eta_ratio_slope: case recovery_ratio_slope: return 0.3;
       case fade_start: case fade_end: return 0.02;
       default: return 0.2;
     }
@@ -87,6 +90,9 @@ struct Packing {
       case fade_end: return m.shear.fade_end;
       case ln_recovery: return std::log(m.shear.recovery_density);
       case threshold: return m.shear.threshold;
+      case eta_ratio_slope: return m.shear.path.eta_ratio_slope;
+      case eta_lode_slope: return m.shear.path.eta_lode_slope;
+      case recovery_ratio_slope: return m.shear.path.recovery_ratio_slope;
     }
     return 0.0;
   }
@@ -125,6 +131,11 @@ struct Packing {
       m.shear.recovery_density = std::exp(get(base, x, ln_recovery));
       m.shear.threshold = get(base, x, threshold);
     }
+    if (shear_path) {
+      m.shear.path.eta_ratio_slope = get(base, x, eta_ratio_slope);
+      m.shear.path.eta_lode_slope = get(base, x, eta_lode_slope);
+      m.shear.path.recovery_ratio_slope = get(base, x, recovery_ratio_slope);
+    }
     return m;
   }
   /// the box the model file's validation and the calibration's laws allow: the laws' values
@@ -138,7 +149,10 @@ struct Packing {
 
 }  // namespace
 
-RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelParameters& model, const Settings& s) {
+RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelParameters& model_in, const Settings& s) {
+  // the path memory starts from zero slopes: the start model's curves are the sequential fit's
+  ModelParameters model = model_in;
+  if (s.refine_shear_path && model.shear.active() && !model.shear.path.present) model.shear.path.present = true;
   RefineFit fit;
   fit.strain_step = s.refine_strain_step;
   fit.unload_weight = s.refine_unload_weight;

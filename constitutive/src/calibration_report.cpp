@@ -352,7 +352,15 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
           << num(v.model.yield.tau2.c0) << " + (" << num(v.model.yield.tau2.c1) << ") ρ_plast, ln k = "
           << num(v.model.yield.ln_apex_steepness.c0) << " + (" << num(v.model.yield.ln_apex_steepness.c1)
           << ") ρ_plast, η = " << num(v.model.shear.eta) << ", ω1 = " << num(v.model.flow.omega1)
-          << ", ω2 = " << num(v.model.flow.omega2) << ", ratio = " << num(v.model.reverse.ratio) << ".\n\n";
+          << ", ω2 = " << num(v.model.flow.omega2) << ", ratio = " << num(v.model.reverse.ratio)
+          << (v.model.shear.path.present
+                  ? "; the shear hardening's path memory (docs/material.md): d ln η / dψ = " +
+                        num(v.model.shear.path.eta_ratio_slope) + ", d ln η / dl = " +
+                        num(v.model.shear.path.eta_lode_slope) + ", d ln(recovery density) / dψ = " +
+                        num(v.model.shear.path.recovery_ratio_slope) + " about ψ = " +
+                        num(v.model.shear.path.reference_ratio)
+                  : std::string())
+          << ".\n\n";
       else
         o << "No evaluated point improved on the sequential fit: its numbers are kept.\n\n";
     }

@@ -127,6 +127,7 @@ inline Context make_context(const ModelParameters& m, const YieldSurface& surfac
   c.rho_min = m.yield.rho_plast_min;
   c.rho_max = m.yield.rho_plast_max;
   c.shear = m.shear;
+  c.shear.saturation_taken = m.shear.saturation();
   c.set_flow(m.flow);
   return c;
 }
@@ -146,18 +147,20 @@ inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, doub
   double s = 1.0, ds = 0.0;
   const double gained = rho_c - h.rho_c_n();
   if (gained > 0.0) {
-    s = std::exp(-gained / sh.recovery_density);
-    ds = -s / sh.recovery_density;
+    const double recovery = sh.recovery_density * sh.recovery_scale;  // the path memory's (ShearPathMemory)
+    s = std::exp(-gained / recovery);
+    ds = -s / recovery;
   }
   const double d0 = h.shear_delta * s;
   // the shear that grows the offset: beyond `threshold` per unit compaction of this return
   const double g_eff = gamma - (gained > 0.0 ? sh.threshold * gained : 0.0);
   double delta = d0, d_d0 = 1.0, d_g = 0.0, d_rc_growth = 0.0;
   if (sh.active() && g_eff > 0.0) {
-    const double C = sh.saturation(), E = std::exp(-sh.eta * g_eff / C);
+    const double eta = sh.eta * sh.eta_scale;
+    const double C = sh.saturation_taken > 0.0 ? sh.saturation_taken : sh.saturation(), E = std::exp(-eta * g_eff / C);
     delta = C - (C - d0) * E;
     d_d0 = E;
-    d_g = (C - d0) * (sh.eta / C) * E;
+    d_g = (C - d0) * (eta / C) * E;
     if (gained > 0.0) d_rc_growth = -d_g * sh.threshold;
   }
   double F, dF;

@@ -100,6 +100,27 @@ ReverseScale reverse_scale(const ReverseParameters& rv, const Vector6& n, const 
   return r;
 }
 
+/// The Lode parameter 3 sqrt(6) det(m / |m|) of a deviatoric Mandel vector: -1 on the
+/// compression meridian (one principal value below two equal ones, tension positive: a stress
+/// deviator of uniaxial compression), +1 on the extension one; 0 for m = 0.
+double lode_parameter(const Vector6& m) {
+  const double m2 = m.squaredNorm();
+  if (!(m2 > 1e-24)) return 0.0;
+  // det of the tensor from its Mandel form: shear entries are m[3..5] / sqrt 2
+  const double det = m[0] * m[1] * m[2] + m[3] * m[4] * m[5] / sqrt2 -
+                     0.5 * (m[0] * m[3] * m[3] + m[1] * m[4] * m[4] + m[2] * m[5] * m[5]);
+  return std::clamp(3.0 * std::sqrt(6.0) * det / (m2 * std::sqrt(m2)), -1.0, 1.0);
+}
+
+/// psi after an increment of trace tr and deviator dev_de (ShearPathMemory): a compaction
+/// (tr < 0) moves it towards the increment's ratio by 1 - exp(tr / memory), so that a path of
+/// one ratio cut into any increments leaves the same psi; an opening or a pure shear keeps it.
+double path_memory(const ShearPathMemory& pm, double psi, double tr, const Vector6& dev_de) {
+  if (!(tr < 0.0)) return psi;
+  const double r = std::min(dev_de.norm() / -tr, pm.ratio_max);
+  return std::clamp(psi - std::expm1(tr / pm.memory_strain) * (r - psi), 0.0, pm.ratio_max);  // (rounding)
+}
+
 struct Trial {
   double rho_new, tr;
   IncrementModuli mod;
@@ -228,6 +249,8 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   if (!old.stress.allFinite() || !std::isfinite(old.path_dp) || !std::isfinite(old.path_dtau) ||
       !std::isfinite(old.tau_load))
     return refuse("inadmissible state: non-finite stress, path direction or tau_load");
+  if (!(old.path_ratio >= 0.0 && old.path_ratio <= (params_.shear.path.present ? params_.shear.path.ratio_max : 0.0)))
+    return refuse("inadmissible state: path ratio outside [0, yield.shear_hardening.path.ratio_max] (0 without it)");
   if (!(old.density > 0.0 && old.density < 2.0) || !(old.density_plast > 0.0 && old.density_plast < 2.0))
     return refuse("inadmissible state: rho or rho_plast outside (0, 2)");
   // shear hardening's offset: applied part of it (F <= 1), rho_c = rho_plast - applied > 0, both
@@ -236,7 +259,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   // (applied = rho_plast - rho_c of the return: to rounding of rho_plast)
   if (!(old.shear_offset >= 0.0 && old.shear_applied >= -1e-12 && old.shear_applied <= old.shear_offset + 1e-12 &&
         old.shear_applied < old.density_plast &&
-        old.shear_offset <= (params_.shear.active() ? params_.shear.saturation() + 1e-12 : old.shear_offset)))
+        old.shear_offset <= (params_.shear.active() ? context_->shear.saturation_taken + 1e-12 : old.shear_offset)))
     return refuse("inadmissible state: shear-hardening offset negative, above its saturation, or not its applied part");
   // A result that is not finite is a failure, never a success (the caller cuts its increment).
   auto finite_result = [&](const UpdateResult& r) {
@@ -361,6 +384,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.tr = de[0] + de[1] + de[2];
   t.rho_new = old.density * std::exp(-t.tr);
   t.dev_de = deviator(de);
+  const double path_ratio_new = params_.shear.path.present ? path_memory(params_.shear.path, old.path_ratio, t.tr, t.dev_de)
+                                                          : old.path_ratio;
   const Vector6 s_old = to_mandel(old.stress);
   const double p_old = pressure(s_old), tau_old_norm = tau_norm(s_old);
   const double rp_n = old.density_plast;
@@ -437,6 +462,7 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     out.tau_load = old.tau_load;
     out.shear_offset = old.shear_offset;
     out.shear_applied = old.shear_applied;
+    out.path_ratio = path_ratio_new;
   };
 
   // Tension cut-off: p held at p_cut of the current rho_plast (perfectly plastic, purely
@@ -473,6 +499,14 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   if (options_.condense_reverse_h) c.h_condense_below = kHCondenseBelow;
   c.rev_m2 = rs.m2;
   c.rev_limit = params_.reverse.ratio * old.tau_load;
+  if (params_.shear.path.present && params_.shear.active()) {
+    // the path memory's rates, from the old state: fixed over the increment, so the return and
+    // its tangent keep their form
+    const ShearPathMemory& pm = params_.shear.path;
+    const double u = old.path_ratio - pm.reference_ratio;
+    c.shear.eta_scale = std::exp(pm.eta_ratio_slope * u + pm.eta_lode_slope * lode_parameter(old.fabric));
+    c.shear.recovery_scale = std::exp(pm.recovery_ratio_slope * u);
+  }
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   const double tau_old = t.isotropic ? 0.0 : tau_old_norm;
   History h{p_old, tau_old / hs, rp_n, old.path_dp, old.path_dtau};

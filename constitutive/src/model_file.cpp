@@ -117,6 +117,23 @@ void ModelParameters::validate() const {
     r.fail("yield.shear_hardening.threshold", "must lie in [0, 100]");
   if (!(shear.eta * shear.threshold <= 0.4))
     r.fail("yield.shear_hardening.threshold", "eta x threshold must be at most 0.4 (the saturation bound)");
+  if (shear.path.present) {
+    const ShearPathMemory& pm = shear.path;
+    const std::string k = "yield.shear_hardening.path.";
+    if (!(std::fabs(pm.eta_ratio_slope) <= 5.0)) r.fail(k + "eta_ratio_slope", "must lie in [-5, 5]");
+    if (!(std::fabs(pm.eta_lode_slope) <= 2.0)) r.fail(k + "eta_lode_slope", "must lie in [-2, 2]");
+    if (!(std::fabs(pm.recovery_ratio_slope) <= 5.0)) r.fail(k + "recovery_ratio_slope", "must lie in [-5, 5]");
+    if (!(pm.ratio_max >= 0.1 && pm.ratio_max <= 10.0)) r.fail(k + "ratio_max", "must lie in [0.1, 10]");
+    if (!(pm.reference_ratio >= 0.0 && pm.reference_ratio <= pm.ratio_max))
+      r.fail(k + "reference_ratio", "must lie in [0, ratio_max]");
+    if (!(pm.memory_strain >= 1e-4 && pm.memory_strain <= 10.0)) r.fail(k + "memory_strain", "must lie in [1e-4, 10]");
+    if (!(shear.eta * pm.eta_factor_max() * shear.threshold <= 0.4))
+      r.fail(k + "eta_ratio_slope",
+             "with eta_lode_slope: the largest eta they give (at psi = 0 or ratio_max, |l| = 1) x threshold must be at "
+             "most 0.4 (the saturation bound)");
+    if (!(shear.recovery_density * pm.recovery_factor_min() >= 1e-3))
+      r.fail(k + "recovery_ratio_slope", "the least recovery density it gives must be at least 0.001");
+  }
   if (!(shear.recovery_density >= 1e-3 && shear.recovery_density <= 1.0))
     r.fail("yield.shear_hardening.recovery_density", "must lie in [0.001, 1]");
   if (!(shear.fade_start > 0.0 && shear.fade_start + 0.01 <= shear.fade_end && shear.fade_end < 1.0))
@@ -211,7 +228,8 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
   }
   if (y.contains("shear_hardening")) {
     const json& sh = y.at("shear_hardening");
-    r.only_keys(sh, "yield.shear_hardening", {"eta", "threshold", "recovery_density", "fade_rho_plast", "hardening_floor"});
+    r.only_keys(sh, "yield.shear_hardening",
+                {"eta", "threshold", "recovery_density", "fade_rho_plast", "hardening_floor", "path"});
     m.shear.eta = r.number(sh, "yield.shear_hardening", "eta", 0.0, 100.0);
     if (sh.contains("threshold")) m.shear.threshold = r.number(sh, "yield.shear_hardening", "threshold", 0.0, 100.0);
     if (sh.contains("recovery_density"))
@@ -224,6 +242,22 @@ ModelParameters parse_model_json(const std::string& text, const std::string& nam
         r.fail("yield.shear_hardening.fade_rho_plast", "must be [a, b] with 0 < a, a + 0.01 <= b < 1");
       m.shear.fade_start = fade[0];
       m.shear.fade_end = fade[1];
+    }
+    if (sh.contains("path")) {
+      const json& pj = sh.at("path");
+      const std::string k = "yield.shear_hardening.path";
+      r.only_keys(pj, k,
+                  {"eta_ratio_slope", "eta_lode_slope", "recovery_ratio_slope", "reference_ratio", "memory_strain",
+                   "ratio_max"});
+      ShearPathMemory& pm = m.shear.path;
+      pm.present = true;
+      if (pj.contains("eta_ratio_slope")) pm.eta_ratio_slope = r.number(pj, k, "eta_ratio_slope", -5.0, 5.0);
+      if (pj.contains("eta_lode_slope")) pm.eta_lode_slope = r.number(pj, k, "eta_lode_slope", -2.0, 2.0);
+      if (pj.contains("recovery_ratio_slope"))
+        pm.recovery_ratio_slope = r.number(pj, k, "recovery_ratio_slope", -5.0, 5.0);
+      if (pj.contains("ratio_max")) pm.ratio_max = r.number(pj, k, "ratio_max", 0.1, 10.0);
+      if (pj.contains("reference_ratio")) pm.reference_ratio = r.number(pj, k, "reference_ratio", 0.0, pm.ratio_max);
+      if (pj.contains("memory_strain")) pm.memory_strain = r.number(pj, k, "memory_strain", 1e-4, 10.0);
     }
   }
 

@@ -91,9 +91,10 @@ void io(Archive& a, std::pair<A, B>& p) {
 /// scene, of another number of ranks or a damaged file is refused with a message.
 class CheckpointStore {
  public:
-  /// 2 (session 17): a quadrature point's state carries 11 internal variables (shear hardening's
-  /// offset and its applied part after the reverse-loading fabric), 9 before
-  static constexpr std::uint32_t kVersion = 2;
+  /// 3 (session 33): a quadrature point's state carries 12 internal variables (the shear
+  /// hardening's path memory last); 2 (session 17): 11 (shear hardening's offset and its applied
+  /// part after the reverse-loading fabric), 9 before
+  static constexpr std::uint32_t kVersion = 3;
   CheckpointStore(std::string folder, std::uint64_t scene_hash, MPI_Comm comm);
   const std::string& folder() const { return folder_; }
   /// The step that metadata.txt names, or -1 when there is no (readable) checkpoint. Collective.

@@ -44,6 +44,7 @@ cm::MaterialState to_material(const MaterialState& s) {
   m.tau_load = s.internal[8];  // the largest deviator of a forward plastic step
   m.shear_offset = s.internal[9];  // shear hardening: the offset and its applied part
   m.shear_applied = s.internal[10];
+  m.path_ratio = s.internal[11];  // the shear hardening's path memory
   return m;
 }
 
@@ -57,6 +58,7 @@ void from_material(const cm::MaterialState& m, MaterialState& s) {
   s.internal[8] = m.tau_load;
   s.internal[9] = m.shear_offset;
   s.internal[10] = m.shear_applied;
+  s.internal[11] = m.path_ratio;
 }
 
 class NanopowderAdapter final : public Material {

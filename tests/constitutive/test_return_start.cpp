@@ -71,28 +71,36 @@ TEST_CASE("a root's sensitivity to the strain increment is the derivative of the
       // without a tangent there is no linearisation to give
       MaterialState n2;
       CHECK_FALSE(mat.update(pt.s, pt.de, n2, nullptr).has_root_sensitivity);
-      const double h = 1e-7 * pt.de.norm() / 0.001;
+      // central differences at h = 1e-7 of the increment: truncation and rounding ~1e-7; where
+      // the roots curve strongly (the implicit rule next to its cone edge: 0:1 at 0.08 GPa with
+      // data/models/calibrated.json of session 33, d tau / d eps_xx = 17 with a third derivative
+      // that leaves 0.7 % at h = 1.4e-7 and 1e-5 at 1.4e-9), at h / 10 and h / 100 too: an error of
+      // the sensitivity stays as h falls, truncation does not
       bool smooth = true;
-      double worst = 0.0;
-      for (int j = 0; j < 6 && smooth; ++j) {
-        double x[2][3];
-        for (int side = 0; side < 2; ++side) {
-          Vector6 d = pt.de;
-          d[j] += side == 0 ? h : -h;
-          MaterialState m;
-          const UpdateResult u = mat.update(pt.s, d, m, nullptr);
-          smooth = smooth && u.success && u.has_root && u.substeps == 1;
-          std::copy(u.root, u.root + 3, x[side]);
+      double worst = std::numeric_limits<double>::infinity();
+      for (double h : {1e-7 * pt.de.norm() / 0.001, 1e-8 * pt.de.norm() / 0.001, 1e-9 * pt.de.norm() / 0.001}) {
+        double worst_h = 0.0;
+        for (int j = 0; j < 6 && smooth; ++j) {
+          double x[2][3];
+          for (int side = 0; side < 2; ++side) {
+            Vector6 d = pt.de;
+            d[j] += side == 0 ? h : -h;
+            MaterialState m;
+            const UpdateResult u = mat.update(pt.s, d, m, nullptr);
+            smooth = smooth && u.success && u.has_root && u.substeps == 1;
+            std::copy(u.root, u.root + 3, x[side]);
+          }
+          for (int i = 0; i < 3 && smooth; ++i) {
+            const double fd = (x[0][i] - x[1][i]) / (2 * h);
+            const double scale = std::max({std::fabs(r.root[0]), std::fabs(r.root[1]), 1e-3}) / 0.001;
+            worst_h = std::max(worst_h, std::fabs(r.root_sensitivity[i][j] - fd) / scale);
+          }
         }
-        for (int i = 0; i < 3 && smooth; ++i) {
-          const double fd = (x[0][i] - x[1][i]) / (2 * h);
-          const double scale = std::max({std::fabs(r.root[0]), std::fabs(r.root[1]), 1e-3}) / 0.001;
-          worst = std::max(worst, std::fabs(r.root_sensitivity[i][j] - fd) / scale);
-        }
+        worst = std::min(worst, worst_h);
+        if (!smooth || worst < 2e-5) break;
       }
       if (!smooth) continue;
       INFO(c.name << ": p " << pressure(pt.s.stress) << " GPa, increment " << pt.de.transpose());
-      // central differences at h = 1e-7 of the increment: truncation and rounding ~1e-7
       CHECK(worst < 2e-5);
       ++checked;
     }

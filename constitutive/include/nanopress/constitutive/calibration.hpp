@@ -94,6 +94,9 @@ struct Settings {
   double refine_unload_weight = 20.0;  ///< of each unloaded density against one loading row
   /// also move the shear hardening's held numbers (fade, recovery density, threshold)
   bool refine_shear_shape = false;
+  /// give the shear hardening its path memory (ShearPathMemory, from zero slopes) and let the
+  /// refinement move its three slopes; `nanopress calibrate` sets it (session 33)
+  bool refine_shear_path = false;
   /// weight of each loading row's p_x and p_y (in their 2 SEM) against its p_z; 0: p_z alone
   double refine_lateral_weight = 0.0;
 };

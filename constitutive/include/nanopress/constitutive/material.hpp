@@ -41,6 +41,10 @@ struct MaterialState {
   /// Shear hardening (ModelParameters::shear): the offset delta, and the part delta F(rho_c) of
   /// it that density_plast includes (rho_c = density_plast - shear_applied, compaction's own).
   double shear_offset = 0.0, shear_applied = 0.0;
+  /// The shear hardening's path memory psi (ShearPathMemory): the strain path's ratio
+  /// |dev d eps| / (-tr d eps) remembered over the compaction; 0 at the start, and 0 for good in a
+  /// model without the memory.
+  double path_ratio = 0.0;
 };
 
 struct UpdateResult {

@@ -18,7 +18,7 @@ struct MaterialState {
   double density = 0;
   double density_plast = 0;
   bool plastic = false;             ///< last increment was plastic
-  std::array<double, 11> internal{}; ///< material-specific internal variables
+  std::array<double, 12> internal{}; ///< material-specific internal variables
 };
 
 /// The local return's unknowns where it ended on a root that another update of the same
