@@ -77,7 +77,7 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                                      {"recovery_density", m.shear.recovery_density},
                                      {"fade_rho_plast", {m.shear.fade_start, m.shear.fade_end}},
                                      {"hardening_floor", m.shear.hardening_floor}};
-  if (m.shear.active() && m.shear.path.present) {
+  if (m.shear.path_in_force()) {
     const ShearPathMemory& pm = m.shear.path;
     j["yield"]["shear_hardening"]["path"] = {{"eta_ratio_slope", pm.eta_ratio_slope},
                                              {"eta_lode_slope", pm.eta_lode_slope},

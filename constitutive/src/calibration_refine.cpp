@@ -47,14 +47,14 @@ struct Packing {
   enum Slot { tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2, ln_k_lo, ln_k_hi, ln_eta, ln_ratio,
               fade_start, fade_end, ln_recovery, threshold, eta_ratio_slope, eta_lode_slope, recovery_ratio_slope };
   std::vector<Slot> slots;
-  Packing(const ModelParameters& m, bool with_shear_shape)
+  Packing(const ModelParameters& m, bool with_shear_shape, bool with_shear_path)
       : lo(m.yield.rho_plast_min),
         hi(m.yield.rho_plast_max),
         apex(m.yield.has_apex_steepness),
         shear(m.shear.active()),
         reverse(m.reverse.active()),
         shear_shape(with_shear_shape && m.shear.active()),
-        shear_path(m.shear.active() && m.shear.path.present) {
+        shear_path(with_shear_path && m.shear.path_in_force()) {
     slots = {tau1_lo, tau1_hi, tau2_lo, tau2_hi, omega1, omega2};
     if (apex) slots.insert(slots.end(), {ln_k_lo, ln_k_hi});
     if (shear) slots.push_back(ln_eta);
@@ -254,7 +254,7 @@ RefineFit refine_jointly(const std::vector<ProcessCurve>& curves, const ModelPar
     return sc;
   };
 
-  const Packing packing(model, s.refine_shear_shape);
+  const Packing packing(model, s.refine_shear_shape, s.refine_shear_path);
   const std::vector<double> x0 = packing.pack(model);
   fit.unknowns = int(x0.size());
   const Score start = score(model);

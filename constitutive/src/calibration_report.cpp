@@ -353,7 +353,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
           << num(v.model.yield.ln_apex_steepness.c0) << " + (" << num(v.model.yield.ln_apex_steepness.c1)
           << ") ρ_plast, η = " << num(v.model.shear.eta) << ", ω1 = " << num(v.model.flow.omega1)
           << ", ω2 = " << num(v.model.flow.omega2) << ", ratio = " << num(v.model.reverse.ratio)
-          << (v.model.shear.path.present
+          << (v.model.shear.path_in_force()
                   ? "; the shear hardening's path memory (docs/material.md): d ln η / dψ = " +
                         num(v.model.shear.path.eta_ratio_slope) + ", d ln η / dl = " +
                         num(v.model.shear.path.eta_lode_slope) + ", d ln(recovery density) / dψ = " +

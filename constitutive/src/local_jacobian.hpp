@@ -182,7 +182,7 @@ inline void residual_jacobian(const Context& c, const History& h, double p, doub
     gamma = (tau_tr - tau) / G2;
     const double g = gamma > 0 ? gamma : 0.0;
     const bool same = prior && prior->so_rho_c == rho_c && prior->so_gamma == g;
-    const ShearOffset so = same ? prior->so : shear_offset(c.shear, h, rho_c, g);
+    const ShearOffset so = same ? prior->so : shear_offset(c.shear, h, rho_c, g, c.shear_rates);
     o.so = so;
     o.so_rho_c = rho_c;
     o.so_gamma = g;

@@ -88,7 +88,7 @@ inline double solve_reverse_h_newton(const Context& c, const History& hist, doub
   auto F = [&](double hh, double* slope) {
     const double inv_h = 1.0 / hh, T = tau_tr * inv_h, G = G2 * inv_h * inv_h;
     const double gamma = (T - tau) / G;
-    const ShearOffset so = shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0);
+    const ShearOffset so = shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0, c.shear_rates);
     H = reverse_h(c, p, so.rho, rev_c, cache);
     // for the plain evaluation at the root (residual_jacobian), which forms the same rho_c and gamma
     cache.so = so;
@@ -169,7 +169,7 @@ inline void residual_jacobian_reverse(const Context& c, const History& hist, dou
     // H's partials at the final rho_plast (the bisection's root), formed as residual_jacobian()
     // forms it, so that the plain evaluation reuses the surface's transcendental values
     const double gamma = (T - tau) / G;
-    H = reverse_h(c, p, shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0).rho, rev_c, cache);
+    H = reverse_h(c, p, shear_offset(c.shear, hist, rho_c, gamma > 0 ? gamma : 0.0, c.shear_rates).rho, rev_c, cache);
   }
   residual_jacobian<true, with_inputs>(c, hist, p, tau, lam, p_tr, T, K, G, rho_new, N, s, &cache);
   // h = H(p, rho), rho = rho(p, tau, T, G; y), T = tau_tr / h, G = 2G / h^2: dh (1 - H_r rho_h) =

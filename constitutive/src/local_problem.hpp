@@ -55,6 +55,14 @@ struct History {
   mutable double h_start = 0, h_at_p = 0, h_at_tau = 0, h_grad_p = 0, h_grad_tau = 0;
 };
 
+/// The shear hardening's rates for one increment: the path memory's factors (ShearPathMemory, 1
+/// without it; the material sets them from the old state) and the model's saturation C, taken
+/// once per model (its four divisions were taken in every evaluation of the offset before;
+/// <= 0: shear_offset takes ShearHardening::saturation()).
+struct ShearRates {
+  double eta_factor = 1.0, recovery_factor = 1.0, saturation = 0.0;
+};
+
 struct Context {
   const ApexTable* apex = nullptr;
   LinearLaw tau1, tau2;
@@ -66,6 +74,7 @@ struct Context {
   double k_held[2] = {0, 0}, em_k_held[2] = {0, 0};
   double rho_min = 0, rho_max = 1;
   ShearHardening shear;
+  ShearRates shear_rates;
   FlowParameters flow;
   double scale = 1;  ///< residual scale [GPa]
   /// Reverse loading with `yield.reverse.reference = loading` (model_parameters.hpp): h depends
@@ -127,7 +136,7 @@ inline Context make_context(const ModelParameters& m, const YieldSurface& surfac
   c.rho_min = m.yield.rho_plast_min;
   c.rho_max = m.yield.rho_plast_max;
   c.shear = m.shear;
-  c.shear.saturation_taken = m.shear.saturation();
+  c.shear_rates.saturation = m.shear.saturation();
   c.set_flow(m.flow);
   return c;
 }
@@ -140,14 +149,15 @@ inline Context make_context(const ModelParameters& m, const YieldSurface& surfac
 struct ShearOffset {
   double rho = 0, d_rho_c = 1, d_gamma = 0, delta = 0;
 };
-inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, double rho_c, double gamma) {
+inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, double rho_c, double gamma,
+                                const ShearRates& rates = {}) {
   ShearOffset r;
   // exponential recovery: the same over a compaction however it is cut into returns (a linear
   // factor per return made it depend on the step)
   double s = 1.0, ds = 0.0;
   const double gained = rho_c - h.rho_c_n();
   if (gained > 0.0) {
-    const double recovery = sh.recovery_density * sh.recovery_scale;  // the path memory's (ShearPathMemory)
+    const double recovery = sh.recovery_density * rates.recovery_factor;
     s = std::exp(-gained / recovery);
     ds = -s / recovery;
   }
@@ -156,8 +166,8 @@ inline ShearOffset shear_offset(const ShearHardening& sh, const History& h, doub
   const double g_eff = gamma - (gained > 0.0 ? sh.threshold * gained : 0.0);
   double delta = d0, d_d0 = 1.0, d_g = 0.0, d_rc_growth = 0.0;
   if (sh.active() && g_eff > 0.0) {
-    const double eta = sh.eta * sh.eta_scale;
-    const double C = sh.saturation_taken > 0.0 ? sh.saturation_taken : sh.saturation(), E = std::exp(-eta * g_eff / C);
+    const double eta = sh.eta * rates.eta_factor;
+    const double C = rates.saturation > 0.0 ? rates.saturation : sh.saturation(), E = std::exp(-eta * g_eff / C);
     delta = C - (C - d0) * E;
     d_d0 = E;
     d_g = (C - d0) * (eta / C) * E;
@@ -287,7 +297,7 @@ U rho_with_offset(const Context& c, const History& h, const U& rho_c, const U& t
                   double& delta) {
   const U gamma = (tau_tr - tau) / G2;
   const double gv = value_of(gamma) > 0 ? value_of(gamma) : 0.0;
-  const ShearOffset so = shear_offset(c.shear, h, value_of(rho_c), gv);
+  const ShearOffset so = shear_offset(c.shear, h, value_of(rho_c), gv, c.shear_rates);
   delta = so.delta;
   return lift2(rho_c, gamma, so.rho, so.d_rho_c, gv > 0 ? so.d_gamma : 0.0);
 }

@@ -249,7 +249,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   if (!old.stress.allFinite() || !std::isfinite(old.path_dp) || !std::isfinite(old.path_dtau) ||
       !std::isfinite(old.tau_load))
     return refuse("inadmissible state: non-finite stress, path direction or tau_load");
-  if (!(old.path_ratio >= 0.0 && old.path_ratio <= (params_.shear.path.present ? params_.shear.path.ratio_max : 0.0)))
+  if (!(old.path_ratio >= 0.0 && old.path_ratio <= (params_.shear.path_in_force() ? params_.shear.path.ratio_max : 0.0)))
     return refuse("inadmissible state: path ratio outside [0, yield.shear_hardening.path.ratio_max] (0 without it)");
   if (!(old.density > 0.0 && old.density < 2.0) || !(old.density_plast > 0.0 && old.density_plast < 2.0))
     return refuse("inadmissible state: rho or rho_plast outside (0, 2)");
@@ -259,7 +259,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
   // (applied = rho_plast - rho_c of the return: to rounding of rho_plast)
   if (!(old.shear_offset >= 0.0 && old.shear_applied >= -1e-12 && old.shear_applied <= old.shear_offset + 1e-12 &&
         old.shear_applied < old.density_plast &&
-        old.shear_offset <= (params_.shear.active() ? context_->shear.saturation_taken + 1e-12 : old.shear_offset)))
+        old.shear_offset <= (params_.shear.active() ? context_->shear_rates.saturation + 1e-12 : old.shear_offset)))
     return refuse("inadmissible state: shear-hardening offset negative, above its saturation, or not its applied part");
   // A result that is not finite is a failure, never a success (the caller cuts its increment).
   auto finite_result = [&](const UpdateResult& r) {
@@ -267,6 +267,7 @@ UpdateResult NanopowderMaterial::update(const MaterialState& old, const Vector6&
                     std::isfinite(updated.density_plast) && std::isfinite(updated.path_dp) &&
                     std::isfinite(updated.path_dtau) && std::isfinite(updated.tau_load) &&
                     std::isfinite(updated.shear_offset) && std::isfinite(updated.shear_applied) &&
+                    std::isfinite(updated.path_ratio) &&
                     // (a sum of finite entries is finite short of overflow past 1e308, and any
                     // NaN or infinity carries into it: a fifth of allFinite's instructions)
                     (!tangent || std::isfinite(tangent->sum()));
@@ -384,8 +385,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   t.tr = de[0] + de[1] + de[2];
   t.rho_new = old.density * std::exp(-t.tr);
   t.dev_de = deviator(de);
-  const double path_ratio_new = params_.shear.path.present ? path_memory(params_.shear.path, old.path_ratio, t.tr, t.dev_de)
-                                                          : old.path_ratio;
+  const double path_ratio_new = params_.shear.path_in_force() ? path_memory(params_.shear.path, old.path_ratio, t.tr, t.dev_de)
+                                                             : old.path_ratio;
   const Vector6 s_old = to_mandel(old.stress);
   const double p_old = pressure(s_old), tau_old_norm = tau_norm(s_old);
   const double rp_n = old.density_plast;
@@ -499,13 +500,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   if (options_.condense_reverse_h) c.h_condense_below = kHCondenseBelow;
   c.rev_m2 = rs.m2;
   c.rev_limit = params_.reverse.ratio * old.tau_load;
-  if (params_.shear.path.present && params_.shear.active()) {
+  if (params_.shear.path_in_force()) {
     // the path memory's rates, from the old state: fixed over the increment, so the return and
-    // its tangent keep their form
-    const ShearPathMemory& pm = params_.shear.path;
-    const double u = old.path_ratio - pm.reference_ratio;
-    c.shear.eta_scale = std::exp(pm.eta_ratio_slope * u + pm.eta_lode_slope * lode_parameter(old.fabric));
-    c.shear.recovery_scale = std::exp(pm.recovery_ratio_slope * u);
+    // its tangent keep their form. The Lode parameter counts as much as the fabric is made (|m|
+    // <= 1): a nearly isotropic compaction's weak fabric has a direction of its rounding
+    params_.shear.path.factors(old.path_ratio, lode_parameter(old.fabric) * std::min(1.0, old.fabric.norm()),
+                               c.shear_rates.eta_factor, c.shear_rates.recovery_factor);
   }
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   const double tau_old = t.isotropic ? 0.0 : tau_old_norm;

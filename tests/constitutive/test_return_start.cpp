@@ -76,6 +76,7 @@ TEST_CASE("a root's sensitivity to the strain increment is the derivative of the
       // data/models/calibrated.json of session 33, d tau / d eps_xx = 17 with a third derivative
       // that leaves 0.7 % at h = 1.4e-7 and 1e-5 at 1.4e-9), at h / 10 and h / 100 too: an error of
       // the sensitivity stays as h falls, truncation does not
+      // (a point is skipped where the first h crosses a branch; a smaller h that does is not used)
       bool smooth = true;
       double worst = std::numeric_limits<double>::infinity();
       for (double h : {1e-7 * pt.de.norm() / 0.001, 1e-8 * pt.de.norm() / 0.001, 1e-9 * pt.de.norm() / 0.001}) {
@@ -96,8 +97,12 @@ TEST_CASE("a root's sensitivity to the strain increment is the derivative of the
             worst_h = std::max(worst_h, std::fabs(r.root_sensitivity[i][j] - fd) / scale);
           }
         }
+        if (!smooth) {
+          if (std::isfinite(worst)) smooth = true;  // the larger h's value stands
+          break;
+        }
         worst = std::min(worst, worst_h);
-        if (!smooth || worst < 2e-5) break;
+        if (worst < 2e-5) break;
       }
       if (!smooth) continue;
       INFO(c.name << ": p " << pressure(pt.s.stress) << " GPa, increment " << pt.de.transpose());

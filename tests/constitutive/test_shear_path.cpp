@@ -64,39 +64,86 @@ TEST_CASE("path memory: psi follows the strain path's ratio, the same however th
   CHECK(std::string(refused.reason).find("path ratio") != std::string::npos);
 }
 
-TEST_CASE("path memory: the growth rate is the file's eta times exp(slope (psi - reference) + lode slope l)",
-          "[shear][path]") {
-  // With no threshold and no recovery slope the saturation C does not see the memory's factors
-  // (its bound is the recovery's and the fade's), so a state with psi, fabric Lode l updates as the
-  // model without the memory whose eta is eta exp(a (psi - 0.5) + b l).
+namespace {
+
+/// One increment along the process kx:ky from a state loaded along it, with the path model `mp`
+/// and with the model without the memory whose eta and recovery density carry the factors the
+/// state's psi and fabric give (the fabric's Lode parameter +-1 by symmetry, times |m|): the same
+/// results where the two have the same saturation.
+void check_against_built_in_factors(const ModelParameters& mp, double kx, double ky, double pz, double lode) {
+  const NanopowderMaterial with(mp);
+  const MaterialState s = testing::process_state(with, kx, ky, pz);
+  REQUIRE(s.shear_offset > 0.0);
+  REQUIRE(s.shear_offset < 0.9 * mp.shear.saturation());
+  const double psi = s.path_ratio, l = lode * s.fabric.norm();
+  ModelParameters plain = mp;
+  plain.shear.path = ShearPathMemory{};
+  double fe, fr;
+  mp.shear.path.factors(psi, l, fe, fr);
+  plain.shear.eta = mp.shear.eta * fe;
+  plain.shear.recovery_density = mp.shear.recovery_density * fr;
+  REQUIRE(plain.shear.saturation() == Approx(mp.shear.saturation()).epsilon(1e-15));
+  const NanopowderMaterial without(plain);
+  MaterialState s0 = s;
+  s0.path_ratio = 0.0;
+  const Vector6 de = testing::diagonal_increment(kx, ky, 1, -0.002);
+  MaterialState n1, n0;
+  const UpdateResult r1 = with.update(s, de, n1, nullptr), r0 = without.update(s0, de, n0, nullptr);
+  REQUIRE(r1.success);
+  REQUIRE(r0.success);
+  REQUIRE(r1.plastic);
+  INFO(kx << ":" << ky << ", slopes " << mp.shear.path.eta_ratio_slope << ", " << mp.shear.path.eta_lode_slope << ", "
+          << mp.shear.path.recovery_ratio_slope << ": psi " << psi << ", l " << l << ", offset " << s.shear_offset
+          << " -> " << n1.shear_offset);
+  CHECK(n1.shear_offset != s.shear_offset);
+  CHECK(n1.shear_offset == Approx(n0.shear_offset).epsilon(1e-10));
+  CHECK(n1.density_plast == Approx(n0.density_plast).epsilon(1e-12));
+  CHECK((n1.stress - n0.stress).norm() <= 1e-10 * n0.stress.norm());
+}
+
+}  // namespace
+
+TEST_CASE("path memory: the rates are the file's times exp(slope (psi - reference) + lode slope l)", "[shear][path]") {
+  // With no threshold and no recovery slope C does not see the memory's factors of eta (its
+  // bound is the recovery's and the fade's): "0:0" (fabric on the compression meridian, l = -1)
+  // and "0:1" (extension, +1) update as the model without the memory with eta built in.
   for (const auto& [a, b] : {std::pair{0.8, 0.0}, {0.0, 0.3}, {1.2, -0.25}}) {
     ModelParameters mp = path_model(a, b, 0.0);
     mp.shear.threshold = 0.0;
-    const NanopowderMaterial with(mp);
-    // a compact loaded along "0:0": its fabric is on the compression meridian, l = -1
-    const MaterialState s = testing::process_state(with, 0, 0, 0.03);
-    REQUIRE(s.shear_offset > 0.0);
-    REQUIRE(s.shear_offset < 0.5 * mp.shear.saturation());
-    const double psi = s.path_ratio;
-    ModelParameters plain = mp;
-    plain.shear.path = ShearPathMemory{};
-    plain.shear.eta = mp.shear.eta * std::exp(a * (psi - 0.5) + b * -1.0);
-    REQUIRE(plain.shear.saturation() == Approx(mp.shear.saturation()).epsilon(1e-15));
-    const NanopowderMaterial without(plain);
-    MaterialState s0 = s;
-    s0.path_ratio = 0.0;
-    const Vector6 de = testing::diagonal_increment(0, 0, 1, -0.002);
-    MaterialState n1, n0;
-    const UpdateResult r1 = with.update(s, de, n1, nullptr), r0 = without.update(s0, de, n0, nullptr);
-    REQUIRE(r1.success);
-    REQUIRE(r0.success);
-    REQUIRE(r1.plastic);
-    INFO("slopes " << a << ", " << b << ": psi " << psi << ", offset " << s.shear_offset << " -> " << n1.shear_offset);
-    CHECK(n1.shear_offset > s.shear_offset);
-    CHECK(n1.shear_offset == Approx(n0.shear_offset).epsilon(1e-10));
-    CHECK(n1.density_plast == Approx(n0.density_plast).epsilon(1e-12));
-    CHECK((n1.stress - n0.stress).norm() <= 1e-10 * n0.stress.norm());
+    check_against_built_in_factors(mp, 0, 0, 0.03, -1.0);
+    check_against_built_in_factors(mp, 0, 1, 0.03, +1.0);
   }
+  // The recovery's factor, where the threshold's term sets C (eta threshold 0.36, the recovery
+  // term above it at every psi): the same with the recovery density built in.
+  for (double c : {0.6, -0.6}) {
+    ModelParameters mp = path_model(0.0, 0.0, c);
+    mp.shear.threshold = 0.36 / mp.shear.eta;
+    mp.validate();
+    check_against_built_in_factors(mp, 0, -0.3, 0.03, -1.0);
+  }
+}
+
+TEST_CASE("path memory: the same in rotated axes (the fabric's Lode parameter from its shear components too)",
+          "[shear][path]") {
+  const NanopowderMaterial mat(path_model(1.0, 0.3, 0.5));
+  const MaterialState s = testing::process_state(mat, 0, 0.3, 0.03);  // l between the meridians (0:0.5 has l = 0)
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
+  auto rotated = [&](const Vector6& v) { return Vector6(to_mandel(Eigen::Matrix3d(Q * from_mandel(v) * Q.transpose()))); };
+  MaterialState r = s;
+  r.stress = Q * s.stress * Q.transpose();
+  r.fabric = rotated(s.fabric);
+  const Vector6 de = testing::diagonal_increment(0, 0.3, 1, -0.002);
+  MaterialState n, nr;
+  REQUIRE(mat.update(s, de, n, nullptr).success);
+  REQUIRE(mat.update(r, rotated(de), nr, nullptr).success);
+  CHECK(nr.shear_offset == Approx(n.shear_offset).epsilon(1e-11));
+  CHECK(nr.path_ratio == Approx(n.path_ratio).epsilon(1e-13));
+  CHECK((nr.stress - Q * n.stress * Q.transpose()).norm() <= 1e-11 * n.stress.norm());
+  // and the Lode parameter matters here: without its slope the offset grows otherwise
+  const NanopowderMaterial no_lode(path_model(1.0, 0.0, 0.5));
+  MaterialState m;
+  REQUIRE(no_lode.update(s, de, m, nullptr).success);
+  CHECK(std::fabs(m.shear_offset - n.shear_offset) > 1e-6 * n.shear_offset);
 }
 
 TEST_CASE("path memory: a more sheared path hardens faster, 1:1 is untouched", "[shear][path]") {
@@ -114,7 +161,7 @@ TEST_CASE("path memory: a more sheared path hardens faster, 1:1 is untouched", "
   CHECK(a.density < b.density);
   const MaterialState c = testing::process_state(with, 0.75, 1, 0.05), d = testing::process_state(same_c, 0.75, 1, 0.05);
   CHECK(c.shear_offset < d.shear_offset);
-  // uniform compression: no plastic shear, the memory is 0 and changes nothing
+  // uniform compression: psi stays 0 (no deviator in the increments)
   const MaterialState e = testing::process_state(with, 1, 1, 0.5), f = testing::process_state(same_c, 1, 1, 0.5);
   CHECK(e.density == f.density);
   CHECK(e.shear_offset == 0.0);

@@ -580,7 +580,7 @@ TEST_CASE("die unloading of a softening material: no unloading increment longer 
   // than a loading increment's (Loading/Strain increment), whatever the force steps (one here).
   // Measured on the default scene: 0.6183 with 5 force steps alone against the limit 0.6122
   // (docs/fem.md). Frictionless, one cell: the "0;0" path, whose continuum limit is the point
-  // driver's at a fine step (0.6054 at p_z = 2 GPa, secant rule as the scenes, session 33's model
+  // driver's at a fine step (0.6059 at p_z = 2 GPa, secant rule as the scenes, session 33's model
   // with the shear hardening's path memory; 0.6058 with session 25's and 24's, 0.6052 with
   // session 22's, 0.6059 before session 21's joint refinement).
   if (!nanopowder_material_available()) return;
@@ -612,7 +612,7 @@ TEST_CASE("die unloading of a softening material: no unloading increment longer 
   const auto [fine, n_fine] = die(0.0025);
   INFO("unloaded density: point driver limit " << limit << "; die at x = 0.04 " << coarse << " (" << n_coarse
        << " unloading increments), at 0.0025 " << fine << " (" << n_fine << ")");
-  CHECK(limit == Approx(0.6054).margin(3e-4));  // docs/fem.md; a changed model moves it
+  CHECK(limit == Approx(0.6059).margin(3e-4));  // docs/fem.md; a changed model moves it
   CHECK(n_fine > 3 * n_coarse);                 // the travel, not the one force step, sets them
   CHECK(std::abs(coarse - limit) > 2e-3);       // the check below can fail
   CHECK(std::abs(fine - limit) < 1.2e-3);
@@ -859,10 +859,9 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
     // On "1;1" the FE path of either model must lie within the DEM error bars (measured: 9 of 194
     // points outside with paper.json, 3 of 193 with calibrated.json). On the sheared paths it
     // measures how far each model's surface is from our DEM (docs/fem.md): "0;0" 149 of 180
-    // (paper) and 14 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 22 of 190 (session 33's
-    // model, the shear hardening with its path memory: the secant fit trades "0;0" for the
-    // intermediate paths, 82 -> 76 % and 68 -> 83 % of the point driver's loading rows; 18 and 11
-    // with session 25's model; 19 and 13 with session 24's, the shear hardening's shape refined; 26 and 33 with session 22's; 34 with session 21's joint refinement, fitted with the point driver's implicit rule while the scenes run the
+    // (paper) and 16 of 189 (calibrated) outside, "0;0.5" 128 of 184 and 11 of 190 (session 33's
+    // model, the shear hardening with its path memory; 18 and 11 with session 25's model; 19 and
+    // 13 with session 24's, the shear hardening's shape refined; 26 and 33 with session 22's; 34 with session 21's joint refinement, fitted with the point driver's implicit rule while the scenes run the
     // secant one; 52 and 21 with session 20's p_a table down to 10 kPa, 56 and 23 with session
     // 19's refit, 96 and 30 with session 18's model, 122 and 68 before session 17's shear
     // hardening). The calibrated model must not fall back past a quarter more than that: a bound
@@ -875,11 +874,11 @@ TEST_CASE("FE on the DEM point-test paths lies within the DEM error bars of data
       WARN(process << ", " << model << ".json: " << outside << " of " << n << " DEM points outside 2 SEM");
       if (model == std::string("calibrated")) {
         CHECK(n > 150);
-        CHECK(outside <= (process == "0;0" ? 24 : 27));
+        CHECK(outside <= (process == "0;0" ? 20 : 14));
       }
-      if (model == std::string("calibrated_secant")) {  // measured 22 of 189 and 15 of 190 (session 33; 5 and 13 in session 26, 7 and 14 in session 25, 13 and 11 in session 24, 22 and 35 in session 23)
+      if (model == std::string("calibrated_secant")) {  // measured 8 of 189 and 11 of 190 (session 33; 5 and 13 in session 26, 7 and 14 in session 25, 13 and 11 in session 24, 22 and 35 in session 23)
         CHECK(n > 150);
-        CHECK(outside <= (process == "0;0" ? 27 : 18));
+        CHECK(outside <= (process == "0;0" ? 10 : 14));
       }
     }
     }

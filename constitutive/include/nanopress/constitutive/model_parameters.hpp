@@ -4,6 +4,7 @@
 // the stress update never meets an inadmissible parameter.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,51 @@ struct ReverseParameters {
   bool active() const { return ratio < 1.0; }
 };
 
+/// The path memory of the shear hardening (`yield.shear_hardening.path`, optional; not in the
+/// paper; session 33). At equal density the loose powder's hardening by shear depends on its
+/// strain path beyond what the return's own plastic shear carries: the joint refinement made
+/// path-dependent per process wins back most of the loading rows it misses (docs/material.md,
+/// "Shear hardening's path memory"). The state carries psi (MaterialState::path_ratio), a memory
+/// of the strain path's ratio |dev d eps| / (-tr d eps), and the offset grows and recovers at
+///     eta exp(eta_ratio_slope (psi - reference_ratio) + eta_lode_slope l),
+///     recovery_density exp(recovery_ratio_slope (psi - reference_ratio)),
+/// l the Lode parameter of the fabric's direction (-1 on the compression meridian, +1 on the
+/// extension one; 0 without a fabric). Both are taken from the old state, fixed over an
+/// increment (the return and its tangent keep their form; psi is updated after it).
+struct ShearPathMemory {
+  bool present = false;             ///< the model file has the block (in force where eta > 0)
+  double eta_ratio_slope = 0.0;     ///< d ln eta / d psi
+  double eta_lode_slope = 0.0;      ///< d ln eta / d l
+  double recovery_ratio_slope = 0.0;  ///< d ln recovery_density / d psi
+  double reference_ratio = 0.5;     ///< psi at which eta and recovery_density are the file's
+  /// compaction -tr d eps over which psi forgets its past (1/e): psi <- psi + (1 - e^{-dv / m})
+  /// (r - psi), the same however a path of one ratio is cut into increments
+  double memory_strain = 0.02;
+  double ratio_max = 1.5;           ///< r is clamped to [0, ratio_max] (data/dem spans 0 ... 1.38)
+  /// The factors of eta and of recovery_density at psi and the Lode parameter l.
+  void factors(double psi, double l, double& eta_factor, double& recovery_factor) const {
+    const double u = psi - reference_ratio;
+    eta_factor = std::exp(eta_ratio_slope * u + eta_lode_slope * l);
+    recovery_factor = std::exp(recovery_ratio_slope * u);
+  }
+  /// their extremes over psi in [0, ratio_max] and l in [-1, 1]: at the corners (the exponents
+  /// are linear in both)
+  double eta_factor_max() const { return corner_factor(true); }
+  double recovery_factor_min() const { return corner_factor(false); }
+
+ private:
+  double corner_factor(bool eta_max) const {
+    double best = eta_max ? 0.0 : std::numeric_limits<double>::infinity();
+    for (double psi : {0.0, ratio_max})
+      for (double l : {-1.0, 1.0}) {
+        double e, r;
+        factors(psi, l, e, r);
+        best = eta_max ? std::max(best, e) : std::min(best, r);
+      }
+    return best;
+  }
+};
+
 /// Hardening by plastic shear (`yield.shear_hardening`, optional; not in the paper). At equal
 /// density the DEM's sheared processes below rho ~ 0.48 sit at 1.1-1.7 x the pressure of "1;1"
 /// (docs/material.md, "Shear hardening"), which no surface with its apex at p_a(rho_plast)
@@ -116,38 +162,6 @@ struct ReverseParameters {
 /// surface is on the new state's surface. C is not free: max(C / recovery, eta threshold) + 1.5 C
 /// / fade width = 1/2 keeps d rho_plast / d rho_c >= 1/2, so that compaction never shrinks the
 /// surface (where it could, fuzz states ended outside their own surface; docs/material.md).
-/// The path memory of the shear hardening (`yield.shear_hardening.path`, optional; not in the
-/// paper; session 33). At equal density the loose powder's hardening by shear depends on its
-/// strain path beyond what the return's own plastic shear carries: the joint refinement made
-/// path-dependent per process wins back most of the loading rows it misses (docs/material.md,
-/// "Shear hardening's path memory"). The state carries psi (MaterialState::path_ratio), a memory
-/// of the strain path's ratio |dev d eps| / (-tr d eps), and the offset grows and recovers at
-///     eta exp(eta_ratio_slope (psi - reference_ratio) + eta_lode_slope l),
-///     recovery_density exp(recovery_ratio_slope (psi - reference_ratio)),
-/// l the Lode parameter of the fabric's direction (-1 on the compression meridian, +1 on the
-/// extension one; 0 without a fabric). Both are taken from the old state, fixed over an
-/// increment (the return and its tangent keep their form; psi is updated after it).
-struct ShearPathMemory {
-  bool present = false;             ///< the model file has the block: psi is tracked and used
-  double eta_ratio_slope = 0.0;     ///< d ln eta / d psi
-  double eta_lode_slope = 0.0;      ///< d ln eta / d l
-  double recovery_ratio_slope = 0.0;  ///< d ln recovery_density / d psi
-  double reference_ratio = 0.5;     ///< psi at which eta and recovery_density are the file's
-  /// compaction -tr d eps over which psi forgets its past (1/e): psi <- psi + (1 - e^{-dv / m})
-  /// (r - psi), the same however a path of one ratio is cut into increments
-  double memory_strain = 0.02;
-  double ratio_max = 1.5;           ///< r is clamped to [0, ratio_max] (data/dem spans 0 ... 1.38)
-  /// the extreme factors psi in [0, ratio_max] and l in [-1, 1] can give
-  double eta_factor_max() const {
-    return std::exp(std::max(-eta_ratio_slope * reference_ratio, eta_ratio_slope * (ratio_max - reference_ratio)) +
-                    std::fabs(eta_lode_slope));
-  }
-  double recovery_factor_min() const {
-    return std::exp(std::min(-recovery_ratio_slope * reference_ratio,
-                             recovery_ratio_slope * (ratio_max - reference_ratio)));
-  }
-};
-
 struct ShearHardening {
   double eta = 0.0;                 ///< offset per unit plastic shear strain at delta = 0 (0: off)
   double threshold = 0.0;           ///< plastic shear per unit compaction (in rho_c) that does not harden
@@ -157,22 +171,17 @@ struct ShearHardening {
   /// 0.5 in files without the key (session 17's bound), calibrate's 0.2 since session 19
   double hardening_floor = 0.5;
   ShearPathMemory path;
-  /// The factors of the path memory for the increment at hand (the material sets them in its
-  /// copy from the old state; 1 in a model's parameters): the growth runs at eta eta_scale, the
-  /// recovery over recovery_density recovery_scale.
-  double eta_scale = 1.0, recovery_scale = 1.0;
-  /// saturation() of the model, where the material's context has taken it once (make_context):
-  /// its four divisions were taken in every evaluation of the offset before; < 0: not taken
-  double saturation_taken = -1.0;
   bool active() const { return eta > 0.0; }
+  /// the path memory is tracked and used (a `path` block in a model with shear hardening)
+  bool path_in_force() const { return path.present && active(); }
   /// the saturation C of delta (above): recovery, fade and threshold growth together take at most
   /// 1 - hardening_floor of d rho_plast / d rho_c; eta threshold <= 0.4 < 1 - floor (validate).
   /// With a path memory, at the largest eta and the least recovery density it can set: C is
   /// the model's constant, and the bound holds on every path.
   double saturation() const {
     const double w = fade_end - fade_start, q = 1.0 - hardening_floor;
-    const double e = path.present ? eta * path.eta_factor_max() : eta;
-    const double r = path.present ? recovery_density * path.recovery_factor_min() : recovery_density;
+    const double e = path_in_force() ? eta * path.eta_factor_max() : eta;
+    const double r = path_in_force() ? recovery_density * path.recovery_factor_min() : recovery_density;
     return std::min(q / (1.0 / r + 1.5 / w), (q - e * threshold) * w / 1.5);
   }
   /// F and dF/drho_c
