@@ -41,6 +41,30 @@ inline MaterialState loaded_state(const NanopowderMaterial& mat, std::mt19937_64
   return random_loaded_state(mat, rng(), pz_max, unload_fraction);
 }
 
+/// A small model file's text (the paper's elasticity and Eq. 14, a two-point p_a table) with the
+/// given `yield.shear_hardening` block.
+inline std::string model_text_with_shear(const std::string& shear_block) {
+  return R"({"format": "nanopress-model", "version": 1,
+    "elastic": {"law": "K_rho_eq15", "k1_GPa": 10.987, "k2_GPa": 0.638, "k3": 5.744},
+    "yield": {"p_a_table": {"rho_plast": [0.3, 0.6], "p_a_GPa": [0.01, 2.0]},
+              "tau1": {"c0": 2.4, "c1": -3.62}, "tau2": {"c0": 0.51, "c1": -0.42},
+              "rho_plast_range": [0.35, 0.58], "shear_hardening": )" +
+         shear_block + R"(},
+    "flow": {"omega1": 0.9, "omega2": 1.0}})";
+}
+
+/// The model text is refused, with a message that names the file `name` and the key `key`.
+inline void check_model_refused(const std::string& text, const std::string& name, const std::string& key) {
+  try {
+    parse_model_json(text, name);
+    FAIL("accepted");
+  } catch (const std::invalid_argument& e) {
+    const std::string w = e.what();
+    CHECK(w.find(name) != std::string::npos);
+    CHECK(w.find(key) != std::string::npos);
+  }
+}
+
 /// A state loaded along the process kx:ky to p_z = pz_max.
 inline MaterialState process_state(const NanopowderMaterial& mat, double kx, double ky, double pz_max) {
   MaterialState s = mat.initial_state(0.32), next;

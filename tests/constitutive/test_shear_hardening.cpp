@@ -142,17 +142,7 @@ TEST_CASE("shear hardening: the fit recovers eta of a material from its own curv
 }
 
 TEST_CASE("yield.shear_hardening in a model file: read, and out of range refused by key", "[shear][model]") {
-  const std::string base = R"({"format": "nanopress-model", "version": 1,
-    "elastic": {"law": "K_rho_eq15", "k1_GPa": 10.987, "k2_GPa": 0.638, "k3": 5.744},
-    "yield": {"p_a_table": {"rho_plast": [0.3, 0.6], "p_a_GPa": [0.01, 2.0]},
-              "tau1": {"c0": 2.4, "c1": -3.62}, "tau2": {"c0": 0.51, "c1": -0.42},
-              "rho_plast_range": [0.35, 0.58], "shear_hardening": SHEAR},
-    "flow": {"omega1": 0.9, "omega2": 1.0}})";
-  auto with = [&](const std::string& block) {
-    std::string s = base;
-    s.replace(s.find("SHEAR"), 5, block);
-    return s;
-  };
+  auto with = [](const std::string& block) { return testing::model_text_with_shear(block); };
   const ModelParameters m = parse_model_json(
       with(R"({"eta": 0.1, "threshold": 2, "recovery_density": 0.1, "fade_rho_plast": [0.45, 0.55]})"), "sh.json");
   CHECK(m.shear.eta == 0.1);
@@ -184,13 +174,6 @@ TEST_CASE("yield.shear_hardening in a model file: read, and out of range refused
                              "yield.shear_hardening.fade_rho_plast"},
                             {R"({"eta": 0.1, "recovery_density": 0.1, "rate": 2})", "yield.shear_hardening"}}) {
     INFO(block);
-    try {
-      parse_model_json(with(block), "sh.json");
-      FAIL("accepted");
-    } catch (const std::invalid_argument& e) {
-      const std::string w = e.what();
-      CHECK(w.find("sh.json") != std::string::npos);
-      CHECK(w.find(key) != std::string::npos);
-    }
+    testing::check_model_refused(with(block), "sh.json", key);
   }
 }

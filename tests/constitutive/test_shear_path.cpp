@@ -191,18 +191,9 @@ TEST_CASE("path memory: tangent exact and fuzz clean for both flow rules", "[she
 }
 
 TEST_CASE("yield.shear_hardening.path in a model file: read, and out of range refused by key", "[shear][path][model]") {
-  const std::string base = R"({"format": "nanopress-model", "version": 1,
-    "elastic": {"law": "K_rho_eq15", "k1_GPa": 10.987, "k2_GPa": 0.638, "k3": 5.744},
-    "yield": {"p_a_table": {"rho_plast": [0.3, 0.6], "p_a_GPa": [0.01, 2.0]},
-              "tau1": {"c0": 2.4, "c1": -3.62}, "tau2": {"c0": 0.51, "c1": -0.42},
-              "rho_plast_range": [0.35, 0.58],
-              "shear_hardening": {"eta": 0.1, "threshold": 1, "recovery_density": 0.1, "fade_rho_plast": [0.45, 0.55],
-                                  "path": PATH}},
-    "flow": {"omega1": 0.9, "omega2": 1.0}})";
-  auto with = [&](const std::string& block) {
-    std::string s = base;
-    s.replace(s.find("PATH"), 4, block);
-    return s;
+  auto with = [](const std::string& path) {
+    return testing::model_text_with_shear(
+        R"({"eta": 0.1, "threshold": 1, "recovery_density": 0.1, "fade_rho_plast": [0.45, 0.55], "path": )" + path + "}");
   };
   const ModelParameters m = parse_model_json(
       with(R"({"eta_ratio_slope": 1.1, "eta_lode_slope": -0.2, "recovery_ratio_slope": 0.4, "memory_strain": 0.03})"),
@@ -236,13 +227,6 @@ TEST_CASE("yield.shear_hardening.path in a model file: read, and out of range re
                             {R"({"eta_ratio_slope": 1.4})", k + ".eta_ratio_slope"},
                             {R"({"rate": 1})", k}}) {
     INFO(block);
-    try {
-      parse_model_json(with(block), "p.json");
-      FAIL("accepted");
-    } catch (const std::invalid_argument& e) {
-      const std::string w = e.what();
-      CHECK(w.find("p.json") != std::string::npos);
-      CHECK(w.find(key) != std::string::npos);
-    }
+    testing::check_model_refused(with(block), "p.json", key);
   }
 }
