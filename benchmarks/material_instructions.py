@@ -4,7 +4,7 @@ builds where this machine's timing noise (+-10 % between runs of one binary) blu
 bench material`'s rates.
 
 usage: benchmarks/material_instructions.py [--base REV] [--updates 20000] [--implicit-updates 5000]
-                                           [--workdir build/instructions] [--jobs 2] [--tangent]
+                                           [--workdir build/instructions] [--jobs 2] [--tangent] [--model-rev REV]
 
 Builds the constitutive library of the working tree (and, with --base, of git revision REV in a
 temporary worktree) without -march=native (callgrind does not run AVX-512 code), compiles
@@ -15,7 +15,9 @@ increments changed by up to 1 % as bench material's off-path updates; with --tan
 update computes the consistent tangent too (docs/material.md, session 32). Prints, per case, the
 instructions per update, the mean Newton iterations and how far apart the results' checksums are
 (a relative difference at the return's tolerance, ~1e-9 and below: the same roots). The model
-files are the working tree's for both builds. Needs valgrind (scripts/install-deps.sh installs
+files are the working tree's for both builds, or with --model-rev REV those of REV (an older build
+cannot read a newer file's keys: session 33 compared the path memory's code with session 32's on
+session 32's models). Needs valgrind (scripts/install-deps.sh installs
 it). About 3 min per build on 2 cores, then 2-3 min of counting.
 Standard library only.
 """
@@ -73,7 +75,7 @@ def count(exe, model, rule, off_path, updates, scratch, tangent=False):
     """(instructions per update, mean iterations, checksum) of one run under callgrind."""
     out = run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
                f"--callgrind-out-file={os.path.join(scratch, 'callgrind.out')}",
-               exe, os.path.join(ROOT, model), rule, str(updates)] + (["off-path"] if off_path else [])
+               exe, model, rule, str(updates)] + (["off-path"] if off_path else [])
               + (["tangent"] if tangent else []))
     refs = re.search(r"I\s+refs:\s+([\d,]+)", out.stderr)
     its = re.search(r"mean_newton_iterations (\S+)", out.stdout)
@@ -91,6 +93,8 @@ def main():
     ap.add_argument("--workdir", default=os.path.join(ROOT, "build", "instructions"))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tangent", action="store_true", help="every update computes the consistent tangent as well")
+    ap.add_argument("--model-rev", help="take the model files from this git revision instead of the working tree "
+                    "(an older build cannot read a newer file's keys; the code's cost on the same numbers)")
     a = ap.parse_args()
     if shutil.which("valgrind") is None:
         sys.exit("valgrind not found: apt-get install valgrind (scripts/install-deps.sh installs it)")
@@ -109,7 +113,12 @@ def main():
             n = a.updates if rule == "secant" else a.implicit_updates
             label = (f"{os.path.basename(model)}, {rule}" + (", off the path" if off_path else "")
                      + (", with the tangent" if a.tangent else ""))
-            rows.append((label, n, [count(exe, model, rule, off_path, n, a.workdir, a.tangent) for _, exe in builds]))
+            path = os.path.join(ROOT, model)
+            if a.model_rev:
+                path = os.path.join(a.workdir, f"{a.model_rev}_{os.path.basename(model)}")
+                with open(path, "w") as f:
+                    f.write(run(["git", "-C", ROOT, "show", f"{a.model_rev}:{model}"]).stdout)
+            rows.append((label, n, [count(exe, path, rule, off_path, n, a.workdir, a.tangent) for _, exe in builds]))
     finally:
         if worktree:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", worktree], capture_output=True)

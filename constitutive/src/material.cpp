@@ -100,16 +100,19 @@ ReverseScale reverse_scale(const ReverseParameters& rv, const Vector6& n, const 
   return r;
 }
 
-/// The Lode parameter 3 sqrt(6) det(m / |m|) of a deviatoric Mandel vector: -1 on the
-/// compression meridian (one principal value below two equal ones, tension positive: a stress
-/// deviator of uniaxial compression), +1 on the extension one; 0 for m = 0.
-double lode_parameter(const Vector6& m) {
+/// The Lode parameter l = 3 sqrt(6) det(m / |m|) of the fabric (deviatoric, Mandel), weighted by
+/// how much fabric there is, l min(1, |m|): -1 on the compression meridian (one principal value
+/// below two equal ones, tension positive: a stress deviator of uniaxial compression), +1 on the
+/// extension one, 0 without a fabric. A nearly isotropic compaction's weak fabric has the
+/// direction of its rounding, which the weight keeps out.
+double fabric_lode_weighted(const Vector6& m) {
   const double m2 = m.squaredNorm();
   if (!(m2 > 1e-24)) return 0.0;
   // det of the tensor from its Mandel form: shear entries are m[3..5] / sqrt 2
   const double det = m[0] * m[1] * m[2] + m[3] * m[4] * m[5] / sqrt2 -
                      0.5 * (m[0] * m[3] * m[3] + m[1] * m[4] * m[4] + m[2] * m[5] * m[5]);
-  return std::clamp(3.0 * std::sqrt(6.0) * det / (m2 * std::sqrt(m2)), -1.0, 1.0);
+  const double norm = std::sqrt(m2);
+  return std::clamp(3.0 * std::sqrt(6.0) * det / (m2 * norm), -1.0, 1.0) * std::min(1.0, norm);
 }
 
 /// psi after an increment of trace tr and deviator dev_de (ShearPathMemory): a compaction
@@ -502,10 +505,9 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   c.rev_limit = params_.reverse.ratio * old.tau_load;
   if (params_.shear.path_in_force()) {
     // the path memory's rates, from the old state: fixed over the increment, so the return and
-    // its tangent keep their form. The Lode parameter counts as much as the fabric is made (|m|
-    // <= 1): a nearly isotropic compaction's weak fabric has a direction of its rounding
-    params_.shear.path.factors(old.path_ratio, lode_parameter(old.fabric) * std::min(1.0, old.fabric.norm()),
-                               c.shear_rates.eta_factor, c.shear_rates.recovery_factor);
+    // its tangent keep their form
+    params_.shear.path.factors(old.path_ratio, fabric_lode_weighted(old.fabric), c.shear_rates.eta_factor,
+                               c.shear_rates.recovery_factor);
   }
   c.scale = std::max(y0.p_a, std::fabs(t.p));
   const double tau_old = t.isotropic ? 0.0 : tau_old_norm;
