@@ -102,10 +102,11 @@ add_test(NAME cli.point_bad_process COMMAND ${FAIL} "largest compression" ${NP} 
 add_test(NAME cli.bench_material_small COMMAND ${NP} bench material --model ${PROJECT_SOURCE_DIR}/data/models/paper.json --updates 20000 --stress-tests --fuzz 5000 --tangent-samples 50)
 set_tests_properties(cli.bench_material_small PROPERTIES PASS_REGULAR_EXPRESSION "fuzz_ok: yes")
 # the cold updates of bench material's states (benchmarks/material_cold_updates.cpp): the paper's
-# model with the secant rule takes 2.96 Newton iterations per update since session 26's start
-# (3.36 before); above 3.2 fails
+# model with the secant rule takes 1.84 Newton iterations per update since session 34's start on
+# the linearised new surface (2.06 with the scale that held p / p_a, 3.36 before session 26's
+# start); 2.0 and above fails
 add_test(NAME bench.material_cold_updates COMMAND material_cold_updates ${PROJECT_SOURCE_DIR}/data/models/paper.json secant 2560)
-set_tests_properties(bench.material_cold_updates PROPERTIES PASS_REGULAR_EXPRESSION "mean_newton_iterations (2\\.[0-9]+|3\\.[01][0-9]*)\n")
+set_tests_properties(bench.material_cold_updates PROPERTIES PASS_REGULAR_EXPRESSION "mean_newton_iterations 1\\.[0-9]+\n")
 
 # `nanopress calibrate` (issue 4) on the small committed campaign tests/data/calibration_small
 set(CAL_DATA ${PROJECT_SOURCE_DIR}/tests/data/calibration_small)

@@ -624,7 +624,16 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // -> 3.81 iterations on calibrated_secant.json).
   // A compacting root lies between p_n and p_tr (e^p > 0), so s is kept below p_tr / p_n (a large
   // increment's first pass overshoots there); an old state in tension (p_n <= 0) is not scaled.
-  auto hardened_old_start = [&](double* xs) {
+  // the deviator of the start along the last step's stress path (above), else at the old ratio
+  const bool tau_along_path = !t.isotropic && h.dir_p > 0.0 && std::fabs(h.dir_tau) <= h.dir_p;
+  auto start_tau = [&](double scale) {
+    if (t.isotropic) return 0.0;
+    if (tau_along_path) return std::max(h.tau_n + (scale * h.p_n - h.p_n) * h.dir_tau / h.dir_p, 0.0);
+    return scale * h.tau_n;
+  };
+  // the scale that holds x = p / p_a at the old state's (the implicit rule's, and the secant
+  // rule's fallback)
+  auto scale_holding_x = [&]() {
     double scale = 1.0;
     for (int pass = 0; pass < 2 && h.p_n > 0.0; ++pass) {
       const double ep = (t.p - scale * h.p_n) / K;
@@ -635,10 +644,65 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       const double slope = 1.0 + grown * dln_pa * rho_new * h.p_n / K;
       scale = std::min(scale - (scale - grown) / slope, t.p / h.p_n);
     }
+    return scale;
+  };
+  // The secant rule's scale puts the start on the new surface instead, to first order in its
+  // shape. Holding x is exact only where tau1, tau2 and k do not change with rho_plast (below
+  // the valid range) and the deviator keeps its ratio; elsewhere a sheared state's x moves as its
+  // surface changes shape, and p_a's growth was overstated where the shear offset recovers as
+  // the compaction grows. The scale that held x put p 4e-4 ... 1e-3 above the root on the
+  // sheared processes at p >= 0.15 GPa (bench material's states): 3 Newton iterations where a
+  // start within 1e-4 takes 2. So the start solves s = x_on(s) p_a(rho_plast(s)) / p_n, x_on
+  // the x where the old surface linearised at the old state in (x, q, rho_plast)
+  // (YieldSurface::linearise_shape) passes q = tau(s) / p_a and rho_plast(s), which is the
+  // residual's, shear offset included (linear in s from s = 1): with x_on = x_n the same two
+  // Newton passes as the scale that holds x. Bench material's cold updates with the tangent on
+  // calibrated_secant.json: 2.29 -> 1.73 Newton iterations along the path, 2.43 -> 1.93 off it,
+  // 4.8 % fewer instructions off the path (the start costs 340 of the 1030 the iterations save);
+  // the paper's model 2.06 -> 1.84 (docs/material.md, "Stress tests and speed"). Where the
+  // old state is not on the cap side (df/dx <= 0) or the root leaves (0, p_tr / p_n], the scale
+  // that holds x. (The implicit rule's held return keeps that one: its roots, and the model
+  // fitted with them, stay as they were.)
+  auto scale_on_linearised_surface = [&]() {
+    const double ep1 = (t.p - h.p_n) / K;
+    if (!(ep1 > 0.0)) return 1.0;
+    const double x_n = h.p_n / y0.p_a, q_n = h.tau_n / y0.p_a;
+    const YieldSurface::ShapeLinearisation L = surface_.linearise_shape(x_n, q_n, rp_n, y0);
+    if (!(L.f_x > 0.0)) return scale_holding_x();  // not on the cap side of the old surface
+    const double dtau_ds = tau_along_path ? h.p_n * h.dir_tau / h.dir_p : h.tau_n;
+    double rho1 = rp_n + rho_new * ep1, drho_ds = -rho_new * h.p_n / K;
+    if (detail::shear_hardening_on(c, h)) {
+      const double gamma = (tau_s - h.tau_n) / G2;
+      const detail::ShearOffset so =
+          detail::shear_offset(c.shear, h, h.rho_c_n() + rho_new * ep1, std::max(gamma, 0.0), c.shear_rates);
+      rho1 = so.rho;
+      drho_ds = so.d_rho_c * drho_ds - (gamma > 0.0 ? so.d_gamma : 0.0) * dtau_ds / G2;
+    }
+    const double inv_fx = 1.0 / L.f_x, scale_max = t.p / h.p_n;
+    double scale = 1.0;
+    for (int pass = 0; pass < 2; ++pass) {
+      const double ds = scale - 1.0, rho = rho1 + drho_ds * ds;
+      double ln_pa, dln_pa;
+      surface_.apex().evaluate(rho, ln_pa, dln_pa);
+      const double pa = std::exp(ln_pa), dln_ds = dln_pa * drho_ds;
+      const double qs = start_tau(scale) / pa, dqs = dtau_ds / pa - qs * dln_ds;
+      // the x at which the linearised surface passes this q and rho_plast, and its slope in s
+      const double x_on = x_n - (L.f + L.f_q * (qs - q_n) + L.f_rho * (rho - rp_n)) * inv_fx;
+      const double dx_on = -(L.f_q * dqs + L.f_rho * drho_ds) * inv_fx;
+      // G(s) = s - x_on p_a / p_n: with x_on = x_n the scale that holds x (the same Newton)
+      const double G = scale - x_on * pa / h.p_n, dG = 1.0 - (dx_on + x_on * dln_ds) * pa / h.p_n;
+      const double next = scale - G / dG;
+      if (!(dG > 0.0 && next > 0.0 && next <= scale_max)) return scale_holding_x();
+      scale = next;
+    }
+    return scale;
+  };
+  const bool start_on_surface = options_.flow_direction == FlowDirection::secant && !t.isotropic && h.p_n > 0.0;
+  auto hardened_old_start = [&](double* xs, bool on_surface) {
+    const double scale = on_surface ? scale_on_linearised_surface() : scale_holding_x();
+    xs[3] = scale;
     xs[0] = scale * h.p_n;
-    xs[1] = t.isotropic ? 0.0 : scale * h.tau_n;
-    if (!t.isotropic && h.dir_p > 0.0 && std::fabs(h.dir_tau) <= h.dir_p)
-      xs[1] = std::max(h.tau_n + (xs[0] - h.p_n) * h.dir_tau / h.dir_p, 0.0);
+    xs[1] = start_tau(scale);
     // An old stress on the axis (an isotropic history, "1:1") given a deviatoric increment: tau
     // grows from 0, where the surface's tau dependence is quadratic and the Newton's first step
     // sees none of it (the bench's "1:1" states off the path: 2.42 iterations, 0.72 along it).
@@ -810,9 +874,23 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
     // not taken: the old stress decides, as without a start.
     if (converged && x[0] < surface_.p_cut(o.rho_plast, o.p_a)) converged = false;
     if (!converged) {
-      double x_old[3];
-      hardened_old_start(x_old);
+      double x_old[4];  // the start and its scale
+      hardened_old_start(x_old, start_on_surface);
       converged = newton(x_old, std::min(15, options_.max_iterations));
+      // The start on the linearised surface is a better guess of the same root, not another
+      // judge: where its Newton fails, or ends beyond the tension cut-off (the second root there,
+      // above), the scale that holds x decides as before. A large increment at a soft state went
+      // to that root from it (the fuzz: |d eps| = 0.027 at p = 4 MPa, p = -0.95 MPa against
+      // 4.8 MPa from the held-x start and from 10 ... 10^4 substeps), and increments of 5-10 %
+      // converged in one step from one start and needed two substeps from the other.
+      // (Where both starts lie within 1e-3 of each other a failed Newton fails from either: a
+      // second try there doubled the iterations the fuzz's failing large increments waste.)
+      if (start_on_surface && (!converged || x[0] < surface_.p_cut(o.rho_plast, o.p_a))) {
+        const double linearised_scale = x_old[3];
+        hardened_old_start(x_old, false);
+        if (converged || std::fabs(linearised_scale / x_old[3] - 1.0) > 1e-3)
+          converged = newton(x_old, std::min(15, options_.max_iterations));
+      }
     }
   }
   // The implicit rule by continuation from the last step's direction: first the return with t and
@@ -833,8 +911,8 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // where the implicit return has several).
   if (!converged && !secant_rule && !t.isotropic) {
     c.direction = detail::Context::Direction::held;
-    double x_old[3];
-    hardened_old_start(x_old);
+    double x_old[4];
+    hardened_old_start(x_old, false);
     constexpr double held_start_accept = 1e-5;
     bool held_ok = newton(x_old, std::min(15, options_.max_iterations), held_start_accept);
     if (!held_ok) held_ok = newton(x_start, options_.max_iterations, held_start_accept);

@@ -149,6 +149,40 @@ double YieldSurface::f(double p, double tau, const YieldPoint& y) {
   return q * q - g * g * apex_phi_at(x, y, dphi);
 }
 
+YieldSurface::ShapeLinearisation YieldSurface::linearise_shape(double x, double q, double rho_plast,
+                                                               const YieldPoint& y) const {
+  const bool in_range = in_valid_range(rho_plast);
+  const double t1_r = in_range ? tau1_.c1 : 0.0, t2_r = in_range ? tau2_.c1 : 0.0;
+  const double k = y.k, k_r = in_range && k > 0.0 ? k * ln_k_.c1 : 0.0;
+  double phi, phi_x, phi_k = 0.0;
+  if (k == 0.0) {
+    phi = 1.0 - x;
+    phi_x = -1.0;
+  } else {
+    // apex_shape.hpp's phi = expm1(k u) / expm1(-k), u = x - 1, continued by its tangent beyond
+    // the apex, and its k-derivative
+    const double em_k = y.em_k_of == k ? y.em_k : std::expm1(-k), inv_em = 1.0 / em_k;
+    const double inv_em_k = inv_em * inv_em * (em_k + 1.0), u = x - 1.0;
+    if (u > 0.0) {
+      phi_x = k * inv_em;
+      phi = u * phi_x;
+      phi_k = u * (inv_em + k * inv_em_k);
+    } else {
+      const double em = std::expm1(k * u), e = em + 1.0;
+      phi = em * inv_em;
+      phi_x = k * e * inv_em;
+      phi_k = u * e * inv_em + em * inv_em_k;
+    }
+  }
+  const double g = y.tau1 + y.tau2 * x;
+  ShapeLinearisation l;
+  l.f = q * q - g * g * phi;
+  l.f_x = detail::yield_df_dx(g, y.tau2, phi, phi_x);
+  l.f_q = 2.0 * q;
+  l.f_rho = -(2.0 * g * (t1_r + t2_r * x) * phi + g * g * phi_k * k_r);
+  return l;
+}
+
 double YieldSurface::tau_on_surface(double p, const YieldPoint& y) {
   if (p <= y.p_tip || p >= y.p_a) return 0.0;
   double dphi;

@@ -77,6 +77,38 @@ TEST_CASE("apex shape: the normal is normal to the surface, f is C1 through the 
   }
 }
 
+TEST_CASE("the surface's shape linearised (the secant start's): f and its partials against central differences",
+          "[apex][start]") {
+  // f at (x, q) = (p, tau) / p_a is p_a-free, so f(x p_a(rho), q p_a(rho); rho) varies in rho only
+  // through the shape: tau1, tau2 and k
+  for (const bool steep : {true, false}) {
+    const ModelParameters m = steep ? steep_model() : testing::paper_model();
+    const YieldSurface ys(m);
+    const double rho_lo = m.yield.rho_plast_min, rho_hi = m.yield.rho_plast_max;
+    auto f_at = [&](double x, double q, double rho) {
+      const YieldPoint y = ys.at(rho);
+      return YieldSurface::f(x * y.p_a, q * y.p_a, y);
+    };
+    // inside the valid range (the cap, near the apex, beyond it, the shear side) and outside it
+    for (double rho : {0.5 * (rho_lo + rho_hi), rho_lo + 0.01, rho_lo - 0.02, rho_hi + 0.02}) {
+      const YieldPoint y = ys.at(rho);
+      for (const double x : {0.3, 0.8, 0.999, 1.02, -0.1}) {
+        for (const double q : {0.0, 0.05, 0.2}) {
+          INFO("steep " << steep << ", rho_plast " << rho << ", x " << x << ", q " << q);
+          const YieldSurface::ShapeLinearisation L = ys.linearise_shape(x, q, rho, y);
+          const double hx = 1e-6, hr = 1e-6;
+          CHECK(L.f == Approx(f_at(x, q, rho)).margin(1e-14));
+          CHECK(L.f_x == Approx((f_at(x + hx, q, rho) - f_at(x - hx, q, rho)) / (2 * hx)).epsilon(1e-6).margin(1e-9));
+          CHECK(L.f_q == Approx((f_at(x, q + hx, rho) - f_at(x, q - hx, rho)) / (2 * hx)).epsilon(1e-6).margin(1e-9));
+          const double fd_r = (f_at(x, q, rho + hr) - f_at(x, q, rho - hr)) / (2 * hr);
+          CHECK(L.f_rho == Approx(fd_r).epsilon(1e-5).margin(1e-8));
+          if (!ys.in_valid_range(rho)) CHECK(L.f_rho == 0.0);  // the shape is held there
+        }
+      }
+    }
+  }
+}
+
 TEST_CASE("level ratio on the steep family: 1 on the surface, self-similar, continuous through p = 0", "[apex][unloading]") {
   const YieldSurface ys(steep_model());
   for (double rp : {0.35, 0.45, 0.55}) {

@@ -102,6 +102,14 @@ class YieldSurface {
   /// stress, capped at 1 outside.
   double level_ratio(double p, double tau, double rho_plast) const { return level_ratio(p, tau, at(rho_plast)); }
   static double level_ratio(double p, double tau, const YieldPoint& y);
+  /// f of the squared form at (x, q) = (p, tau) / p_a on the surface y = at(rho_plast), with its
+  /// partials in x and q and in rho_plast at fixed x and q: the shape's own change (tau1, tau2,
+  /// k), without p_a's, which the caller scales by exactly. 0 outside the valid range, where the
+  /// shape is held. The secant return's start linearises the old surface by it (material.cpp).
+  struct ShapeLinearisation {
+    double f = 0, f_x = 0, f_q = 0, f_rho = 0;
+  };
+  ShapeLinearisation linearise_shape(double x, double q, double rho_plast, const YieldPoint& y) const;
   bool in_valid_range(double rho_plast) const { return rho_plast >= rho_min_ && rho_plast <= rho_max_; }
   const ApexTable& apex() const { return apex_; }
   double clamp_rho(double rho_plast) const;
