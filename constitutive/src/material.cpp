@@ -658,11 +658,12 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // residual's, shear offset included (linear in s from s = 1): with x_on = x_n the same two
   // Newton passes as the scale that holds x. Bench material's cold updates with the tangent on
   // calibrated_secant.json: 2.29 -> 1.73 Newton iterations along the path, 2.43 -> 1.93 off it,
-  // 4.8 % fewer instructions off the path (the start costs 340 of the 1030 the iterations save);
-  // the paper's model 2.06 -> 1.84 (docs/material.md, "Stress tests and speed"). Where the
-  // old state is not on the cap side (df/dx <= 0) or the root leaves (0, p_tr / p_n], the scale
-  // that holds x. (The implicit rule's held return keeps that one: its roots, and the model
-  // fitted with them, stay as they were.)
+  // 5.0 % fewer instructions off the path (benchmarks/material_instructions.py --tangent); the
+  // paper's model 2.06 -> 1.84 iterations at equal instructions (no reverse loading: its
+  // evaluations are cheap, the start is not). Where the old state is not on the cap side
+  // (df/dx <= 0) or the root leaves (0, p_tr / p_n], the scale that holds x (docs/material.md,
+  // "Stress tests and speed"). (The implicit rule's held return keeps that one: its roots, and
+  // the model fitted with them, stay as they were.)
   auto scale_on_linearised_surface = [&]() {
     const double ep1 = (t.p - h.p_n) / K;
     if (!(ep1 > 0.0)) return 1.0;
