@@ -31,6 +31,7 @@ struct CalibrateOptions {
   std::string data, out = "calibrated_model.json", report, figures, paper_model, paper_model_out;
   cal::Settings settings;
   int bootstrap = 200;
+  int bootstrap_model = 0;
   double validation_step = 0.0005;
   int seed = 1;
   bool quiet = false;
@@ -98,6 +99,11 @@ void run(CalibrateOptions& o, const std::string& command) {
   info.command = command;
   info.settings = o.settings;
   info.bootstrap_seed = o.seed;
+  if (o.bootstrap_model > 0) {
+    if (!o.quiet)
+      std::printf("bootstrap of the whole calibration: %d replicates (each as long as the fit above) ...\n", o.bootstrap_model);
+    info.model_bootstrap = cal::bootstrap_model(data, o.settings, o.bootstrap_model, std::uint64_t(o.seed));
+  }
   for (const auto& p : data.processes) info.processes_realizations.push_back(p.name() + " (" + std::to_string(p.runs.size()) + ")");
   for (const auto& p : held.processes) info.held_out_realizations.push_back(p.name() + " (" + std::to_string(p.runs.size()) + ")");
   try {
@@ -156,6 +162,10 @@ void add_calibrate_command(CLI::App& app) {
   cmd->add_option("--out", o->out, "model file to write (JSON, the material's schema + provenance)")->capture_default_str();
   cmd->add_option("--levels", o->settings.levels, "rho_plast iso-lines of the yield surface")->delimiter(',')->capture_default_str();
   cmd->add_option("--bootstrap", o->bootstrap, "bootstrap replicates over realizations (0: no intervals)")
+      ->check(CLI::Range(0, 100000))->capture_default_str();
+  cmd->add_option("--bootstrap-model", o->bootstrap_model,
+                  "replicates of a bootstrap over the whole calibration, joint refinement included, for intervals of "
+                  "the model file's own numbers (provenance.model_confidence_intervals; 0: none)")
       ->check(CLI::Range(0, 100000))->capture_default_str();
   cmd->add_option("--seed", o->seed, "bootstrap random seed")->capture_default_str();
   cmd->add_option("--report", o->report, "write the markdown report here (e.g. docs/calibration.md)");

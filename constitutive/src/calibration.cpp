@@ -758,6 +758,42 @@ std::vector<std::pair<std::string, double>> Result::scalars() const {
   return s;
 }
 
+std::vector<std::pair<std::string, double>> Result::model_scalars() const {
+  const ModelParameters m = model();
+  std::vector<std::pair<std::string, double>> s = {
+      {"model.elastic.k1_GPa", m.elastic.k1_GPa},  {"model.elastic.k2_GPa", m.elastic.k2_GPa},
+      {"model.elastic.k3", m.elastic.k3},          {"model.yield.tau1.c0", m.yield.tau1.c0},
+      {"model.yield.tau1.c1", m.yield.tau1.c1},    {"model.yield.tau2.c0", m.yield.tau2.c0},
+      {"model.yield.tau2.c1", m.yield.tau2.c1},    {"model.flow.omega1", m.flow.omega1},
+      {"model.flow.omega2", m.flow.omega2}};
+  if (m.elastic.unload_softening()) {
+    s.push_back({"model.elastic.unloading.g0", m.elastic.unload_g0});
+    s.push_back({"model.elastic.unloading.m", m.elastic.unload_m});
+  }
+  if (m.yield.has_apex_steepness) {
+    s.push_back({"model.yield.apex_steepness.ln_k.c0", m.yield.ln_apex_steepness.c0});
+    s.push_back({"model.yield.apex_steepness.ln_k.c1", m.yield.ln_apex_steepness.c1});
+  }
+  const ShearHardening& sh = m.shear;
+  if (sh.active()) {
+    s.push_back({"model.yield.shear_hardening.eta", sh.eta});
+    s.push_back({"model.yield.shear_hardening.threshold", sh.threshold});
+    s.push_back({"model.yield.shear_hardening.recovery_density", sh.recovery_density});
+    s.push_back({"model.yield.shear_hardening.fade_start", sh.fade_start});
+    s.push_back({"model.yield.shear_hardening.fade_end", sh.fade_end});
+    if (sh.path.present) {
+      s.push_back({"model.yield.shear_hardening.path.eta_ratio_slope", sh.path.eta_ratio_slope});
+      s.push_back({"model.yield.shear_hardening.path.eta_lode_slope", sh.path.eta_lode_slope});
+      s.push_back({"model.yield.shear_hardening.path.recovery_ratio_slope", sh.path.recovery_ratio_slope});
+    }
+  }
+  if (m.reverse.active()) {
+    s.push_back({"model.yield.reverse.ratio", m.reverse.ratio});
+    s.push_back({"model.yield.reverse.memory_strain", m.reverse.memory_strain});
+  }
+  return s;
+}
+
 std::pair<double, double> Result::admissible_range() const {
   // the longest run of consecutive levels where both laws stay > 0 (Eq. 14 must contain p = 0)
   std::size_t best_a = 0, best_n = 0;

@@ -28,20 +28,14 @@ double percentile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] + w * (v[i + 1] - v[i]) : v.back();
 }
 
-}  // namespace
-
-BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, std::uint64_t seed) {
+/// The replicates of bootstrap() and bootstrap_model(): `replicate_settings` fit each one, and
+/// `collect` names the numbers whose intervals are taken.
+BootstrapResult resample(const CampaignData& data, const Settings& s, const Settings& replicate_settings, int n,
+                         std::uint64_t seed, std::vector<std::pair<std::string, double>> (*collect)(const Result&)) {
   BootstrapResult out;
   out.requested = n;
   std::map<std::string, std::vector<double>> samples;
   std::set<std::string> messages;
-  // The reverse-loading fit runs the point driver on every sheared process (0.7 s; the rest of a
-  // replicate, apex-steepness fit included, 1.1 s): the replicates leave it out, so yield.reverse
-  // has no interval (docs/calibration.md).
-  Settings replicate_settings = s;
-  replicate_settings.reverse_loading = false;
-  replicate_settings.refine_evaluations = 0;  // point runs again, hundreds of them
-  replicate_settings.shear_hardening = false;  // the same: the point driver on every sheared process
   for (int b = 0; b < n; ++b) {
     // One stream per replicate and process, keyed by the process tag: the draw never depends
     // on the order in which processes or files were listed.
@@ -55,7 +49,7 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
     }
     try {
       const Result r = calibrate(average_campaign(data, s.average, &picks), replicate_settings);
-      for (const auto& [name, v] : r.scalars())
+      for (const auto& [name, v] : collect(r))
         if (std::isfinite(v)) samples[name].push_back(v);
       ++out.succeeded;
     } catch (const std::exception& e) {
@@ -78,6 +72,25 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
     out.intervals[name] = iv;
   }
   return out;
+}
+
+}  // namespace
+
+BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, std::uint64_t seed) {
+  // The reverse-loading fit runs the point driver on every sheared process (0.7 s; the rest of a
+  // replicate, apex-steepness fit included, 1.1 s): the replicates leave it out, so yield.reverse
+  // has no interval (docs/calibration.md).
+  Settings replicate_settings = s;
+  replicate_settings.reverse_loading = false;
+  replicate_settings.refine_evaluations = 0;  // point runs again, hundreds of them
+  replicate_settings.shear_hardening = false;  // the same: the point driver on every sheared process
+  return resample(data, s, replicate_settings, n, seed, [](const Result& r) { return r.scalars(); });
+}
+
+BootstrapResult bootstrap_model(const CampaignData& data, const Settings& s, int n, std::uint64_t seed) {
+  // the whole calibration per replicate: the shear hardening, reverse-loading and joint
+  // refinement's numbers, which bootstrap() leaves out (about a minute per replicate on data/dem)
+  return resample(data, s, s, n, seed, [](const Result& r) { return r.model_scalars(); });
 }
 
 }  // namespace nanopress::constitutive::calibration

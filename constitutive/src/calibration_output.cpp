@@ -48,6 +48,33 @@ double paper_value(const std::string& n) {
   return it == v.end() ? nan_value : it->second;
 }
 
+namespace {
+
+/// provenance.confidence_intervals and model_confidence_intervals: each number with its interval
+/// and sd where the bootstrap has one (and the paper's value, `with_paper`)
+json interval_block(const char* method, const BootstrapResult& b, const std::vector<std::pair<std::string, double>>& values,
+                    int seed, bool with_paper) {
+  json ci;
+  ci["method"] = method;
+  ci["level_percent"] = b.level_percent;
+  ci["replicates_requested"] = b.requested;
+  ci["replicates_succeeded"] = b.succeeded;
+  ci["seed"] = seed;
+  json vals = json::object();
+  for (const auto& [name, value] : values) {
+    json e = {{"value", finite_or_null(value)}};
+    if (const Interval* iv = find_interval(b, name)) e["interval"] = {iv->lo, iv->hi}, e["sd"] = iv->sd;
+    const double pv = with_paper ? paper_value(name) : std::numeric_limits<double>::quiet_NaN();
+    if (std::isfinite(pv)) e["paper"] = pv;
+    vals[name] = e;
+  }
+  ci["values"] = vals;
+  ci["failures"] = b.failures;
+  return ci;
+}
+
+}  // namespace
+
 std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo& info) {
   const ModelParameters m = r.model();
   json j;
@@ -148,23 +175,14 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
                    {"omega", q.has_flow ? json(q.omega) : json(nullptr)}});
   res["points"] = pts;
   p["fit_residuals"] = res;
-  json ci;
-  ci["method"] = "percentile bootstrap over realizations, resampled with replacement per process";
-  ci["level_percent"] = b.level_percent;
-  ci["replicates_requested"] = b.requested;
-  ci["replicates_succeeded"] = b.succeeded;
-  ci["seed"] = info.bootstrap_seed;
-  json vals = json::object();
-  for (const auto& [name, value] : r.scalars()) {
-    json e = {{"value", finite_or_null(value)}};
-    if (const Interval* iv = find_interval(b, name)) e["interval"] = {iv->lo, iv->hi}, e["sd"] = iv->sd;
-    const double pv = paper_value(name);
-    if (std::isfinite(pv)) e["paper"] = pv;
-    vals[name] = e;
-  }
-  ci["values"] = vals;
-  ci["failures"] = b.failures;
-  p["confidence_intervals"] = ci;
+  // the sequential fit's numbers beside the paper's, and (--bootstrap-model) the model file's own
+  p["confidence_intervals"] = interval_block("percentile bootstrap over realizations, resampled with replacement per process",
+                                             b, r.scalars(), info.bootstrap_seed, true);
+  if (info.model_bootstrap.requested > 0)
+    p["model_confidence_intervals"] = interval_block(
+        "percentile bootstrap over realizations as confidence_intervals, each replicate the whole calibration "
+        "(shear hardening, reverse loading, joint refinement)",
+        info.model_bootstrap, r.model_scalars(), info.bootstrap_seed, false);
   p["warnings"] = r.warnings;
   j["provenance"] = p;
   return j.dump(2) + "\n";

@@ -287,8 +287,10 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << ", memory strain = " << num(v.memory_strain) << " (grid; the ratio on a grid in ln ratio, then golden section); "
            "RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
-        << "). No bootstrap interval: the replicates leave this fit out (0.7 s each, on top of 1.1 s for the rest of a replicate).\n\n"
-           "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";
+        << "). "
+        << (info.model_bootstrap.requested > 0 ? std::string("Its intervals are in the table of the model file's numbers below (`--bootstrap-model`).\n\n")
+                                               : std::string("No bootstrap interval: the replicates leave this fit out (0.7 s each, on top of 1.1 s for the rest of a replicate; `--bootstrap-model N` runs it in every replicate).\n\n"))
+        << "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";
       for (const ReverseFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rho_unloaded_dem) << " | " << num(q.rho_unloaded_model) << " | "
           << num(q.rho_unloaded_off) << " |\n";
@@ -314,8 +316,10 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << v.processes.size() << " sheared processes, least squares in ρ at the DEM's p_z, golden section in ln η for "
            "each threshold of a grid: η = "
         << num(v.shear.eta) << ", threshold = " << num(v.shear.threshold) << "; RMS in ρ " << num(v.rms_rho) << " (without: " << num(v.rms_rho_off)
-        << "). No bootstrap interval: the replicates leave this fit out.\n\n"
-           "| process | loading ρ RMS | without shear hardening |\n|---|---|---|\n";
+        << "). "
+        << (info.model_bootstrap.requested > 0 ? std::string("Its intervals are in the table of the model file's numbers below (`--bootstrap-model`).\n\n")
+                                               : std::string("No bootstrap interval: the replicates leave this fit out (`--bootstrap-model N` runs it in every replicate).\n\n"))
+        << "| process | loading ρ RMS | without shear hardening |\n|---|---|---|\n";
       for (const ShearFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rms_rho) << " | " << num(q.rms_rho_off) << " |\n";
       o << "\n";
@@ -340,8 +344,10 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
            "at the row's density, plus "
         << num(v.unload_weight) << " × the same of each unloaded density"
         << (v.lateral_weight > 0 ? ", plus " + num(v.lateral_weight) + " × the same of each row's p_x and p_y" : std::string())
-        << " (docs/material.md, \"Session 21, the joint refinement\"). No bootstrap interval: "
-           "the replicates leave this fit out.\n\n"
+        << " (docs/material.md, \"Session 21, the joint refinement\"). "
+        << (info.model_bootstrap.requested > 0 ? "The intervals of the model file's numbers, this fit's included, are in the table below (`--bootstrap-model`).\n\n"
+                                               : "No bootstrap interval: the replicates leave this fit out (`--bootstrap-model N` runs the whole calibration per replicate).\n\n")
+        << ""
            "| | loss | loading rows within 2 SEM (mean over processes) | unloaded densities within 2 SEM |\n|---|---|---|---|\n"
         << "| sequential fit | " << num(v.loss_start) << " | " << num(100 * v.within_start, "%.1f") << " % | "
         << v.unloaded_within_start << " of " << v.processes << " |\n"
@@ -364,6 +370,20 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
       else
         o << "No evaluated point improved on the sequential fit: its numbers are kept.\n\n";
     }
+  }
+  if (info.model_bootstrap.requested > 0) {
+    const BootstrapResult& mb = info.model_bootstrap;
+    o << "### The model file's numbers with intervals (`--bootstrap-model`)\n\n"
+      << num(mb.level_percent, "%.0f") << " % percentile intervals over " << mb.succeeded << " of " << mb.requested
+      << " replicates, each the whole calibration (shear hardening, reverse loading and joint refinement included) "
+         "on realizations resampled per process as above.\n\n| number | value | interval | sd |\n|---|---|---|---|\n";
+    for (const auto& [name, value] : r.model_scalars()) {
+      const auto it = mb.intervals.find(name);
+      o << "| `" << name.substr(6) << "` | " << num(value) << " | "
+        << (it == mb.intervals.end() ? std::string("–") : "[" + num(it->second.lo) + ", " + num(it->second.hi) + "]")
+        << " | " << (it == mb.intervals.end() ? std::string("–") : num(it->second.sd)) << " |\n";
+    }
+    o << "\n";
   }
 
   o << "## 5. The calibrated material against the DEM\n\n"

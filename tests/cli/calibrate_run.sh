@@ -48,3 +48,23 @@ md = open("calibration.md").read()
 assert "## Coefficients beside the paper's" in md and ("inside" in md or "outside" in md)
 print("calibrate ok")
 PY
+# the whole calibration bootstrapped (--bootstrap-model): intervals of the model file's own
+# numbers, the refined ones included, in the provenance and the report
+"$exe" calibrate --data "$src/tests/data/calibration_small" --levels 0.58,0.6,0.61,0.617,0.622,0.627 --refine 60 \
+    --bootstrap 0 --bootstrap-model 2 --seed 5 --out model_bm.json --report bm.md --quiet
+python3 - <<'PY'
+import json
+m = json.load(open("model_bm.json"))
+mci = m["provenance"]["model_confidence_intervals"]
+assert mci["replicates_requested"] == 2 and mci["replicates_succeeded"] == 2, mci
+vals = mci["values"]
+assert vals["model.yield.tau1.c0"]["value"] == m["yield"]["tau1"]["c0"], vals["model.yield.tau1.c0"]
+for k, v in vals.items():
+    assert "interval" in v and v["interval"][0] <= v["interval"][1], (k, v)
+assert "model.yield.shear_hardening.eta" in vals and "model.yield.shear_hardening.path.eta_ratio_slope" in vals, sorted(vals)
+assert ("model.yield.reverse.ratio" in vals) == ("reverse" in m["yield"]), sorted(vals)
+md = open("bm.md").read()
+assert "### The model file's numbers with intervals (`--bootstrap-model`)" in md
+assert "| `yield.tau1.c0` |" in md
+print("bootstrap-model ok")
+PY

@@ -257,6 +257,45 @@ TEST_CASE("synthetic data with realization scatter: the true coefficients lie in
   inside("omega2", truth.flow.omega2);
 }
 
+TEST_CASE("the whole calibration bootstrapped: intervals of the model file's own numbers", "[calibration][bootstrap]") {
+  const CampaignData data = campaign_from_files(synthetic_files());
+  Settings s = synthetic_settings();
+  s.refine_evaluations = 40;  // the joint refinement runs in every replicate
+  const int n = 3;
+  const std::uint64_t seed = 5;
+  const Result r = calibrate(average_campaign(data, s.average), s);
+  const BootstrapResult whole = bootstrap_model(data, s, n, seed), sequential = bootstrap(data, s, n, seed);
+  CHECK(whole.succeeded == n);
+  // the same realizations as the sequential bootstrap's replicates: K(rho), which no later fit
+  // moves, gets the same intervals to the bit
+  for (const char* k : {"k1_GPa", "k2_GPa", "k3"}) {
+    INFO(k);
+    const Interval &a = whole.intervals.at(std::string("model.elastic.") + k), &b = sequential.intervals.at(k);
+    CHECK(a.lo == b.lo);
+    CHECK(a.hi == b.hi);
+  }
+  // every number of the model file has an interval, around the replicates' spread
+  const auto numbers = r.model_scalars();
+  REQUIRE(numbers.size() >= 9);
+  for (const auto& [name, value] : numbers) {
+    INFO(name << " = " << value);
+    REQUIRE(whole.intervals.count(name) == 1);
+    const Interval& iv = whole.intervals.at(name);
+    CHECK(iv.samples == n);
+    CHECK(iv.lo <= iv.hi);
+    CHECK(iv.sd >= 0.0);
+  }
+  // the model's own numbers are the refined ones where the refinement moved them
+  const ModelParameters m = r.model();
+  CHECK(r.refine.evaluations > 0);
+  CHECK(numbers[3].first == "model.yield.tau1.c0");
+  CHECK(numbers[3].second == m.yield.tau1.c0);
+  REQUIRE(r.refine.fitted);
+  CHECK(m.yield.tau1.c0 != r.tau1_law.c0);
+  // ... and so are the replicates': their interval is not the sequential fit's
+  CHECK(whole.intervals.at("model.yield.tau1.c0").lo != sequential.intervals.at("tau1.c0").lo);
+}
+
 TEST_CASE("the fit does not depend on the order of the input files", "[calibration]") {
   std::vector<std::string> files = synthetic_files();
   const Settings s = synthetic_settings();

@@ -253,6 +253,10 @@ struct Result {
 
   /// Every number the bootstrap puts an interval on, by a stable name.
   std::vector<std::pair<std::string, double>> scalars() const;
+  /// The numbers of the model file calibrate writes (model(): the joint refinement's where it
+  /// ran), named "model." and their keys in the file (yield.tau1.c0, yield.shear_hardening.eta,
+  /// ...): what bootstrap_model() gives intervals for.
+  std::vector<std::pair<std::string, double>> model_scalars() const;
   ModelParameters model() const;  ///< the calibrated material (validated by the caller)
   /// rho_plast range of the model: the longest run of levels where tau1 and tau2 laws are > 0;
   /// throws naming the levels if shorter than 2 levels.
@@ -296,8 +300,15 @@ struct BootstrapResult {
   std::map<std::string, Interval> intervals;
   std::vector<std::string> failures;  ///< distinct messages of failed replicates
 };
-/// Resamples realizations with replacement per process, `n` times, and recomputes everything.
+/// Resamples realizations with replacement per process, `n` times, and recomputes the sequential
+/// fit (Result::scalars(); without the shear hardening, reverse loading and joint refinement).
 /// Percentile intervals. Deterministic for a given seed; independent of file order.
 BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, std::uint64_t seed);
+/// The same over the whole calibration (`calibrate --bootstrap-model`): each replicate runs every
+/// fit `s` asks for, the shear hardening, reverse loading and joint refinement included, and the
+/// intervals are those of Result::model_scalars(), the model file's own numbers. bootstrap()
+/// leaves those fits out (they run the point driver hundreds of times), so the refined numbers
+/// have no interval there. Its replicates draw the same realizations as bootstrap()'s first n.
+BootstrapResult bootstrap_model(const CampaignData& data, const Settings& s, int n, std::uint64_t seed);
 
 }  // namespace nanopress::constitutive::calibration

@@ -17,6 +17,9 @@ struct RunInfo {
   std::vector<std::string> held_out_realizations;  ///< the processes left out of every fit, checked only
   Settings settings;
   int bootstrap_seed = 0;
+  /// `calibrate --bootstrap-model`: the whole calibration per replicate (bootstrap_model());
+  /// requested 0 where not run
+  BootstrapResult model_bootstrap;
   std::vector<ValidationRow> validation;  ///< the calibrated material along the DEM processes
   std::string validation_note;            ///< why there is none
 };
