@@ -766,6 +766,9 @@ std::vector<std::pair<std::string, double>> Result::model_scalars() const {
       {"model.yield.tau1.c1", m.yield.tau1.c1},    {"model.yield.tau2.c0", m.yield.tau2.c0},
       {"model.yield.tau2.c1", m.yield.tau2.c1},    {"model.flow.omega1", m.flow.omega1},
       {"model.flow.omega2", m.flow.omega2}};
+  // the model file's nu block holds nu0, nu1 whatever the law (calibration_output.cpp)
+  s.push_back({"model.elastic.nu.nu0", m.elastic.nu0});
+  s.push_back({"model.elastic.nu.nu1", m.elastic.nu1});
   if (m.elastic.unload_softening()) {
     s.push_back({"model.elastic.unloading.g0", m.elastic.unload_g0});
     s.push_back({"model.elastic.unloading.m", m.elastic.unload_m});
@@ -779,8 +782,8 @@ std::vector<std::pair<std::string, double>> Result::model_scalars() const {
     s.push_back({"model.yield.shear_hardening.eta", sh.eta});
     s.push_back({"model.yield.shear_hardening.threshold", sh.threshold});
     s.push_back({"model.yield.shear_hardening.recovery_density", sh.recovery_density});
-    s.push_back({"model.yield.shear_hardening.fade_start", sh.fade_start});
-    s.push_back({"model.yield.shear_hardening.fade_end", sh.fade_end});
+    s.push_back({"model.yield.shear_hardening.fade_rho_plast[0]", sh.fade_start});
+    s.push_back({"model.yield.shear_hardening.fade_rho_plast[1]", sh.fade_end});
     if (sh.path.present) {
       s.push_back({"model.yield.shear_hardening.path.eta_ratio_slope", sh.path.eta_ratio_slope});
       s.push_back({"model.yield.shear_hardening.path.eta_lode_slope", sh.path.eta_lode_slope});

@@ -89,7 +89,7 @@ BootstrapResult bootstrap(const CampaignData& data, const Settings& s, int n, st
 
 BootstrapResult bootstrap_model(const CampaignData& data, const Settings& s, int n, std::uint64_t seed) {
   // the whole calibration per replicate: the shear hardening, reverse-loading and joint
-  // refinement's numbers, which bootstrap() leaves out (about a minute per replicate on data/dem)
+  // refinement's numbers, which bootstrap() leaves out (about 45 s per replicate on data/dem)
   return resample(data, s, s, n, seed, [](const Result& r) { return r.model_scalars(); });
 }
 

@@ -48,6 +48,17 @@ double paper_value(const std::string& n) {
   return it == v.end() ? nan_value : it->second;
 }
 
+std::string fits_beyond_sequential(const Settings& s) {
+  std::vector<std::string> f;
+  if (s.shear_hardening) f.push_back("shear hardening");
+  if (s.reverse_loading) f.push_back("reverse loading");
+  if (s.refine_evaluations > 0) f.push_back("joint refinement");
+  if (f.empty()) return "none";
+  std::string out = f[0];
+  for (std::size_t i = 1; i < f.size(); ++i) out += (i + 1 == f.size() ? " and " : ", ") + f[i];
+  return out;
+}
+
 namespace {
 
 /// provenance.confidence_intervals and model_confidence_intervals: each number with its interval
@@ -178,11 +189,13 @@ std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo&
   // the sequential fit's numbers beside the paper's, and (--bootstrap-model) the model file's own
   p["confidence_intervals"] = interval_block("percentile bootstrap over realizations, resampled with replacement per process",
                                              b, r.scalars(), info.bootstrap_seed, true);
-  if (info.model_bootstrap.requested > 0)
-    p["model_confidence_intervals"] = interval_block(
-        "percentile bootstrap over realizations as confidence_intervals, each replicate the whole calibration "
-        "(shear hardening, reverse loading, joint refinement)",
-        info.model_bootstrap, r.model_scalars(), info.bootstrap_seed, false);
+  if (info.model_bootstrap.requested > 0) {
+    const std::string method = "percentile bootstrap over realizations as confidence_intervals, each replicate the "
+                               "whole calibration (fits beyond the sequential one: " +
+                               fits_beyond_sequential(info.settings) + ")";
+    p["model_confidence_intervals"] =
+        interval_block(method.c_str(), info.model_bootstrap, r.model_scalars(), info.bootstrap_seed, false);
+  }
   p["warnings"] = r.warnings;
   j["provenance"] = p;
   return j.dump(2) + "\n";

@@ -347,8 +347,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
         << " (docs/material.md, \"Session 21, the joint refinement\"). "
         << (info.model_bootstrap.requested > 0 ? "The intervals of the model file's numbers, this fit's included, are in the table below (`--bootstrap-model`).\n\n"
                                                : "No bootstrap interval: the replicates leave this fit out (`--bootstrap-model N` runs the whole calibration per replicate).\n\n")
-        << ""
-           "| | loss | loading rows within 2 SEM (mean over processes) | unloaded densities within 2 SEM |\n|---|---|---|---|\n"
+        << "| | loss | loading rows within 2 SEM (mean over processes) | unloaded densities within 2 SEM |\n|---|---|---|---|\n"
         << "| sequential fit | " << num(v.loss_start) << " | " << num(100 * v.within_start, "%.1f") << " % | "
         << v.unloaded_within_start << " of " << v.processes << " |\n"
         << "| refined | " << num(v.loss) << " | " << num(100 * v.within, "%.1f") << " % | " << v.unloaded_within << " of "
@@ -375,13 +374,21 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
     const BootstrapResult& mb = info.model_bootstrap;
     o << "### The model file's numbers with intervals (`--bootstrap-model`)\n\n"
       << num(mb.level_percent, "%.0f") << " % percentile intervals over " << mb.succeeded << " of " << mb.requested
-      << " replicates, each the whole calibration (shear hardening, reverse loading and joint refinement included) "
-         "on realizations resampled per process as above.\n\n| number | value | interval | sd |\n|---|---|---|---|\n";
+      << " replicates, each the whole calibration (fits beyond the sequential one: " << fits_beyond_sequential(info.settings)
+      << ") on realizations resampled per process as above"
+      << (mb.failures.empty() ? std::string(".") : "; failed replicates: " + [&] {
+           std::string f;
+           for (const std::string& m : mb.failures) f += (f.empty() ? "" : "; ") + m;
+           return f;
+         }() + ".")
+      << "\n\n| number | value | interval | replicates | sd |\n|---|---|---|---|---|\n";
     for (const auto& [name, value] : r.model_scalars()) {
       const auto it = mb.intervals.find(name);
+      const bool has = it != mb.intervals.end();
       o << "| `" << name.substr(6) << "` | " << num(value) << " | "
-        << (it == mb.intervals.end() ? std::string("–") : "[" + num(it->second.lo) + ", " + num(it->second.hi) + "]")
-        << " | " << (it == mb.intervals.end() ? std::string("–") : num(it->second.sd)) << " |\n";
+        << (has ? "[" + num(it->second.lo) + ", " + num(it->second.hi) + "]" : std::string("–")) << " | "
+        << (has ? std::to_string(it->second.samples) : std::string("–")) << " | "
+        << (has ? num(it->second.sd) : std::string("–")) << " |\n";
     }
     o << "\n";
   }

@@ -650,12 +650,13 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
   // shape. Holding x is exact only where tau1, tau2 and k do not change with rho_plast (below
   // the valid range) and the deviator keeps its ratio; elsewhere a sheared state's x moves as its
   // surface changes shape, and p_a's growth was overstated where the shear offset recovers as
-  // the compaction grows. The scale that held x put p 4e-4 ... 1e-3 above the root on the
+  // the compaction grows. The scale that held x put p 4e-4 ... 1.5e-3 above the root on the
   // sheared processes at p >= 0.15 GPa (bench material's states): 3 Newton iterations where a
   // start within 1e-4 takes 2. So the start solves s = x_on(s) p_a(rho_plast(s)) / p_n, x_on
   // the x where the old surface linearised at the old state in (x, q, rho_plast)
   // (YieldSurface::linearise_shape) passes q = tau(s) / p_a and rho_plast(s), which is the
-  // residual's, shear offset included (linear in s from s = 1): with x_on = x_n the same two
+  // residual's, shear offset included (linear in s from s = 1): with x_on = x_n (an old state
+  // on a surface whose shape does not change, no offset, the ratio kept; "1:1") the same two
   // Newton passes as the scale that holds x. Bench material's cold updates with the tangent on
   // calibrated_secant.json: 2.29 -> 1.73 Newton iterations along the path, 2.43 -> 1.93 off it,
   // 5.0 % fewer instructions off the path (benchmarks/material_instructions.py --tangent); the
@@ -886,10 +887,11 @@ UpdateResult NanopowderMaterial::single_step(const MaterialState& old, const Vec
       // converged in one step from one start and needed two substeps from the other.
       // (Where both starts lie within 1e-3 of each other a failed Newton fails from either: a
       // second try there doubled the iterations the fuzz's failing large increments waste.)
+      // (Nor where the linearised start fell back to that scale itself: the same start.)
       if (start_on_surface && (!converged || x[0] < surface_.p_cut(o.rho_plast, o.p_a))) {
         const double linearised_scale = x_old[3];
         hardened_old_start(x_old, false);
-        if (converged || std::fabs(linearised_scale / x_old[3] - 1.0) > 1e-3)
+        if (linearised_scale != x_old[3] && (converged || std::fabs(linearised_scale / x_old[3] - 1.0) > 1e-3))
           converged = newton(x_old, std::min(15, options_.max_iterations));
       }
     }

@@ -259,3 +259,33 @@ TEST_CASE("forward unloading level: a reversed deviator does not hold the soften
   REQUIRE(f11.size() == s11.size());
   CHECK(f11.back().density == Approx(s11.back().density).epsilon(1e-12));
 }
+
+TEST_CASE("the secant start on the linearised new surface: a sheared compaction's next step in two iterations",
+          "[apex][start]") {
+  // data/models/calibrated_secant.json along 0:0 and 0:-0.3 at p_z 0.2 ... 2 GPa, the next
+  // increment of the same path cold (no ReturnStart), as `bench material` times it: the start
+  // that held x = p / p_a took 3 Newton iterations on these states (p 4e-4 ... 1.5e-3 above the
+  // root), the linearised one takes 2, to the same root
+  UpdateOptions o;
+  o.flow_direction = FlowDirection::secant;
+  const NanopowderMaterial mat(read_model_file(std::string(NANOPRESS_SOURCE_DIR) + "/data/models/calibrated_secant.json"), o);
+  for (const double ky : {0.0, -0.3}) {
+    Vector6 de = Vector6::Zero();
+    de << 0.0, ky, 1.0, 0.0, 0.0, 0.0;
+    de *= -0.001;
+    MaterialState s = mat.initial_state(0.32), next;
+    for (const double pz : {0.2, 0.5, 1.0, 2.0}) {
+      while (-s.stress(2, 2) < pz) {
+        REQUIRE(mat.update(s, de, next, nullptr).success);
+        s = next;
+      }
+      INFO("0:" << ky << " at p_z = " << -s.stress(2, 2) << " GPa");
+      Matrix6 D;
+      const UpdateResult r = mat.update(s, de, next, &D);
+      REQUIRE(r.success);
+      CHECK(r.plastic);
+      CHECK(r.iterations <= 2);
+      CHECK(std::fabs(mat.yield_function(next, s)) < 1e-10);
+    }
+  }
+}

@@ -9,9 +9,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "nanopress/constitutive/calibration.hpp"
+#include "nanopress/constitutive/calibration_output.hpp"
 #include "nanopress/constitutive/calibration_validation.hpp"
 #include "nanopress/constitutive/elasticity.hpp"
 #include "nanopress/constitutive/point_driver.hpp"
@@ -274,22 +276,36 @@ TEST_CASE("the whole calibration bootstrapped: intervals of the model file's own
     CHECK(a.lo == b.lo);
     CHECK(a.hi == b.hi);
   }
-  // every number of the model file has an interval, around the replicates' spread
+  // each number is the model file's, under its key there (calibrate writes that file), and has
+  // an interval over all the replicates
+  RunInfo info;
+  info.settings = s;
+  const nlohmann::json file = nlohmann::json::parse(model_json(r, sequential, info));
   const auto numbers = r.model_scalars();
-  REQUIRE(numbers.size() >= 9);
   for (const auto& [name, value] : numbers) {
     INFO(name << " = " << value);
+    REQUIRE(name.rfind("model.", 0) == 0);
+    const nlohmann::json* node = &file;
+    std::string rest = name.substr(6);
+    while (!rest.empty()) {
+      const std::size_t dot = rest.find('.');
+      std::string key = rest.substr(0, dot);
+      rest = dot == std::string::npos ? "" : rest.substr(dot + 1);
+      int index = -1;
+      if (const std::size_t b = key.find('['); b != std::string::npos) {
+        index = std::stoi(key.substr(b + 1));
+        key = key.substr(0, b);
+      }
+      REQUIRE(node->contains(key));
+      node = &node->at(key);
+      if (index >= 0) node = &node->at(std::size_t(index));
+    }
+    CHECK(node->get<double>() == Approx(value).epsilon(1e-12));
     REQUIRE(whole.intervals.count(name) == 1);
-    const Interval& iv = whole.intervals.at(name);
-    CHECK(iv.samples == n);
-    CHECK(iv.lo <= iv.hi);
-    CHECK(iv.sd >= 0.0);
+    CHECK(whole.intervals.at(name).samples == n);
   }
-  // the model's own numbers are the refined ones where the refinement moved them
+  // the refined numbers are the model's, not the sequential fit's
   const ModelParameters m = r.model();
-  CHECK(r.refine.evaluations > 0);
-  CHECK(numbers[3].first == "model.yield.tau1.c0");
-  CHECK(numbers[3].second == m.yield.tau1.c0);
   REQUIRE(r.refine.fitted);
   CHECK(m.yield.tau1.c0 != r.tau1_law.c0);
   // ... and so are the replicates': their interval is not the sequential fit's

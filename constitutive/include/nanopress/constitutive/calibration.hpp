@@ -253,9 +253,10 @@ struct Result {
 
   /// Every number the bootstrap puts an interval on, by a stable name.
   std::vector<std::pair<std::string, double>> scalars() const;
-  /// The numbers of the model file calibrate writes (model(): the joint refinement's where it
-  /// ran), named "model." and their keys in the file (yield.tau1.c0, yield.shear_hardening.eta,
-  /// ...): what bootstrap_model() gives intervals for.
+  /// The fitted scalars of the model file calibrate writes (model(): the joint refinement's where
+  /// it ran), named "model." and their keys in the file (yield.tau1.c0,
+  /// yield.shear_hardening.fade_rho_plast[0], ...): what bootstrap_model() gives intervals for.
+  /// Not the p_a table or the valid range, which follow the levels.
   std::vector<std::pair<std::string, double>> model_scalars() const;
   ModelParameters model() const;  ///< the calibrated material (validated by the caller)
   /// rho_plast range of the model: the longest run of levels where tau1 and tau2 laws are > 0;

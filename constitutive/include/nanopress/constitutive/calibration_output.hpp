@@ -27,6 +27,10 @@ struct RunInfo {
 /// The paper's value for a scalar name of Result::scalars(), or NaN where it reports none.
 double paper_value(const std::string& name);
 
+/// The fits beyond the sequential one that `s` runs ("shear hardening, reverse loading and joint
+/// refinement", the subset asked for, or "none"): what a bootstrap_model() replicate includes.
+std::string fits_beyond_sequential(const Settings& s);
+
 /// JSON text of the model file; readable by read_model_file().
 std::string model_json(const Result& r, const BootstrapResult& b, const RunInfo& info);
 
