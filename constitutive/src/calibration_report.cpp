@@ -47,6 +47,15 @@ struct Row {
   }
 };
 
+/// Where a fit that bootstrap() leaves out finds its intervals: `--bootstrap-model`'s table, or
+/// none (`cost`: what the fit adds to a replicate, for the reader who would ask for them)
+std::string interval_note(const RunInfo& info, const std::string& cost) {
+  if (info.model_bootstrap.requested > 0)
+    return "Its intervals are in the table of the model file's numbers below (`--bootstrap-model`).\n\n";
+  return "No bootstrap interval: the replicates leave this fit out" + cost +
+         "; `--bootstrap-model N` runs it in every replicate.\n\n";
+}
+
 }  // namespace
 
 std::string report_markdown(const Result& r, const BootstrapResult& b, const RunInfo& info, const std::string& model_path,
@@ -288,8 +297,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
            "RMS in ρ " << num(v.rms_rho)
         << " (without reverse loading: " << num(v.rms_rho_off)
         << "). "
-        << (info.model_bootstrap.requested > 0 ? std::string("Its intervals are in the table of the model file's numbers below (`--bootstrap-model`).\n\n")
-                                               : std::string("No bootstrap interval: the replicates leave this fit out (0.7 s each, on top of 1.1 s for the rest of a replicate; `--bootstrap-model N` runs it in every replicate).\n\n"))
+        << interval_note(info, " (0.7 s each, on top of 1.1 s for the rest of a replicate)")
         << "| process | ρ unloaded DEM | model | without reverse loading |\n|---|---|---|---|\n";
       for (const ReverseFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rho_unloaded_dem) << " | " << num(q.rho_unloaded_model) << " | "
@@ -317,8 +325,7 @@ std::string report_markdown(const Result& r, const BootstrapResult& b, const Run
            "each threshold of a grid: η = "
         << num(v.shear.eta) << ", threshold = " << num(v.shear.threshold) << "; RMS in ρ " << num(v.rms_rho) << " (without: " << num(v.rms_rho_off)
         << "). "
-        << (info.model_bootstrap.requested > 0 ? std::string("Its intervals are in the table of the model file's numbers below (`--bootstrap-model`).\n\n")
-                                               : std::string("No bootstrap interval: the replicates leave this fit out (`--bootstrap-model N` runs it in every replicate).\n\n"))
+        << interval_note(info, "")
         << "| process | loading ρ RMS | without shear hardening |\n|---|---|---|\n";
       for (const ShearFit::Process& q : v.processes)
         o << "| " << q.name << " | " << num(q.rms_rho) << " | " << num(q.rms_rho_off) << " |\n";
